@@ -1,0 +1,18 @@
+# graspexp's own three-finger hand (assets/grippers/three_finger.urdf): proximal and distal joints
+# on each of three fingers 120 degrees apart. Every joint is driven (URDF mimic joints are ignored).
+type: urdf_gripper
+name: three
+urdf: grippers/three_finger.urdf
+tcp_xyz: [0.0, 0.0, 0.09]            # m, between the distal links with the hand open
+tcp_rpy: [0.0, 0.0, 0.0]             # TCP z (approach) along the palm normal
+finger_joints:                       # joint: [open, closed] (rad)
+  finger_0_proximal_joint: [-0.35, 0.8]
+  finger_0_distal_joint: [0.0, 0.8]
+  finger_1_proximal_joint: [-0.35, 0.8]
+  finger_1_distal_joint: [0.0, 0.8]
+  finger_2_proximal_joint: [-0.35, 0.8]
+  finger_2_distal_joint: [0.0, 0.8]
+finger_force: 3.0                    # N m, motor limit per joint
+finger_speed: 1.5                    # rad/s
+base_force: 100.0                    # N
+lateral_friction: 1.5

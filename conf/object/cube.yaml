@@ -1,0 +1,8 @@
+# 5 cm cube from pybullet_data.
+type: urdf_object
+name: cube
+urdf: cube_small.urdf
+scale: 1.0
+mass: 0.1            # kg
+lateral_friction: 1.5
+rest_rpy: [0.0, 0.0, 0.0]

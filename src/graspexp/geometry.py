@@ -1,0 +1,79 @@
+"""Rigid transforms as small value types.
+
+Positions are in metres, quaternions are PyBullet's (x, y, z, w). Composition uses PyBullet's pure
+math helpers, which need no physics client.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A frame: `position` (m) and `orientation` (unit quaternion x, y, z, w)."""
+
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+
+    @classmethod
+    def from_xyz_rpy(cls, xyz: tuple[float, ...], rpy: tuple[float, ...] = (0.0, 0.0, 0.0)) -> Pose:
+        return cls(tuple(map(float, xyz)), tuple(pb.getQuaternionFromEuler(list(map(float, rpy)))))
+
+    def __mul__(self, other: Pose) -> Pose:
+        """Compose: `a * b` is frame b expressed in a's parent frame."""
+        pos, orn = pb.multiplyTransforms(self.position, self.orientation, other.position, other.orientation)
+        return Pose(tuple(pos), tuple(orn))
+
+    def inverse(self) -> Pose:
+        pos, orn = pb.invertTransform(self.position, self.orientation)
+        return Pose(tuple(pos), tuple(orn))
+
+    @property
+    def rpy(self) -> tuple[float, float, float]:
+        """Roll, pitch, yaw (rad), PyBullet's extrinsic x-y-z convention."""
+        return tuple(pb.getEulerFromQuaternion(self.orientation))
+
+    @property
+    def rotation_matrix(self) -> np.ndarray:
+        return np.asarray(pb.getMatrixFromQuaternion(self.orientation)).reshape(3, 3)
+
+
+def quaternion_facing(direction: np.ndarray, roll: float) -> tuple[float, float, float, float]:
+    """Orientation whose z axis points along `direction`, turned by `roll` (rad) about that axis."""
+    z = np.asarray(direction, dtype=float)
+    z = z / np.linalg.norm(z)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    x = np.cos(roll) * x + np.sin(roll) * np.cross(z, x)
+    y = np.cross(z, x)
+    return matrix_to_quaternion(np.column_stack([x, y, z]))
+
+
+def matrix_to_quaternion(m: np.ndarray) -> tuple[float, float, float, float]:
+    """Rotation matrix to (x, y, z, w), numerically stable for every rotation (Shepperd's method)."""
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0:
+        s = 2.0 * np.sqrt(trace + 1.0)
+        q = (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s
+    else:
+        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s
+    q = np.asarray(q, dtype=float)
+    return tuple((q / np.linalg.norm(q)).tolist())
+
+
+def angle_between(a: tuple[float, ...], b: tuple[float, ...]) -> float:
+    """Rotation angle (rad) that takes orientation a to orientation b."""
+    dot = abs(float(np.dot(a, b)))
+    return 2.0 * float(np.arccos(min(1.0, dot)))

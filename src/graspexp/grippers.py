@@ -1,0 +1,135 @@
+"""Grippers: a free-floating URDF hand moved by a fixed constraint, fingers driven joint by joint.
+
+PyBullet ignores URDF mimic joints, so every finger joint is commanded here. Each gripper declares
+its tool-centre point (TCP): the point between the fingertips, with its z axis along the approach
+direction, so a pose means the same thing for every gripper.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+import pybullet as pb
+import pybullet_data
+from pybullet_utils.bullet_client import BulletClient
+
+from graspexp.assets import resolve_asset
+from graspexp.errors import ConfigError
+from graspexp.geometry import Pose, angle_between
+from graspexp.registry import GRIPPERS
+
+
+@GRIPPERS.register("urdf_gripper")
+class Gripper:
+    """A hand on a free base. The base follows a constraint whose target moves at a bounded speed.
+
+    `tcp_xyz`/`tcp_rpy`: the TCP in the URDF base link frame (m, rad). `finger_joints` maps each driven
+    joint name to its [open, closed] positions (rad). `finger_force` is the motor force limit (N m),
+    `finger_speed` its velocity limit (rad/s), `base_force` the constraint's force limit (N).
+    """
+
+    def __init__(
+        self,
+        urdf: str,
+        tcp_xyz: tuple[float, float, float],
+        tcp_rpy: tuple[float, float, float],
+        finger_joints: Mapping[str, tuple[float, float]],
+        finger_force: float,
+        finger_speed: float,
+        base_force: float,
+        lateral_friction: float = 1.0,
+        spinning_friction: float = 0.001,
+        name: str = "",
+    ) -> None:
+        self.urdf = resolve_asset(urdf, "gripper.urdf", search=[Path(pybullet_data.getDataPath())])
+        self.name = name or self.urdf.stem
+        self.tcp_in_link = Pose.from_xyz_rpy(tcp_xyz, tcp_rpy)
+        self.finger_joints = {str(k): (float(v[0]), float(v[1])) for k, v in finger_joints.items()}
+        self.finger_force = float(finger_force)
+        self.finger_speed = float(finger_speed)
+        self.base_force = float(base_force)
+        self.friction = dict(lateralFriction=float(lateral_friction), spinningFriction=float(spinning_friction))
+        self.client: BulletClient | None = None
+        self.body = -1
+        self._constraint = -1
+        self._joint_ids: list[int] = []
+        self._tcp_in_com = self.tcp_in_link
+        self._target = Pose((0.0, 0.0, 0.0))
+
+    # -- loading -------------------------------------------------------------------------------
+    def load(self, client: BulletClient, tcp: Pose) -> int:
+        """Load the hand open, with its TCP at `tcp`, held there by the base constraint."""
+        self.client = client
+        link = tcp * self.tcp_in_link.inverse()
+        self.body = client.loadURDF(str(self.urdf), link.position, link.orientation)
+        joints = {client.getJointInfo(self.body, j)[1].decode(): j for j in range(client.getNumJoints(self.body))}
+        missing = sorted(set(self.finger_joints) - set(joints))
+        if missing:
+            raise ConfigError("gripper.finger_joints", missing, f"joints of {self.urdf.name}: {sorted(joints)}")
+        self._joint_ids = [joints[name] for name in self.finger_joints]
+        for link_index in range(-1, client.getNumJoints(self.body)):
+            client.changeDynamics(self.body, link_index, **self.friction)
+        for joint, (opened, _) in zip(self._joint_ids, self.finger_joints.values()):
+            client.resetJointState(self.body, joint, opened)
+        info = client.getDynamicsInfo(self.body, -1)
+        com_in_link = Pose(tuple(info[3]), tuple(info[4]))
+        self._tcp_in_com = com_in_link.inverse() * self.tcp_in_link
+        com = tcp * self._tcp_in_com.inverse()
+        self._constraint = client.createConstraint(
+            self.body, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], com.position, childFrameOrientation=com.orientation
+        )
+        self._target = tcp
+        self._drive_target(tcp)
+        self.command_fingers(closed=False)
+        return self.body
+
+    # -- state ---------------------------------------------------------------------------------
+    def tcp_pose(self) -> Pose:
+        """Where the TCP is now (it lags the target under load)."""
+        return Pose(*self.client.getBasePositionAndOrientation(self.body)) * self._tcp_in_com
+
+    @property
+    def target(self) -> Pose:
+        return self._target
+
+    # -- commands ------------------------------------------------------------------------------
+    def command_fingers(self, closed: bool) -> None:
+        for joint, positions in zip(self._joint_ids, self.finger_joints.values()):
+            self.client.setJointMotorControl2(
+                self.body,
+                joint,
+                pb.POSITION_CONTROL,
+                targetPosition=positions[1] if closed else positions[0],
+                force=self.finger_force,
+                maxVelocity=self.finger_speed,
+            )
+
+    def plan_motion(self, goal: Pose, max_speed: float, max_angular_speed: float, time_step: float) -> list[Pose]:
+        """Constraint targets, one per step, from the current target to `goal` at bounded speed (m/s, rad/s)."""
+        start = self._target
+        distance = math.dist(start.position, goal.position)
+        angle = angle_between(start.orientation, goal.orientation)
+        steps = max(1, math.ceil(max(distance / max_speed, angle / max_angular_speed) / time_step))
+        poses = []
+        for i in range(1, steps + 1):
+            s = i / steps
+            position = tuple(a + s * (b - a) for a, b in zip(start.position, goal.position))
+            poses.append(Pose(position, tuple(pb.getQuaternionSlerp(start.orientation, goal.orientation, s))))
+        return poses
+
+    def set_target(self, tcp: Pose) -> None:
+        self._target = tcp
+        self._drive_target(tcp)
+
+    def _drive_target(self, tcp: Pose) -> None:
+        com = tcp * self._tcp_in_com.inverse()
+        self.client.changeConstraint(
+            self._constraint, com.position, jointChildFrameOrientation=com.orientation, maxForce=self.base_force
+        )
+
+    def link_indices(self) -> list[int]:
+        return list(range(-1, self.client.getNumJoints(self.body)))
+
+

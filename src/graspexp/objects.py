@@ -1,0 +1,58 @@
+"""Objects to grasp: a URDF with its scale, mass and friction, resting on the ground plane."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pybullet_data
+from pybullet_utils.bullet_client import BulletClient
+
+from graspexp.assets import resolve_asset
+from graspexp.geometry import Pose
+from graspexp.registry import OBJECTS
+
+
+@OBJECTS.register("urdf_object")
+class GraspObject:
+    """A rigid object loaded from a URDF.
+
+    `rest_rpy` (rad) is the orientation it is dropped in, so it settles on the face a person would expect
+    (the duck stands on its bottom only with roll pi/2). Mass in kg; friction coefficients are unitless.
+    """
+
+    def __init__(
+        self,
+        urdf: str,
+        scale: float = 1.0,
+        mass: float = 0.1,
+        lateral_friction: float = 1.0,
+        spinning_friction: float = 0.001,
+        rolling_friction: float = 0.0,
+        rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        name: str = "",
+    ) -> None:
+        self.urdf = resolve_asset(urdf, "object.urdf", search=[Path(pybullet_data.getDataPath())])
+        self.name = name or self.urdf.stem
+        self.scale = float(scale)
+        self.mass = float(mass)
+        self.friction = dict(
+            lateralFriction=float(lateral_friction),
+            spinningFriction=float(spinning_friction),
+            rollingFriction=float(rolling_friction),
+        )
+        self.rest_rpy = tuple(rest_rpy)
+        self.body = -1
+
+    def load(self, client: BulletClient, frame: Pose) -> int:
+        """Load with its URDF frame at `frame`; returns the body id."""
+        self.body = client.loadURDF(
+            str(self.urdf), frame.position, frame.orientation, globalScaling=self.scale
+        )
+        client.changeDynamics(self.body, -1, mass=self.mass, **self.friction)
+        return self.body
+
+    def frame(self, client: BulletClient) -> Pose:
+        """The object's URDF frame now (PyBullet reports the centre of mass frame; this undoes that)."""
+        com = Pose(*client.getBasePositionAndOrientation(self.body))
+        info = client.getDynamicsInfo(self.body, -1)
+        return com * Pose(tuple(info[3]), tuple(info[4])).inverse()
