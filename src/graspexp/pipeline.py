@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import logging
 from pathlib import Path
 from typing import Any
@@ -98,18 +99,27 @@ def load_dataset(path: str | Path) -> pd.DataFrame:
     return df
 
 
+def check_trainable(dataset: pd.DataFrame, settings: TrainSettings, source: str) -> None:
+    """Both labels, and enough of the rarer one for every split and fold to see it."""
+    counts = dataset["success"].astype(bool).value_counts()
+    needed = math.ceil(settings.cv_folds / (1.0 - settings.test_size)) + 1
+    rarest = int(counts.min()) if len(counts) == 2 else 0
+    if rarest < needed:
+        found = ", ".join(f"{int(n)} {'successes' if label else 'failures'}" for label, n in counts.items())
+        raise ConfigError("train.dataset", f"{source} ({found})",
+                          f"at least {needed} grasps of each label for train.cv_folds={settings.cv_folds}",
+                          "collect more grasps (collect.num_grasps) or change the sampler so both outcomes occur")
+
+
 def train_stage(cfg: DictConfig, run_dir: Path, tracker: Tracker, metrics: dict, dataset: pd.DataFrame | None) -> Any:
     tc = cfg.train
     if tc.dataset is not None:
         dataset = load_dataset(tc.dataset)
     elif dataset is None:
         dataset = load_dataset(run_dir / "dataset.parquet")
-    labels = dataset["success"].astype(bool)
-    if labels.nunique() < 2:
-        raise ConfigError("train.dataset", f"{len(dataset)} rows, all success={bool(labels.iloc[0])}",
-                          "a dataset with both successful and failed grasps")
-    tunable = CLASSIFIERS.build(cfg.classifier, features=list(POSE_COLUMNS), seed=int(cfg.seed))
     settings = dataclass_from(TrainSettings, {k: v for k, v in plain(tc).items() if k != "dataset"}, "train")
+    check_trainable(dataset, settings, str(tc.dataset or run_dir / "dataset.parquet"))
+    tunable = CLASSIFIERS.build(cfg.classifier, features=list(POSE_COLUMNS), seed=int(cfg.seed))
     result = train_classifier(dataset, tunable, settings, int(cfg.seed))
     metrics.update(tracker.log_metrics("train", result.metrics))
     plot = save_confusion_matrix(result.test_labels, result.test_predictions,

@@ -48,6 +48,7 @@ class TrialResult:
     outcome: GraspOutcome
     finger_contacts: int
     object_lift: float
+    object_pose: Pose
 
     @property
     def success(self) -> bool:
@@ -69,23 +70,27 @@ def run_trial(world: World, candidate: GraspCandidate, protocol: GraspProtocol) 
     gripper.command_fingers(closed=True)
     for _ in range(_steps(protocol.close_duration, dt)):
         world.step()
-    contacts = _finger_contacts(world)
-    if contacts == 0:
-        return TrialResult(grasp_in_object, GraspOutcome.NO_CONTACT, 0, 0.0)
+    if _finger_contacts(world) == 0:
+        return _result(world, grasp_in_object, GraspOutcome.NO_CONTACT)
 
-    rest_height = world.rest_pose.position[2]
     lifted = Pose((grasp.position[0], grasp.position[1], protocol.lift_height), grasp.orientation)
     _follow(world, gripper.plan_motion(lifted, protocol.lift_speed, protocol.angular_speed, dt))
     if not _holding(world, protocol):
-        return TrialResult(grasp_in_object, GraspOutcome.SLIPPED, _finger_contacts(world), _lift(world, rest_height))
+        return _result(world, grasp_in_object, GraspOutcome.SLIPPED)
 
     check_every = max(1, _steps(protocol.check_interval, dt))
     hold_steps = _steps(protocol.hold_duration, dt)
     for step in range(1, hold_steps + 1):
         world.step()
         if (step % check_every == 0 or step == hold_steps) and not _holding(world, protocol):
-            return TrialResult(grasp_in_object, GraspOutcome.DROPPED, _finger_contacts(world), _lift(world, rest_height))
-    return TrialResult(grasp_in_object, GraspOutcome.SUCCESS, _finger_contacts(world), _lift(world, rest_height))
+            return _result(world, grasp_in_object, GraspOutcome.DROPPED)
+    return _result(world, grasp_in_object, GraspOutcome.SUCCESS)
+
+
+def _result(world: World, grasp_in_object: Pose, outcome: GraspOutcome) -> TrialResult:
+    frame = world.object.frame(world.client)
+    lift = frame.position[2] - world.rest_pose.position[2]
+    return TrialResult(grasp_in_object, outcome, _finger_contacts(world), lift, frame)
 
 
 def _steps(duration: float, dt: float) -> int:
@@ -110,7 +115,3 @@ def _finger_contacts(world: World) -> int:
     """Number of gripper links touching the object."""
     points = world.client.getContactPoints(world.gripper.body, world.object.body)
     return len({point[3] for point in points})
-
-
-def _lift(world: World, rest_height: float) -> float:
-    return world.object.frame(world.client).position[2] - rest_height

@@ -1,0 +1,71 @@
+"""Every option file composes and builds; a bad name fails with the group, the name and the known names."""
+
+from __future__ import annotations
+
+import pytest
+
+from conftest import compose_config, options
+from graspexp.config import plain
+from graspexp.errors import ConfigError
+from graspexp.geometry import Pose
+from graspexp.pipeline import scene_spec
+from graspexp.registry import CLASSIFIERS, GRIPPERS, OBJECTS, SAMPLERS
+from graspexp.world import World
+
+
+@pytest.mark.parametrize("gripper", options("gripper"))
+@pytest.mark.parametrize("obj", options("object"))
+def test_every_gripper_and_object_builds_a_world(gripper: str, obj: str) -> None:
+    spec = scene_spec(compose_config([f"gripper={gripper}", f"object={obj}"]))
+    with World(spec.physics, OBJECTS.build(spec.object), GRIPPERS.build(spec.gripper)) as world:
+        tcp = Pose((0.0, 0.0, 0.4))
+        world.reset(tcp)
+        # The object rests on the ground, the TCP is where it was asked to be, every finger joint exists.
+        bottom = world.client.getAABB(world.object.body)[0][2]
+        assert bottom == pytest.approx(0.0, abs=0.005)  # AABBs include a small collision margin
+        assert world.object_centre[2] > 0.02
+        assert world.gripper.tcp_pose().position == pytest.approx(tcp.position, abs=1e-6)
+        assert not world.client.getContactPoints(world.gripper.body)
+
+
+@pytest.mark.parametrize("sampler", options("sampler"))
+def test_every_sampler_builds_and_samples_unit_directions(sampler: str) -> None:
+    import numpy as np
+
+    cfg = compose_config([f"sampler={sampler}"])
+    built = SAMPLERS.build(plain(cfg.sampler))
+    candidate = built.sample(np.random.default_rng(0))
+    assert np.linalg.norm(candidate.direction) == pytest.approx(1.0)
+    assert candidate.direction[2] < 0  # approaches from above
+
+
+@pytest.mark.parametrize("classifier", options("classifier"))
+def test_every_classifier_builds(classifier: str) -> None:
+    cfg = compose_config([f"classifier={classifier}"])
+    tunable = CLASSIFIERS.build(cfg.classifier, features=["rel_x"], seed=0)
+    assert tunable.grid and all(key.startswith("classifier__") for key in tunable.grid[0])
+
+
+@pytest.mark.parametrize("group", ["protocol", "sim"])
+def test_every_protocol_and_sim_option_composes(group: str) -> None:
+    for option in options(group):
+        spec = scene_spec(compose_config([f"{group}={option}"]))
+        assert spec.physics.time_step > 0 and spec.protocol.hold_duration > 0
+
+
+def test_unknown_type_names_group_value_and_known_names() -> None:
+    with pytest.raises(ConfigError) as error:
+        GRIPPERS.build({"type": "four_finger"})
+    message = str(error.value)
+    assert "gripper.type" in message and "four_finger" in message and "urdf_gripper" in message
+
+
+def test_unknown_classifier_parameter_is_named() -> None:
+    cfg = compose_config(["+classifier.params.n_trees=5"])
+    with pytest.raises(ConfigError, match="classifier.params"):
+        CLASSIFIERS.build(cfg.classifier, features=["rel_x"], seed=0)
+
+
+def test_unknown_protocol_key_is_named() -> None:
+    with pytest.raises(ConfigError, match="protocol.hold_seconds"):
+        scene_spec(compose_config(["+protocol.hold_seconds=2"]))

@@ -1,0 +1,80 @@
+"""The three stages end to end, on real PyBullet, scikit-learn and an MLflow SQLite store."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import mlflow
+import pandas as pd
+import pytest
+
+from graspexp.errors import ConfigError
+from graspexp.pipeline import run
+
+EXPECTED_COLUMNS = {"grasp_id", "gripper", "object", "rel_x", "rel_y", "rel_z", "roll", "pitch", "yaw", "success"}
+
+
+def runs(tmp_path: Path) -> pd.DataFrame:
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
+    return mlflow.search_runs(experiment_names=["graspexp"])
+
+
+def test_all_stages_write_files_and_log_to_mlflow(small_cfg, tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    metrics = run(small_cfg(), run_dir)
+
+    dataset = pd.read_parquet(run_dir / "dataset.parquet")
+    assert EXPECTED_COLUMNS <= set(dataset.columns) and len(dataset) == 16
+    assert pd.read_csv(run_dir / "dataset.csv")["grasp_id"].tolist() == dataset["grasp_id"].tolist()
+    assert set(dataset["gripper"]) == {"two"} and set(dataset["object"]) == {"cube"}
+    assert (run_dir / "model.skops").is_file() and (run_dir / "confusion_matrix_train.png").is_file()
+    evaluation = pd.read_parquet(run_dir / "evaluation.parquet")
+    assert len(evaluation) == 6 and {"predicted", "predicted_probability"} <= set(evaluation.columns)
+    assert json.loads((run_dir / "metrics.json").read_text()) == metrics
+    assert metrics["collect/success_rate"] == pytest.approx(dataset["success"].mean())
+    assert 0.0 <= metrics["eval/majority_baseline"] <= 1.0 and "train/accuracy_mean" in metrics
+
+    logged = runs(tmp_path)
+    assert len(logged) == 1
+    row = logged.iloc[0]
+    assert row["status"] == "FINISHED"
+    assert row["tags.mlflow.runName"] == "two-cube-hemisphere-random_forest"
+    assert row["tags.gripper"] == "two" and row["params.collect.num_grasps"] == "16"
+    assert row["metrics.eval/accuracy"] == pytest.approx(metrics["eval/accuracy"])
+    artifacts = {a.path for a in mlflow.MlflowClient().list_artifacts(row["run_id"])}
+    assert {"dataset", "model.skops", "confusion_matrix_train.png", "metrics.json"} <= artifacts
+    # The model logged through mlflow.sklearn loads back and takes the dataset's raw columns.
+    model_uri = mlflow.search_logged_models(experiment_ids=[row["experiment_id"]], output_format="list")[0].model_uri
+    assert len(mlflow.sklearn.load_model(model_uri).predict(dataset)) == 16
+
+
+def test_stages_run_one_at_a_time_from_files(small_cfg, tmp_path: Path) -> None:
+    first = tmp_path / "collect"
+    run(small_cfg("stage=collect", "tracking.enabled=false"), first)
+    assert (first / "dataset.parquet").is_file() and not (first / "model.skops").exists()
+
+    second = tmp_path / "train"
+    metrics = run(small_cfg("stage=train", f"train.dataset={first / 'dataset.parquet'}", "tracking.enabled=false"), second)
+    assert set(metrics) and all(name.startswith("train/") for name in metrics)
+
+    third = tmp_path / "evaluate"
+    metrics = run(small_cfg("stage=evaluate", f"evaluate.model={second / 'model.skops'}", "tracking.enabled=false"), third)
+    assert metrics["eval/grasps"] == 6
+
+
+def test_failed_stage_marks_the_mlflow_run_failed(small_cfg, tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="train.dataset"):
+        run(small_cfg("stage=train", f"train.dataset={tmp_path / 'missing.parquet'}"), tmp_path / "run")
+    assert runs(tmp_path)["status"].tolist() == ["FAILED"]
+
+
+def test_same_config_gives_the_same_dataset(small_cfg, tmp_path: Path) -> None:
+    def collect(name: str, *overrides: str) -> pd.DataFrame:
+        run(small_cfg("stage=collect", "tracking.enabled=false", "object=duck", "collect.num_grasps=6", *overrides),
+            tmp_path / name)
+        return pd.read_parquet(tmp_path / name / "dataset.parquet")
+
+    first = collect("a")
+    pd.testing.assert_frame_equal(first, collect("b"), check_exact=True)
+    assert not collect("c", "seed=1")["rel_x"].equals(first["rel_x"])

@@ -1,0 +1,61 @@
+"""A grasp trial on real PyBullet: outcomes, and independence from the trials before it."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from conftest import compose_config
+from graspexp.geometry import quaternion_facing
+from graspexp.pipeline import scene_spec
+from graspexp.samplers import GraspCandidate
+from graspexp.simulator import Simulator
+from graspexp.trial import GraspOutcome, run_trial
+
+
+def top_down(roll: float = 0.0) -> GraspCandidate:
+    down = np.array([0.0, 0.0, -1.0])
+    return GraspCandidate(tuple(down), quaternion_facing(down, roll), 0.15)
+
+
+@pytest.fixture(scope="module")
+def two_cube() -> Simulator:
+    with Simulator(scene_spec(compose_config(["gripper=two", "object=cube", "protocol.hold_duration=1.0"]))) as sim:
+        yield sim
+
+
+def test_top_down_grasp_lifts_and_holds_the_cube(two_cube: Simulator) -> None:
+    result = run_trial(two_cube.world, top_down(), two_cube.spec.protocol)
+    assert result.outcome is GraspOutcome.SUCCESS
+    assert result.finger_contacts >= 2
+    assert result.object_lift > 0.25  # lifted towards 0.35 m with the TCP
+    # Features are the TCP at the grasp, in the object frame: just above the centre, pointing down.
+    assert result.grasp_in_object.position[2] == pytest.approx(0.01, abs=0.006)
+    assert abs(result.grasp_in_object.position[0]) < 0.005
+
+
+def test_closing_short_of_the_object_is_no_contact(two_cube: Simulator) -> None:
+    # Stop the TCP 10 cm above the cube's centre: the fingers close on air and the cube stays put.
+    protocol = replace(two_cube.spec.protocol, approach_depth=-0.10)
+    result = run_trial(two_cube.world, top_down(), protocol)
+    assert result.outcome is GraspOutcome.NO_CONTACT
+    assert not result.success and result.finger_contacts == 0
+    assert result.object_lift == pytest.approx(0.0, abs=1e-3)
+
+
+def test_trial_outcome_and_final_pose_do_not_depend_on_history(two_cube: Simulator) -> None:
+    rng = np.random.default_rng(7)
+    candidates = [two_cube.sampler.sample(rng) for _ in range(4)]
+    protocol = two_cube.spec.protocol
+    first = run_trial(two_cube.world, candidates[0], protocol)
+    for other in candidates[1:]:
+        run_trial(two_cube.world, other, protocol)
+    again = run_trial(two_cube.world, candidates[0], protocol)
+    assert again.outcome == first.outcome
+    assert again.object_pose == first.object_pose  # bit for bit, not approximately
+    assert again.grasp_in_object == first.grasp_in_object
+    with Simulator(two_cube.spec) as fresh:
+        in_new_world = run_trial(fresh.world, candidates[0], protocol)
+    assert in_new_world.object_pose == first.object_pose
