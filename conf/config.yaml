@@ -1,5 +1,6 @@
 # graspexp: one job = collect grasps, train a classifier, evaluate it on fresh simulated grasps.
 defaults:
+  - paths: default
   - gripper: three
   - object: duck
   - sampler: hemisphere
@@ -31,15 +32,15 @@ evaluate:
 
 tracking:
   enabled: true
-  uri: sqlite:///outputs/mlflow.db
+  uri: sqlite:///${paths.outputs}/mlflow.db
   experiment: graspexp
-  artifact_root: outputs/mlartifacts   # for new experiments on a local store
+  artifact_root: ${paths.outputs}/mlartifacts   # for new experiments on a local store
 
 hydra:
   run:
-    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S}_${gripper.name}-${object.name}
+    dir: ${paths.runs}/${now:%Y-%m-%d_%H-%M-%S}_${gripper.name}-${object.name}
   sweep:
-    dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    dir: ${paths.multirun}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${gripper.name}-${object.name}
   job:
     chdir: false

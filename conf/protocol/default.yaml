@@ -9,3 +9,13 @@ lift_height: 0.35       # m, TCP height above the ground after lifting
 hold_duration: 3.0      # s (720 steps at 240 Hz)
 max_distance: 0.35      # m, the report's rule
 check_interval: 0.1     # s between hold checks; a drop ends the trial early
+min_contacts: 0         # gripper links that must touch the object at the end (0: the report's rule)
+stop_at_ground: true    # a guarded approach: halt where the hand touches the ground
+collision_displacement: 0.01   # m the object may be pushed during the approach before it is a collision
+collision_depth: 0.002  # m the hand may press into the ground before it is a collision
+shake_duration: 0.0     # s; > 0 shakes the hand after the hold (see protocol=shake)
+shake_amplitude: 0.03   # m
+shake_angle: 0.075      # rad
+shake_frequency: 2.0    # Hz
+max_object_speed: 5.0   # m/s; faster means the simulation misbehaved (outcome unstable)
+max_penetration: 0.01   # m; deeper contact means the same

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
-
 import pybullet as pb
 
 from graspexp.geometry import quaternion_facing
@@ -16,11 +15,25 @@ from graspexp.registry import SAMPLERS
 @dataclass(frozen=True)
 class GraspCandidate:
     """An approach `direction` (unit vector, gripper towards object), the TCP `orientation`
-    (quaternion x, y, z, w) and the start `distance` (m) of the TCP from the object centre."""
+    (quaternion x, y, z, w), the start `distance` (m) of the TCP from the object centre, and an
+    `offset` (m) of the grasp point from where the approach aims (non-zero for perturbed grasps)."""
 
     direction: tuple[float, float, float]
     orientation: tuple[float, float, float, float]
     distance: float
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def perturb(candidate: GraspCandidate, rng: np.random.Generator, position_std: float, rotation_std: float) -> GraspCandidate:
+    """The same grasp nudged: Gaussian offset (std in m per axis) and a rotation about a uniformly random
+    axis by a Gaussian angle (std in rad). Used for robustness scores and for the label audit."""
+    offset = rng.normal(0.0, position_std, size=3)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    angle = rng.normal(0.0, rotation_std)
+    turn = pb.getQuaternionFromAxisAngle(axis.tolist(), float(angle))
+    orientation = pb.multiplyTransforms((0, 0, 0), turn, (0, 0, 0), candidate.orientation)[1]
+    return replace(candidate, orientation=tuple(orientation), offset=tuple((np.asarray(candidate.offset) + offset).tolist()))
 
 
 @SAMPLERS.register("hemisphere")

@@ -1,4 +1,4 @@
-"""Turns grasp ids into dataset rows: builds the scene from config and runs one trial per id.
+"""Turns grasp ids into dataset rows: builds the scene from config and runs the trials of each id.
 
 Each id's randomness comes from (seed, stream, grasp_id) alone, so a row is the same whichever
 process or order produced it.
@@ -14,13 +14,26 @@ from typing import Any
 import numpy as np
 
 from graspexp.registry import GRIPPERS, OBJECTS, SAMPLERS
-from graspexp.trial import GraspProtocol, run_trial
+from graspexp.samplers import GraspCandidate, perturb
+from graspexp.trial import GraspOutcome, GraspProtocol, TrialResult, run_trial
 from graspexp.world import PhysicsSettings, World
 
 COLLECT_STREAM = 0
 EVALUATE_STREAM = 1
+ROBUSTNESS_KEY = 1  # rng sub-keys after the grasp id: which kind of perturbation draws from it
+AUDIT_KEY = 2
 
 POSE_COLUMNS = ["rel_x", "rel_y", "rel_z", "roll", "pitch", "yaw"]
+
+
+@dataclass(frozen=True)
+class Perturbations:
+    """`count` extra trials per grasp with its pose nudged by Gaussian noise: `position_std` (m per
+    axis) and `rotation_std` (rad, about a random axis)."""
+
+    count: int = 0
+    position_std: float = 0.005
+    rotation_std: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -33,6 +46,7 @@ class SceneSpec:
     physics: PhysicsSettings
     protocol: GraspProtocol
     seed: int
+    robustness: Perturbations = Perturbations()
 
 
 class Simulator:
@@ -45,27 +59,46 @@ class Simulator:
         self.sampler = SAMPLERS.build(spec.sampler)
         self.world = World(spec.physics, self.object, self.gripper)
 
-    def rng(self, stream: int, grasp_id: int) -> np.random.Generator:
-        return np.random.default_rng([self.spec.seed, stream, grasp_id])
+    def rng(self, stream: int, grasp_id: int, *keys: int) -> np.random.Generator:
+        return np.random.default_rng([self.spec.seed, stream, grasp_id, *keys])
+
+    def candidate(self, stream: int, grasp_id: int) -> GraspCandidate:
+        return self.sampler.sample(self.rng(stream, grasp_id))
+
+    def trial(self, candidate: GraspCandidate) -> TrialResult:
+        return run_trial(self.world, candidate, self.spec.protocol)
+
+    def perturbed_trials(
+        self, stream: int, grasp_id: int, key: int, perturbations: Perturbations
+    ) -> list[TrialResult]:
+        """The grasp's `count` nudged versions, each drawn from (seed, stream, grasp_id, key, k)."""
+        nominal = self.candidate(stream, grasp_id)
+        return [
+            self.trial(perturb(nominal, self.rng(stream, grasp_id, key, k), perturbations.position_std,
+                               perturbations.rotation_std))
+            for k in range(perturbations.count)
+        ]
 
     def run(self, grasp_ids: list[int], stream: int) -> Iterator[dict[str, Any]]:
         for grasp_id in grasp_ids:
-            candidate = self.sampler.sample(self.rng(stream, grasp_id))
-            result = run_trial(self.world, candidate, self.spec.protocol)
-            pose = result.grasp_in_object
-            row: dict[str, Any] = {
+            candidate = self.candidate(stream, grasp_id)
+            result = self.trial(candidate)
+            yield {
                 "grasp_id": grasp_id,
                 "gripper": self.gripper.name,
                 "object": self.object.name,
-                **dict(zip(POSE_COLUMNS, (*pose.position, *pose.rpy))),
-                **dict(zip(("qx", "qy", "qz", "qw"), pose.orientation)),
+                **result_row(result),
                 "approach_polar": math.degrees(math.acos(max(-1.0, min(1.0, -candidate.direction[2])))),
-                "success": result.success,
-                "outcome": result.outcome.value,
-                "finger_contacts": result.finger_contacts,
-                "object_lift": result.object_lift,
+                "robustness": self._robustness(stream, grasp_id),
             }
-            yield row
+
+    def _robustness(self, stream: int, grasp_id: int) -> float:
+        """Fraction of the perturbed trials that succeed, unstable ones left out (NaN without any)."""
+        if self.spec.robustness.count == 0:
+            return math.nan
+        results = self.perturbed_trials(stream, grasp_id, ROBUSTNESS_KEY, self.spec.robustness)
+        judged = [r.success for r in results if r.outcome is not GraspOutcome.UNSTABLE]
+        return float(np.mean(judged)) if judged else math.nan
 
     def close(self) -> None:
         self.world.close()
@@ -75,3 +108,19 @@ class Simulator:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def result_row(result: TrialResult) -> dict[str, Any]:
+    """A trial's measurements as dataset columns (features first, then labels and diagnostics)."""
+    pose, final = result.grasp_in_object, result.object_pose
+    return {
+        **dict(zip(POSE_COLUMNS, (*pose.position, *pose.rpy))),
+        **dict(zip(("qx", "qy", "qz", "qw"), pose.orientation)),
+        "success": result.success,
+        "outcome": result.outcome.value,
+        "finger_contacts": result.finger_contacts,
+        "hold_displacement": result.hold_displacement,
+        "object_lift": result.object_lift,
+        **dict(zip(("final_x", "final_y", "final_z"), final.position)),
+        **dict(zip(("final_qx", "final_qy", "final_qz", "final_qw"), final.orientation)),
+    }

@@ -1,8 +1,9 @@
-"""One grasp trial: approach, close, lift, hold; labelled by what happened to the object."""
+"""One grasp trial: approach, close, lift, hold (and optionally shake); labelled by what happened."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 
@@ -19,7 +20,12 @@ class GraspProtocol:
 
     `approach_depth` is where the TCP stops along the approach, measured past the object centre
     (negative: short of it). The report's success rule is `max_distance` between TCP and object during
-    the hold; the object must also be off the ground.
+    the hold; the object must also be off the ground, and with `min_contacts` > 0 at least that many
+    gripper links must touch it at the end. A `shake_duration` > 0 shakes the hand after the hold:
+    a vertical oscillation of `shake_amplitude` and a twist of `shake_angle` (rad) about the approach
+    axis, both at `shake_frequency` (Hz). With `stop_at_ground` the approach halts where the hand
+    touches the ground; a `collision` is the object pushed more than `collision_displacement` or the
+    hand pressed into the ground deeper than `collision_depth` before closing.
     """
 
     approach_depth: float = -0.01
@@ -31,23 +37,42 @@ class GraspProtocol:
     hold_duration: float = 3.0
     max_distance: float = 0.35
     check_interval: float = 0.1
+    min_contacts: int = 0
+    stop_at_ground: bool = True
+    collision_displacement: float = 0.01
+    collision_depth: float = 0.002
+    shake_duration: float = 0.0
+    shake_amplitude: float = 0.03
+    shake_angle: float = 0.075
+    shake_frequency: float = 2.0
+    max_object_speed: float = 5.0
+    max_penetration: float = 0.01
 
 
 class GraspOutcome(str, Enum):
+    """What ended a trial. Only `success` is a successful grasp; `unstable` means the simulation
+    misbehaved (NaN, an object flung, deep penetration) and says nothing about the grasp."""
+
     SUCCESS = "success"
+    COLLISION = "collision"
     NO_CONTACT = "no_contact"
     SLIPPED = "slipped"
     DROPPED = "dropped"
+    FEW_CONTACTS = "few_contacts"
+    UNSTABLE = "unstable"
 
 
 @dataclass(frozen=True)
 class TrialResult:
-    """What a trial measured. `grasp_in_object` is the TCP in the object frame when closing began."""
+    """What a trial measured. `grasp_in_object`: the TCP in the object frame when closing began;
+    `finger_contacts`: gripper links touching the object at the end; `hold_displacement` (m): how far
+    the object moved relative to the TCP during the hold; `object_pose`: the object's final frame."""
 
     grasp_in_object: Pose
     outcome: GraspOutcome
     finger_contacts: int
     object_lift: float
+    hold_displacement: float
     object_pose: Pose
 
     @property
@@ -55,63 +80,140 @@ class TrialResult:
         return self.outcome is GraspOutcome.SUCCESS
 
 
+class _Ended(Exception):
+    """Raised inside a trial when its outcome is known, so later phases are skipped."""
+
+    def __init__(self, outcome: GraspOutcome) -> None:
+        self.outcome = outcome
+
+
 def run_trial(world: World, candidate: GraspCandidate, protocol: GraspProtocol) -> TrialResult:
     """Execute one grasp from a freshly reset world, so the result depends only on the candidate."""
     direction = np.asarray(candidate.direction)
-    centre = np.asarray(world.object_centre)
-    grasp = Pose(tuple(centre + protocol.approach_depth * direction), candidate.orientation)
-    start = Pose(tuple(centre - candidate.distance * direction), candidate.orientation)
-    world.reset(start)
-    gripper, dt = world.gripper, world.physics.time_step
-
-    _follow(world, gripper.plan_motion(grasp, protocol.approach_speed, protocol.angular_speed, dt))
-    grasp_in_object = world.object.frame(world.client).inverse() * gripper.tcp_pose()
-
-    gripper.command_fingers(closed=True)
-    for _ in range(_steps(protocol.close_duration, dt)):
-        world.step()
-    if _finger_contacts(world) == 0:
-        return _result(world, grasp_in_object, GraspOutcome.NO_CONTACT)
-
-    lifted = Pose((grasp.position[0], grasp.position[1], protocol.lift_height), grasp.orientation)
-    _follow(world, gripper.plan_motion(lifted, protocol.lift_speed, protocol.angular_speed, dt))
-    if not _holding(world, protocol):
-        return _result(world, grasp_in_object, GraspOutcome.SLIPPED)
-
-    check_every = max(1, _steps(protocol.check_interval, dt))
-    hold_steps = _steps(protocol.hold_duration, dt)
-    for step in range(1, hold_steps + 1):
-        world.step()
-        if (step % check_every == 0 or step == hold_steps) and not _holding(world, protocol):
-            return _result(world, grasp_in_object, GraspOutcome.DROPPED)
-    return _result(world, grasp_in_object, GraspOutcome.SUCCESS)
+    aim = np.asarray(world.object_centre) + np.asarray(candidate.offset)
+    grasp = Pose(tuple(aim + protocol.approach_depth * direction), candidate.orientation)
+    world.reset(Pose(tuple(aim - candidate.distance * direction), candidate.orientation))
+    trial = _Trial(world, protocol)
+    try:
+        trial.approach(grasp)
+        trial.close()
+        trial.lift(Pose((grasp.position[0], grasp.position[1], protocol.lift_height), grasp.orientation))
+        trial.hold()
+        trial.shake()
+        trial.judge_contacts()
+        outcome = GraspOutcome.SUCCESS
+    except _Ended as ended:
+        outcome = ended.outcome
+    return trial.result(outcome)
 
 
-def _result(world: World, grasp_in_object: Pose, outcome: GraspOutcome) -> TrialResult:
-    frame = world.object.frame(world.client)
-    lift = frame.position[2] - world.rest_pose.position[2]
-    return TrialResult(grasp_in_object, outcome, _finger_contacts(world), lift, frame)
+class _Trial:
+    """The phases of one trial over one world; each phase raises `_Ended` when the trial is decided."""
 
+    def __init__(self, world: World, protocol: GraspProtocol) -> None:
+        self.world, self.protocol = world, protocol
+        self.client, self.gripper = world.client, world.gripper
+        self.dt = world.physics.time_step
+        self.check_every = max(1, round(protocol.check_interval / self.dt))
+        self.grasp_in_object = Pose((math.nan,) * 3, (math.nan,) * 4)
+        self.held_at: Pose | None = None
+        self.hold_displacement = math.nan
 
-def _steps(duration: float, dt: float) -> int:
-    return max(1, round(duration / dt))
+    def _object_in_tcp(self) -> Pose:
+        return self.gripper.tcp_pose().inverse() * self.world.object.frame(self.client)
 
+    def _move(self, goal: Pose, speed: float, guarded: bool = False) -> None:
+        """Follow a bounded-speed path to `goal`; a guarded move stops where the hand touches the ground,
+        as a robot with a force-torque sensor would, instead of pressing into it."""
+        for target in self.gripper.plan_motion(goal, speed, self.protocol.angular_speed, self.dt):
+            self.gripper.set_target(target)
+            self.world.step()
+            if guarded and self.client.getContactPoints(self.gripper.body, self.world.plane):
+                self.gripper.set_target(self.gripper.tcp_pose())
+                break
+        self._check_stable()
 
-def _follow(world: World, targets: list[Pose]) -> None:
-    for target in targets:
-        world.gripper.set_target(target)
-        world.step()
+    def _check_stable(self) -> None:
+        """End as `unstable` on NaN, a flung object or deep penetration anywhere."""
+        c, body = self.client, self.world.object.body
+        position = c.getBasePositionAndOrientation(body)[0]
+        speed = math.hypot(*c.getBaseVelocity(body)[0])
+        deepest = min((point[8] for point in c.getContactPoints()), default=0.0)
+        if not all(map(math.isfinite, position)) or not math.isfinite(speed) or speed > self.protocol.max_object_speed \
+                or deepest < -self.protocol.max_penetration:
+            raise _Ended(GraspOutcome.UNSTABLE)
 
+    def approach(self, grasp: Pose) -> None:
+        self._move(grasp, self.protocol.approach_speed, guarded=self.protocol.stop_at_ground)
+        frame = self.world.object.frame(self.client)
+        self.grasp_in_object = frame.inverse() * self.gripper.tcp_pose()
+        pushed = math.dist(frame.position, self.world.rest_pose.position)
+        pressed = min((point[8] for point in self.client.getContactPoints(self.gripper.body, self.world.plane)), default=0.0)
+        if pushed > self.protocol.collision_displacement or pressed < -self.protocol.collision_depth:
+            raise _Ended(GraspOutcome.COLLISION)
 
-def _holding(world: World, protocol: GraspProtocol) -> bool:
-    """The report's rule (TCP-object distance under the bound) and the object touches no ground."""
-    c = world.client
-    position = c.getBasePositionAndOrientation(world.object.body)[0]
-    near = math.dist(position, world.gripper.tcp_pose().position) < protocol.max_distance
-    return near and not c.getContactPoints(world.object.body, world.plane)
+    def close(self) -> None:
+        self.gripper.command_fingers(closed=True)
+        for _ in range(max(1, round(self.protocol.close_duration / self.dt))):
+            self.world.step()
+        self._check_stable()
+        if self.finger_contacts() == 0:
+            raise _Ended(GraspOutcome.NO_CONTACT)
 
+    def lift(self, lifted: Pose) -> None:
+        self._move(lifted, self.protocol.lift_speed)
+        if not self.holding():
+            raise _Ended(GraspOutcome.SLIPPED)
 
-def _finger_contacts(world: World) -> int:
-    """Number of gripper links touching the object."""
-    points = world.client.getContactPoints(world.gripper.body, world.object.body)
-    return len({point[3] for point in points})
+    def hold(self) -> None:
+        self.held_at = self._object_in_tcp()
+        self._hold_for(self.protocol.hold_duration)
+
+    def shake(self) -> None:
+        p = self.protocol
+        if p.shake_duration <= 0:
+            return
+        centre = self.gripper.target
+        omega = 2.0 * math.pi * p.shake_frequency
+
+        def target(t: float) -> Pose:
+            s = math.sin(omega * t)
+            bob = Pose((0.0, 0.0, p.shake_amplitude * s))  # vertical, in the world frame
+            turn = Pose.from_xyz_rpy((0.0, 0.0, 0.0), (0.0, 0.0, p.shake_angle * s))  # about the approach axis
+            return bob * centre * turn
+
+        self._hold_for(p.shake_duration, target)
+
+    def _hold_for(self, duration: float, target_at: Callable[[float], Pose] | None = None) -> None:
+        """Step for `duration`, moving the hand along `target_at(t)` if given; checked every interval."""
+        steps = max(1, round(duration / self.dt))
+        for step in range(1, steps + 1):
+            if target_at is not None:
+                self.gripper.set_target(target_at(step * self.dt))
+            self.world.step()
+            if step % self.check_every == 0 or step == steps:
+                self._check_stable()
+                if not self.holding():
+                    raise _Ended(GraspOutcome.DROPPED)
+
+    def judge_contacts(self) -> None:
+        if self.finger_contacts() < self.protocol.min_contacts:
+            raise _Ended(GraspOutcome.FEW_CONTACTS)
+
+    def holding(self) -> bool:
+        """The report's rule (TCP-object distance under the bound) and the object touches no ground."""
+        position = self.client.getBasePositionAndOrientation(self.world.object.body)[0]
+        near = math.dist(position, self.gripper.tcp_pose().position) < self.protocol.max_distance
+        return near and not self.client.getContactPoints(self.world.object.body, self.world.plane)
+
+    def finger_contacts(self) -> int:
+        """Number of gripper links touching the object."""
+        points = self.client.getContactPoints(self.gripper.body, self.world.object.body)
+        return len({point[3] for point in points})
+
+    def result(self, outcome: GraspOutcome) -> TrialResult:
+        frame = self.world.object.frame(self.client)
+        if self.held_at is not None:
+            self.hold_displacement = math.dist(self._object_in_tcp().position, self.held_at.position)
+        lift = frame.position[2] - self.world.rest_pose.position[2]
+        return TrialResult(self.grasp_in_object, outcome, self.finger_contacts(), lift, self.hold_displacement, frame)
