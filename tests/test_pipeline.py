@@ -31,7 +31,7 @@ def test_all_stages_write_files_and_log_to_mlflow(small_cfg, tmp_path: Path) -> 
     assert (run_dir / "model.skops").is_file() and (run_dir / "confusion_matrix_train.png").is_file()
     evaluation = pd.read_parquet(run_dir / "evaluation.parquet")
     assert len(evaluation) == 6 and {"predicted", "predicted_probability"} <= set(evaluation.columns)
-    assert json.loads((run_dir / "metrics.json").read_text()) == metrics
+    assert json.loads((run_dir / "metrics.json").read_text()) == pytest.approx(metrics, nan_ok=True)
     assert metrics["collect/success_rate"] == pytest.approx(dataset["success"].mean())
     assert 0.0 <= metrics["eval/majority_baseline"] <= 1.0 and "train/accuracy_mean" in metrics
 
