@@ -1,0 +1,342 @@
+"""The catalogue of bad input: every mistake is answered before anything runs, in one line (plus at
+most a hint) that names the key, the bad value and what is allowed. Then the faults on the way out:
+an unwritable run directory, a full disk, a tampered model file."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import zipfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import mlflow
+import numpy as np
+import pandas as pd
+import pytest
+import skops.io as sio
+import yaml
+from sklearn.ensemble import RandomForestClassifier
+
+from conftest import ROOT, SMALL, tracking_overrides
+from graspexp.classifiers import random_forest
+from graspexp.errors import ConfigError
+from graspexp.models import TRUSTED_TYPES, load_model
+from graspexp.pipeline import run
+from graspexp.simulator import POSE_COLUMNS
+
+CORES = str(os.cpu_count())
+
+# (overrides, words the message must contain). `{name}` is a file from the `files` fixture.
+CATALOGUE: list[tuple[list[str], list[str]]] = [
+    (["seed=-1"], ["seed", "-1", ">= 0"]),
+    (["seed=abc"], ["seed", "'abc'", "an integer"]),
+    (["stage=deploy"], ["stage", "deploy", "collect", "evaluate"]),
+    (["collect.num_grasps=abc"], ["collect.num_grasps", "'abc'", "an integer"]),
+    (["collect.num_grasps=0"], ["collect.num_grasps", "=0", ">= 1"]),
+    (["collect.num_grasps=-5"], ["collect.num_grasps", "-5", ">= 1"]),
+    (["collect.num_grasps=2.5"], ["collect.num_grasps", "2.5", "an integer"]),
+    (["collect.workers=0"], ["collect.workers", "=0", "'auto'", CORES]),
+    (["collect.workers=1000"], ["collect.workers", "1000", "cores", CORES]),
+    (["collect.workers=many"], ["collect.workers", "'many'", "'auto'"]),
+    (["collect.progress=maybe"], ["collect.progress", "'maybe'", "true or false"]),
+    (["collect.resume=/no/such/run"], ["collect.resume", "/no/such/run", "run directory"]),
+    (["evaluate.num_grasps=0"], ["evaluate.num_grasps", "=0", ">= 1"]),
+    (["tracking.enabled=perhaps"], ["tracking.enabled", "'perhaps'", "true or false"]),
+    (["train.splits=0"], ["train.splits", "=0", ">= 1"]),
+    (["train.test_size=1.5"], ["train.test_size", "1.5", "> 0 and < 1"]),
+    (["train.test_size=0"], ["train.test_size", "=0", "> 0"]),
+    (["train.cv_folds=1"], ["train.cv_folds", "=1", ">= 2"]),
+    (["train.n_jobs=0"], ["train.n_jobs", "=0", ">= 1"]),
+    (["train.balance=sometimes"], ["train.balance", "'sometimes'", "true or false"]),
+    (["train.target=robustness"], ["train.target", "'robustness'", "success, robust"]),
+    (["+train.folds=5"], ["train.folds", "5", "cv_folds"]),
+    (["sim.time_step=0"], ["sim.time_step", "=0", "> 0"]),
+    (["sim.time_step=-0.01"], ["sim.time_step", "-0.01", "> 0"]),
+    (["sim.solver_iterations=0"], ["sim.solver_iterations", "=0", ">= 1"]),
+    (["sim.solver_iterations=10.5"], ["sim.solver_iterations", "10.5", "an integer"]),
+    (["sim.gravity=9.81"], ["sim.gravity", "9.81", "< 0"]),
+    (["sim.gui=sometimes"], ["sim.gui", "'sometimes'", "true or false"]),
+    (["+sim.substeps=4"], ["sim.substeps", "4", "time_step"]),
+    (["protocol.hold_duration=0.001"], ["protocol.hold_duration", "0.001", ">= sim.time_step"]),
+    (["protocol.hold_duration=0"], ["protocol.hold_duration", "=0", ">= sim.time_step"]),
+    (["protocol.close_duration=abc"], ["protocol.close_duration", "'abc'", "a number"]),
+    (["protocol.check_interval=0"], ["protocol.check_interval", "=0", "sim.time_step"]),
+    (["protocol.approach_speed=0"], ["protocol.approach_speed", "=0", "> 0"]),
+    (["protocol.lift_speed=-1"], ["protocol.lift_speed", "-1", "> 0"]),
+    (["protocol.max_distance=0"], ["protocol.max_distance", "=0", "> 0"]),
+    (["+protocol.hold_seconds=2"], ["protocol.hold_seconds", "2", "hold_duration"]),
+    (["sampler.type=cone"], ["sampler.type", "'cone'", "hemisphere"]),
+    (["sampler.polar_min_deg=-10"], ["sampler.polar_min_deg", "-10", ">= 0"]),
+    (["sampler.polar_max_deg=120"], ["sampler.polar_max_deg", "120", "<= 90"]),
+    (["sampler.polar_min_deg=70"], ["sampler.polar_min_deg", "70", "<= sampler.polar_max_deg (60"]),
+    (["sampler.distance=0"], ["sampler.distance", "=0", "> 0"]),
+    (["sampler.orientation_noise=-0.1"], ["sampler.orientation_noise", "-0.1", ">= 0"]),
+    (["gripper.type=four_finger"], ["gripper.type", "'four_finger'", "urdf_gripper"]),
+    (["gripper.urdf=no_such_hand.urdf"], ["gripper.urdf", "no_such_hand.urdf", "URDF file"]),
+    (["gripper.urdf={broken_urdf}"], ["gripper.urdf", "broken.urdf", "parses as XML"]),
+    (["gripper.urdf={not_a_robot}"], ["gripper.urdf", "not_a_robot.urdf", "<robot>", "<sdf>"]),
+    (["object.urdf={meshless_urdf}"], ["object.urdf", "meshless.urdf", "mesh", "lost_mesh.obj"]),
+    (["gripper.urdf=grippers/three_finger.urdf"], ["gripper.finger_joints", "left_gripper_joint", "three_finger.urdf",
+                                                   "finger_0_proximal_joint"]),
+    (["+gripper.finger_joints.thumb_joint=[0,1]"], ["gripper.finger_joints", "thumb_joint", "right_gripper_joint"]),
+    (["gripper.tcp_xyz=[0,0]"], ["gripper.tcp_xyz", "[0, 0]", "a list of 3 numbers"]),
+    (["gripper.finger_joints.left_gripper_joint=0.5"], ["gripper.finger_joints", "0.5", "a list of 2 numbers"]),
+    (["gripper.finger_force=0"], ["gripper.finger_force", "=0", "> 0"]),
+    (["object.scale=0"], ["object.scale", "=0", "> 0"]),
+    (["object.mass=-1"], ["object.mass", "-1", "> 0"]),
+    (["object.scale=big"], ["object.scale", "'big'", "a number"]),
+    (["classifier.type=svm"], ["classifier.type", "'svm'", "random_forest"]),
+    (["+classifier.params.n_trees=5"], ["classifier.params", "n_trees", "RandomForestClassifier"]),
+    (["classifier.params.n_estimators=0"], ["classifier.params.n_estimators", "=0", "range [1, inf)"]),
+    (["classifier.grid=[{max_depth:[-3]}]"], ["classifier.grid.max_depth", "-3", "range [1, inf)"]),
+    (["classifier.grid=[{depth:[3]}]"], ["classifier.grid.depth", "[3]", "RandomForestClassifier"]),
+    (["classifier.grid=[]"], ["classifier.grid", "[]", "at least one candidate"]),
+    (["train.dataset=5"], ["train.dataset", "=5", "a dataset file path"]),
+    (["stage=train"], ["train.dataset", "None", "stage=train"]),
+    (["stage=train", "train.dataset={missing_file}"], ["train.dataset", "missing.parquet", "existing"]),
+    (["train.dataset={wrong_columns}"], ["train.dataset", "wrong_columns.parquet", "missing", "rel_x", "success"]),
+    (["stage=train", "train.dataset={damaged_dataset}"], ["train.dataset", "damaged.parquet", "readable"]),
+    (["stage=train", "train.dataset={one_class}"], ["train.dataset", "one_class.parquet", "60 positives",
+                                                     "of each label"]),
+    (["stage=audit"], ["audit.dataset", "None", "stage=audit"]),
+    (["stage=evaluate"], ["evaluate.model", "None", "stage=evaluate"]),
+    (["evaluate.model={missing_file}"], ["evaluate.model", "missing.parquet", "existing .skops"]),
+    (["evaluate.model={damaged_model}"], ["evaluate.model", "damaged.skops", "readable skops"]),
+    (["evaluate.model={bare_model}"], ["evaluate.model", "bare.skops", "pipeline that selects its columns"]),
+    (["evaluate.model={other_features_model}"], ["evaluate.model", "other_features.skops", "approach_polar",
+                                                  "other features"]),
+    (["stage=evaluate", "evaluate.model={tampered_model}"], ["evaluate.model", "tampered.skops", "refused",
+                                                             "os.system"]),
+]
+
+
+def tiny_dataset(rows: int = 60, seed: int = 0) -> pd.DataFrame:
+    rng = np.random.default_rng(seed)
+    df = pd.DataFrame(rng.normal(0.0, 0.02, size=(rows, len(POSE_COLUMNS))), columns=POSE_COLUMNS)
+    df["success"] = np.arange(rows) % 2 == 0
+    return df.assign(grasp_id=range(rows), gripper="two", object="cube",
+                     outcome=np.where(df["success"], "success", "dropped"), approach_polar=rng.uniform(0, 60, rows))
+
+
+def fit_model(features: list[str]) -> object:
+    """A real graspexp pipeline, from the project's own classifier factory."""
+    data = tiny_dataset()
+    return random_forest({"n_estimators": 3}, {}, features, seed=0).pipeline.fit(data, data["success"])
+
+
+def tamper(model_file: Path, out: Path, module: str, name: str, argument: str) -> Path:
+    """A copy of a real model file whose pipeline's `memory` is rebuilt by calling `module.name(argument)`."""
+    with zipfile.ZipFile(model_file) as source:
+        entries = {entry: source.read(entry) for entry in source.namelist()}
+    schema = json.loads(entries["schema.json"])
+    call = json.loads(zipfile.ZipFile(io.BytesIO(sio.dumps((argument,)))).read("schema.json"))
+    call = {key: value for key, value in call.items() if key not in ("protocol", "_skops_version")}
+    call["__id__"], call["content"][0]["__id__"] = 1, 2
+    schema["content"]["content"]["memory"] = {"__class__": name, "__module__": module, "content": call, "__id__": 3,
+                                              "__loader__": "ConstructorFromReduceNode"}
+    entries["schema.json"] = json.dumps(schema).encode()
+    with zipfile.ZipFile(out, "w") as target:
+        for entry, data in entries.items():
+            target.writestr(entry, data)
+    return out
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
+    """Small real files for the cases that name one."""
+    d = tmp_path_factory.mktemp("inputs")
+    tiny_dataset().to_parquet(d / "dataset.parquet")
+    tiny_dataset().assign(success=True, outcome="success").to_parquet(d / "one_class.parquet")
+    tiny_dataset().drop(columns=["rel_x", "success"]).to_parquet(d / "wrong_columns.parquet")
+    (d / "damaged.parquet").write_bytes(b"PAR1 this is not a parquet file")
+    (d / "broken.urdf").write_text('<robot name="hand"><link name="palm"></robot>')
+    (d / "not_a_robot.urdf").write_text('<sdf version="1.6"><model name="hand"/></sdf>')
+    (d / "meshless.urdf").write_text('<robot name="cube"><link name="base"><visual><geometry>'
+                                     '<mesh filename="lost_mesh.obj"/></geometry></visual></link></robot>')
+    sio.dump(fit_model(POSE_COLUMNS), d / "model.skops")
+    sio.dump(fit_model([*POSE_COLUMNS, "approach_polar"]), d / "other_features.skops")
+    data = tiny_dataset()
+    bare = RandomForestClassifier(n_estimators=2).fit(data[POSE_COLUMNS].to_numpy(), data["success"])
+    sio.dump(bare, d / "bare.skops")
+    (d / "damaged.skops").write_bytes(b"PK\x03\x04 not a zip archive")
+    tamper(d / "model.skops", d / "tampered.skops", "os", "system", f"touch {d / 'executed'}")
+    made = {"dataset": "dataset.parquet", "one_class": "one_class.parquet", "wrong_columns": "wrong_columns.parquet",
+            "damaged_dataset": "damaged.parquet", "broken_urdf": "broken.urdf", "not_a_robot": "not_a_robot.urdf",
+            "meshless_urdf": "meshless.urdf", "model": "model.skops", "other_features_model": "other_features.skops",
+            "bare_model": "bare.skops", "damaged_model": "damaged.skops", "tampered_model": "tampered.skops"}
+    assert all((d / name).is_file() for name in made.values())
+    return {"missing_file": str(d / "missing.parquet"), "executed": str(d / "executed"),
+            **{key: str(d / name) for key, name in made.items()}}
+
+
+def fill(override: str, files: dict[str, str]) -> str:
+    """`{name}` -> the fixture's file; other braces (Hydra's list and dict syntax) stay."""
+    for name, path in files.items():
+        override = override.replace(f"{{{name}}}", path)
+    return override
+
+
+def test_the_catalogue_is_large() -> None:
+    assert len(CATALOGUE) >= 30
+
+
+@pytest.mark.parametrize("overrides, words", CATALOGUE, ids=[" ".join(o) for o, _ in CATALOGUE])
+def test_bad_input_fails_before_anything_runs(overrides: list[str], words: list[str], files: dict, small_cfg,
+                                              tmp_path: Path) -> None:
+    cfg = small_cfg(*(fill(override, files) for override in overrides))
+    with pytest.raises(ConfigError) as raised:
+        run(cfg, tmp_path / "run")
+    message = str(raised.value)
+    missing = [word for word in words if word not in message]
+    assert not missing, f"{missing} not in: {message}"
+    first, *rest = message.splitlines()
+    assert len(rest) <= 1 and all(line.startswith("  hint: ") for line in rest), message
+    # Nothing ran: no MLflow store was opened, nothing was simulated, no payload executed.
+    assert not (tmp_path / "mlflow.db").exists()
+    assert not (tmp_path / "run" / "chunks").exists()
+    assert not Path(files["executed"]).exists()
+
+
+# What a user sees from the command line: (arguments, words, whether a hint line follows). Few, since
+# each start-up spends seconds importing; the catalogue above covers the messages themselves.
+CLI_CASES: list[tuple[list[str], list[str], bool]] = [
+    (["collect.num_grasps=abc"], ["collect.num_grasps='abc'", "an integer"], False),
+    (["evaluate.model={tampered_model}"], ["evaluate.model", "refused", "os.system"], True),
+]
+HYDRA_TYPO = ["collect.num_grasp=5"]
+
+
+def stderr_lines(done: subprocess.CompletedProcess) -> list[str]:
+    """Non-blank stderr lines, without the banner the pybullet module prints when it is imported."""
+    return [line for line in done.stderr.splitlines() if line.strip() and not line.startswith("pybullet build time")]
+
+
+@pytest.fixture(scope="module")
+def cli(files: dict, tmp_path_factory: pytest.TempPathFactory) -> list[subprocess.CompletedProcess]:
+    """The CLI_CASES and then the Hydra typo, all started at once."""
+    d = tmp_path_factory.mktemp("cli")
+    env = {key: value for key, value in os.environ.items() if key != "HYDRA_FULL_ERROR"}
+    argv = [[fill(override, files) for override in args] for args, _, _ in CLI_CASES] + [HYDRA_TYPO]
+    started = [subprocess.Popen([sys.executable, "run.py", *SMALL, *tracking_overrides(d), *args,
+                                 f"hydra.run.dir={d / f'run{i}'}"], cwd=ROOT, env=env, text=True,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+               for i, args in enumerate(argv)]
+    done = []
+    for process in started:
+        out, err = process.communicate(timeout=300)
+        done.append(subprocess.CompletedProcess(process.args, process.returncode, out, err))
+    assert not (d / "mlflow.db").exists()
+    return done
+
+
+@pytest.mark.parametrize("index", range(len(CLI_CASES)), ids=[" ".join(args) for args, _, _ in CLI_CASES])
+def test_cli_prints_one_line_and_exits_non_zero(cli: list, files: dict, index: int) -> None:
+    _, words, hint = CLI_CASES[index]
+    done = cli[index]
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    lines = stderr_lines(done)
+    assert len(lines) == 1 + hint and lines[0].startswith("error: "), done.stderr
+    assert not hint or lines[1].startswith("  hint: ")
+    assert all(word in lines[0] for word in words), lines[0]
+    assert not Path(files["executed"]).exists()
+
+
+def test_cli_typo_in_a_key_is_hydras_short_message(cli: list) -> None:
+    done = cli[len(CLI_CASES)]
+    assert done.returncode != 0 and "Traceback" not in done.stderr
+    lines = stderr_lines(done)
+    assert len(lines) <= 6 and "Could not override 'collect.num_grasp'" in lines[0], done.stderr
+    assert any("+collect.num_grasp=5" in line for line in lines)
+
+
+def test_unwritable_run_directory_fails_before_anything_runs(small_cfg, tmp_path: Path) -> None:
+    # chmod does not stop root, who runs these tests; no one can make a directory inside a regular file.
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    with pytest.raises(ConfigError) as raised:
+        run(small_cfg(), blocker / "run")
+    message = str(raised.value)
+    assert "run directory" in message and str(blocker / "run") in message and "Not a directory" in message
+    assert not (tmp_path / "mlflow.db").exists()
+
+
+@contextmanager
+def file_size_limit(nbytes: int) -> Iterator[None]:
+    """Writes past `nbytes` fail in the kernel (EFBIG), as writes on a full disk fail (ENOSPC): a real
+    refusal that root is subject to too, without a tiny filesystem to fill. SIGXFSZ would kill the
+    process instead, so it is ignored meanwhile."""
+    limits = resource.getrlimit(resource.RLIMIT_FSIZE)
+    handler = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, limits[1]))
+    try:
+        yield
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, limits)
+        signal.signal(signal.SIGXFSZ, handler)
+
+
+def test_full_disk_while_saving_the_model_keeps_earlier_files(small_cfg, files: dict, tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    earlier = shutil.copy(files["model"], run_dir / "model.skops")  # e.g. from the run being resumed here
+    before = Path(earlier).read_bytes()
+    cfg = small_cfg("stage=train", f"train.dataset={files['dataset']}", "tracking.enabled=false")
+    with file_size_limit(100_000), pytest.raises(ConfigError) as raised:
+        run(cfg, run_dir)  # the confusion matrix (~10 kB) fits, the new model (~300 kB) does not
+    message = str(raised.value)
+    assert "run directory" in message and str(run_dir) in message and "File too large" in message
+    assert "model.skops" in message and len(message.splitlines()) == 2
+    assert Path(earlier).read_bytes() == before  # the failed overwrite left the earlier model whole
+    assert (run_dir / "confusion_matrix_train.png").stat().st_size > 0
+    assert not [path.name for path in run_dir.iterdir() if "partial" in path.name]
+
+
+@pytest.mark.parametrize("module, name, argument", [
+    ("os", "system", "touch {marker}"),
+    ("builtins", "exec", "open({marker!r}, 'w').close()"),
+])
+def test_tampered_model_is_refused_and_never_executed(module: str, name: str, argument: str, files: dict,
+                                                      small_cfg, tmp_path: Path) -> None:
+    marker = tmp_path / "executed"
+    tampered = tamper(Path(files["model"]), tmp_path / "tampered.skops", module, name,
+                      argument.format(marker=str(marker)))
+    # The payload is live: a loader that trusts whatever the file asks for runs it.
+    sio.load(tampered, trusted=sio.get_untrusted_types(file=tampered))
+    assert marker.exists()
+    marker.unlink()
+    with pytest.raises(ConfigError) as raised:
+        run(small_cfg("stage=evaluate", f"evaluate.model={tampered}"), tmp_path / "run")
+    assert "refused" in str(raised.value) and f"{module}.{name}" in str(raised.value)
+    assert not marker.exists()
+
+
+def test_tampered_mlflow_model_is_refused_though_its_mlmodel_trusts_it(files: dict, tmp_path: Path) -> None:
+    """mlflow.sklearn.load_model trusts the types the model's own MLmodel lists; load_model does not."""
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
+    experiment = mlflow.create_experiment("tamper", artifact_location=(tmp_path / "artifacts").as_uri())
+    model = sio.load(files["model"], trusted=list(TRUSTED_TYPES))
+    with mlflow.start_run(experiment_id=experiment):
+        uri = mlflow.sklearn.log_model(model, name="model", serialization_format="skops", pip_requirements=[],
+                                       skops_trusted_types=list(TRUSTED_TYPES)).model_uri
+    assert len(load_model(uri).predict(tiny_dataset())) == 60  # untampered, it loads through the same path
+    (stored,) = (tmp_path / "artifacts").rglob("model.skops")
+    marker = tmp_path / "executed"
+    tamper(stored, stored, "os", "system", f"touch {marker}")
+    mlmodel = stored.parent / "MLmodel"
+    spec = yaml.safe_load(mlmodel.read_text())
+    spec["flavors"]["sklearn"]["skops_trusted_types"].append("os.system")
+    mlmodel.write_text(yaml.safe_dump(spec))
+    mlflow.sklearn.load_model(uri)
+    assert marker.exists()  # mlflow's own loader runs the payload
+    marker.unlink()
+    with pytest.raises(ConfigError, match="refused .*os.system"):
+        load_model(uri)
+    assert not marker.exists()
