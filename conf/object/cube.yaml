@@ -6,3 +6,4 @@ scale: 1.0
 mass: 0.1            # kg
 lateral_friction: 1.5
 rest_rpy: [0.0, 0.0, 0.0]
+approach_depth: -0.01   # m past the centre where a grasp stops; 1 cm short of the centre: the pads still cover the cube's upper half

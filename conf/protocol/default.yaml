@@ -1,6 +1,6 @@
 # The report's protocol at physical speeds: approach, close, lift to 0.35 m, hold 3 s.
 # Success: the object stays within max_distance of the TCP for the whole hold and off the ground.
-approach_depth: -0.01   # m past the object centre where the TCP stops (negative: short of it)
+approach_depth: null    # m past the object centre where the TCP stops (negative: short of it); null: the object's
 approach_speed: 0.15    # m/s
 lift_speed: 0.2         # m/s
 angular_speed: 1.0      # rad/s

@@ -1,68 +1,218 @@
-"""The collect stage: simulate grasp ids in one or more worker processes and gather the rows."""
+"""Running grasp trials at scale: worker processes, chunked crash-safe results, resume, retries.
+
+Grasp ids are cut into chunks; each finished chunk is written at once (a temp file, then a rename),
+so an interrupted collection loses at most the chunks in flight, and a re-run in the same folder
+only simulates the ids that are missing. A worker process that dies has its chunks retried once in
+a fresh pool; a chunk that fails twice is recorded as `failed` rows and the run goes on.
+"""
 
 from __future__ import annotations
 
-import multiprocessing as mp
-from collections.abc import Iterator
+import dataclasses
+import hashlib
+import json
+import logging
+import signal
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from functools import partial
 from pathlib import Path
 from typing import Any
 
+import multiprocessing as mp
 import pandas as pd
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
+from graspexp.errors import ConfigError
+from graspexp.files import atomic_write
 from graspexp.simulator import SceneSpec, Simulator
+from graspexp.trial import GraspOutcome
 
+log = logging.getLogger("graspexp")
+
+CHUNK_SIZE = 10
+
+Task = Callable[[Simulator, list[int]], list[dict[str, Any]]]
 _worker: Simulator | None = None
+
+
+def collect_task(simulator: Simulator, ids: list[int], stream: int) -> list[dict[str, Any]]:
+    return list(simulator.run(ids, stream))
+
+
+def fingerprint(spec: SceneSpec, task: str) -> str:
+    """Identifies what a chunk folder holds: the scene, the seed and the task; any change makes a new one."""
+    text = json.dumps({"spec": dataclasses.asdict(spec), "task": task}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+class ChunkStore:
+    """Finished chunks of one collection: `chunk_<first id>.parquet` files beside a manifest."""
+
+    def __init__(self, folder: Path, fingerprint: str) -> None:
+        self.folder = folder
+        self.fingerprint = fingerprint
+        manifest = folder / "manifest.json"
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            if manifest.exists():
+                found = json.loads(manifest.read_text()).get("fingerprint")
+                if found != fingerprint:
+                    raise ConfigError("hydra.run.dir", str(folder.parent.parent),
+                                      "a fresh run directory, or one whose chunks came from this same config",
+                                      "these chunks were collected with another config; choose another directory")
+            else:
+                atomic_write(manifest, lambda tmp: tmp.write_text(json.dumps({"fingerprint": fingerprint})))
+        except OSError as error:
+            raise ConfigError("run directory", str(folder), f"a writable directory ({error.strerror})") from error
+
+    def files(self) -> list[Path]:
+        return sorted(self.folder.glob("chunk_*.parquet"))
+
+    def done_ids(self) -> set[int]:
+        return {int(i) for path in self.files() for i in pd.read_parquet(path, columns=["grasp_id"])["grasp_id"]}
+
+    def write(self, rows: list[dict[str, Any]]) -> None:
+        frame = pd.DataFrame(rows)
+        atomic_write(self.folder / f"chunk_{int(frame['grasp_id'].min()):07d}.parquet",
+                     lambda tmp: frame.to_parquet(tmp, index=False))
+
+    def frame(self) -> pd.DataFrame:
+        return pd.concat([pd.read_parquet(path) for path in self.files()], ignore_index=True).sort_values(
+            "grasp_id", ignore_index=True)
+
+    def adopt(self, other: Path) -> int:
+        """Copy finished chunks from an earlier run's folder with the same fingerprint; returns how many."""
+        copied = 0
+        for path in sorted(other.glob("chunk_*.parquet")):
+            target = self.folder / path.name
+            if not target.exists():
+                atomic_write(target, lambda tmp, source=path: tmp.write_bytes(source.read_bytes()))
+                copied += 1
+        return copied
+
+
+def find_resumable(roots: list[Path], store: ChunkStore) -> Path | None:
+    """The most recent other chunk folder under `roots` collected with the same fingerprint."""
+    matches = []
+    for root in roots:
+        for manifest in root.glob(f"**/chunks/{store.folder.name}/manifest.json"):
+            same = json.loads(manifest.read_text()).get("fingerprint") == store.fingerprint
+            if same and manifest.parent.resolve() != store.folder.resolve():
+                matches.append(manifest.parent)
+    return max(matches, key=lambda path: path.stat().st_mtime, default=None)
+
+
+def run_chunked(
+    spec: SceneSpec,
+    task: Task,
+    grasp_ids: list[int],
+    store: ChunkStore,
+    workers: int,
+    progress: bool,
+    fresh_processes: bool = False,
+) -> pd.DataFrame:
+    """Every id's rows, reusing finished chunks in `store` and writing each new chunk as it finishes."""
+    done = store.done_ids()
+    todo = [i for i in grasp_ids if i not in done]
+    if done:
+        log.info("resuming: %d of %d grasps already done in %s", len(grasp_ids) - len(todo), len(grasp_ids), store.folder)
+    chunks = [todo[i : i + CHUNK_SIZE] for i in range(0, len(todo), CHUNK_SIZE)]
+    bar = tqdm(total=len(grasp_ids), initial=len(grasp_ids) - len(todo), desc="grasps", unit="grasp",
+               disable=not progress, leave=False)
+    with bar:
+        results = _in_process(spec, task, chunks) if workers <= 1 and not fresh_processes else \
+            _in_pool(spec, task, chunks, workers)
+        for rows in results:
+            store.write(rows)
+            bar.update(len(rows))
+    wanted = set(grasp_ids)
+    frame = store.frame()
+    return frame[frame["grasp_id"].isin(wanted)].reset_index(drop=True)
+
+
+def _in_process(spec: SceneSpec, task: Task, chunks: list[list[int]]) -> Iterator[list[dict[str, Any]]]:
+    if not chunks:
+        return
+    with Simulator(spec) as simulator:
+        for chunk in chunks:
+            yield task(simulator, chunk)
 
 
 def _init_worker(spec: SceneSpec) -> None:
     """One simulator per worker process, built once and reused for every chunk it is given.
 
-    Each worker is one simulation thread; numpy/BLAS thread pools would only oversubscribe the cores.
+    Each worker is one simulation thread (numpy/BLAS pools would only oversubscribe the cores), and
+    leaves Ctrl-C to the parent, which stops the pool and keeps what has finished.
     """
     global _worker
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     threadpool_limits(1)
     _worker = Simulator(spec)
 
 
-def _run_chunk(args: tuple[list[int], int]) -> list[dict[str, Any]]:
-    ids, stream = args
-    return list(_worker.run(ids, stream))
+def _run_in_worker(task: Task, ids: list[int]) -> list[dict[str, Any]]:
+    return task(_worker, ids)
 
 
-def _chunks(ids: list[int], size: int) -> list[list[int]]:
-    return [ids[i : i + size] for i in range(0, len(ids), size)]
+def _in_pool(spec: SceneSpec, task: Task, chunks: list[list[int]], workers: int) -> Iterator[list[dict[str, Any]]]:
+    """Chunks through a process pool, at most `workers` in flight so a dying worker takes few with it."""
+    pending = list(reversed(chunks))
+    strikes: dict[int, int] = {}
+    while pending:
+        pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_init_worker,
+                                   initargs=(spec,))
+        running: dict[Future, list[int]] = {}
+        try:
+            while pending or running:
+                while pending and len(running) < workers:
+                    chunk = pending.pop()
+                    running[pool.submit(_run_in_worker, task, chunk)] = chunk
+                finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    chunk = running.pop(future)
+                    try:
+                        rows = future.result()
+                    except BrokenProcessPool:
+                        running[future] = chunk  # struck below, with the others in flight
+                        raise
+                    yield rows
+        except BrokenProcessPool:
+            for chunk in running.values():
+                strikes[chunk[0]] = strikes.get(chunk[0], 0) + 1
+                if strikes[chunk[0]] >= 2:
+                    log.error("grasps %d-%d failed twice (worker died); recorded as failed", chunk[0], chunk[-1])
+                    yield [_failed_row(spec, i) for i in chunk]
+                else:
+                    log.warning("a worker died; retrying grasps %d-%d once", chunk[0], chunk[-1])
+                    pending.append(chunk)
+        finally:
+            _stop(pool)
 
 
-def simulate_grasps(
-    spec: SceneSpec, grasp_ids: list[int], stream: int, workers: int = 1, progress: bool = True
-) -> pd.DataFrame:
-    """Rows for `grasp_ids`, sorted by id, identical for any number of `workers`."""
-    bar = tqdm(total=len(grasp_ids), desc="grasps", unit="grasp", disable=not progress, leave=False)
-    rows: list[dict[str, Any]] = []
-    with bar:
-        for chunk in _row_chunks(spec, grasp_ids, stream, workers):
-            rows.extend(chunk)
-            bar.update(len(chunk))
-    return pd.DataFrame(rows).sort_values("grasp_id", ignore_index=True)
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Shut the pool down now. The executor has no public way to end busy workers before Python 3.14,
+    so on an interrupt they are terminated through its process table."""
+    for process in list(getattr(pool, "_processes", {}).values()):
+        if process.is_alive():
+            process.terminate()
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _row_chunks(spec: SceneSpec, grasp_ids: list[int], stream: int, workers: int) -> Iterator[list[dict[str, Any]]]:
-    if workers <= 1:
-        with Simulator(spec) as simulator:
-            for chunk in _chunks(grasp_ids, 10):
-                yield list(simulator.run(chunk, stream))
-        return
-    size = max(1, min(25, len(grasp_ids) // (4 * workers) or 1))
-    with mp.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(spec,)) as pool:
-        yield from pool.imap_unordered(_run_chunk, [(chunk, stream) for chunk in _chunks(grasp_ids, size)])
+def _failed_row(spec: SceneSpec, grasp_id: int) -> dict[str, Any]:
+    return {"grasp_id": grasp_id, "gripper": spec.gripper.get("name"), "object": spec.object.get("name"),
+            "success": False, "outcome": GraspOutcome.FAILED.value}
+
+
+def simulate_grasps(spec: SceneSpec, grasp_ids: list[int], stream: int, store: ChunkStore, workers: int,
+                    progress: bool = True) -> pd.DataFrame:
+    """Dataset rows for `grasp_ids` from `stream`, identical for any number of `workers`."""
+    return run_chunked(spec, partial(collect_task, stream=stream), grasp_ids, store, workers, progress)
 
 
 def write_dataset(df: pd.DataFrame, run_dir: Path, stem: str = "dataset") -> Path:
     """Write `<stem>.parquet` (the one training reads) and `<stem>.csv` (for people) into run_dir."""
-    run_dir.mkdir(parents=True, exist_ok=True)
-    path = run_dir / f"{stem}.parquet"
-    df.to_parquet(path, index=False)
-    df.to_csv(run_dir / f"{stem}.csv", index=False)
-    return path
+    atomic_write(run_dir / f"{stem}.csv", lambda tmp: df.to_csv(tmp, index=False))
+    return atomic_write(run_dir / f"{stem}.parquet", lambda tmp: df.to_parquet(tmp, index=False))

@@ -69,12 +69,12 @@ class Simulator:
         return run_trial(self.world, candidate, self.spec.protocol)
 
     def perturbed_trials(
-        self, stream: int, grasp_id: int, key: int, perturbations: Perturbations
+        self, stream: int, grasp_id: int, keys: tuple[int, ...], perturbations: Perturbations
     ) -> list[TrialResult]:
-        """The grasp's `count` nudged versions, each drawn from (seed, stream, grasp_id, key, k)."""
+        """The grasp's `count` nudged versions, each drawn from (seed, stream, grasp_id, *keys, k)."""
         nominal = self.candidate(stream, grasp_id)
         return [
-            self.trial(perturb(nominal, self.rng(stream, grasp_id, key, k), perturbations.position_std,
+            self.trial(perturb(nominal, self.rng(stream, grasp_id, *keys, k), perturbations.position_std,
                                perturbations.rotation_std))
             for k in range(perturbations.count)
         ]
@@ -96,7 +96,7 @@ class Simulator:
         """Fraction of the perturbed trials that succeed, unstable ones left out (NaN without any)."""
         if self.spec.robustness.count == 0:
             return math.nan
-        results = self.perturbed_trials(stream, grasp_id, ROBUSTNESS_KEY, self.spec.robustness)
+        results = self.perturbed_trials(stream, grasp_id, (ROBUSTNESS_KEY,), self.spec.robustness)
         judged = [r.success for r in results if r.outcome is not GraspOutcome.UNSTABLE]
         return float(np.mean(judged)) if judged else math.nan
 

@@ -19,7 +19,7 @@ class GraspProtocol:
     """How a grasp is executed and judged. Lengths in m, speeds in m/s and rad/s, durations in s.
 
     `approach_depth` is where the TCP stops along the approach, measured past the object centre
-    (negative: short of it). The report's success rule is `max_distance` between TCP and object during
+    (negative: short of it); None takes the object's own `approach_depth`. The report's success rule is `max_distance` between TCP and object during
     the hold; the object must also be off the ground, and with `min_contacts` > 0 at least that many
     gripper links must touch it at the end. A `shake_duration` > 0 shakes the hand after the hold:
     a vertical oscillation of `shake_amplitude` and a twist of `shake_angle` (rad) about the approach
@@ -28,7 +28,7 @@ class GraspProtocol:
     hand pressed into the ground deeper than `collision_depth` before closing.
     """
 
-    approach_depth: float = -0.01
+    approach_depth: float | None = None
     approach_speed: float = 0.15
     lift_speed: float = 0.2
     angular_speed: float = 1.0
@@ -60,6 +60,12 @@ class GraspOutcome(str, Enum):
     DROPPED = "dropped"
     FEW_CONTACTS = "few_contacts"
     UNSTABLE = "unstable"
+    FAILED = "failed"  # the worker process running it died twice: nothing was measured
+
+    @classmethod
+    def unusable(cls) -> set[str]:
+        """Outcomes that say nothing about the grasp: kept in datasets, left out of training."""
+        return {cls.UNSTABLE.value, cls.FAILED.value}
 
 
 @dataclass(frozen=True)
@@ -91,7 +97,8 @@ def run_trial(world: World, candidate: GraspCandidate, protocol: GraspProtocol) 
     """Execute one grasp from a freshly reset world, so the result depends only on the candidate."""
     direction = np.asarray(candidate.direction)
     aim = np.asarray(world.object_centre) + np.asarray(candidate.offset)
-    grasp = Pose(tuple(aim + protocol.approach_depth * direction), candidate.orientation)
+    depth = world.object.approach_depth if protocol.approach_depth is None else protocol.approach_depth
+    grasp = Pose(tuple(aim + depth * direction), candidate.orientation)
     world.reset(Pose(tuple(aim - candidate.distance * direction), candidate.orientation))
     trial = _Trial(world, protocol)
     try:
@@ -201,10 +208,13 @@ class _Trial:
             raise _Ended(GraspOutcome.FEW_CONTACTS)
 
     def holding(self) -> bool:
-        """The report's rule (TCP-object distance under the bound) and the object touches no ground."""
+        """The report's rule (TCP-object distance under the bound), made strict: the object touches the
+        hand and not the ground. Without the contact test an object caught mid-fall between two checks
+        would count as held."""
         position = self.client.getBasePositionAndOrientation(self.world.object.body)[0]
         near = math.dist(position, self.gripper.tcp_pose().position) < self.protocol.max_distance
-        return near and not self.client.getContactPoints(self.world.object.body, self.world.plane)
+        return near and self.finger_contacts() > 0 and not self.client.getContactPoints(self.world.object.body,
+                                                                                          self.world.plane)
 
     def finger_contacts(self) -> int:
         """Number of gripper links touching the object."""

@@ -52,6 +52,7 @@ class World:
         self.client = BulletClient(connection_mode=pb.GUI if physics.gui else pb.DIRECT)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.plane = -1
+        self.steps = 0  # simulation steps taken by trials, for benchmarks
         self._rest = self._settle()
         self.object_centre_local = self._centre_in_object_frame()
 
@@ -109,6 +110,7 @@ class World:
         self.gripper.load(self.client, tcp)
 
     def step(self) -> None:
+        self.steps += 1
         self.client.stepSimulation()
         if self.physics.gui:
             time.sleep(self.physics.time_step)

@@ -1,0 +1,72 @@
+"""The label audit: how far a dataset's labels can be trusted.
+
+A sample of a dataset's grasps is executed again in fresh worker processes (agreement with the stored
+label, and whether the final object pose is bit-identical), then under small pose perturbations (how
+often the label flips). The flip rate caps what any classifier can learn from these labels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from graspexp.collect import ChunkStore, fingerprint, run_chunked
+from graspexp.simulator import AUDIT_KEY, COLLECT_STREAM, Perturbations, SceneSpec, Simulator, result_row
+
+FINAL_POSE = ["final_x", "final_y", "final_z", "final_qx", "final_qy", "final_qz", "final_qw"]
+
+
+@dataclass(frozen=True)
+class AuditLevel:
+    """One perturbation size: Gaussian `position_std` (m per axis) and `rotation_std` (rad)."""
+
+    position_std: float
+    rotation_std: float
+
+    @property
+    def name(self) -> str:
+        return f"{self.position_std * 1000:g}mm"
+
+
+def audit_task(simulator: Simulator, ids: list[int], reference: dict[int, dict[str, Any]],
+               levels: tuple[AuditLevel, ...], count: int) -> list[dict[str, Any]]:
+    rows = []
+    for grasp_id in ids:
+        stored = reference[grasp_id]
+        again = result_row(simulator.trial(simulator.candidate(COLLECT_STREAM, grasp_id)))
+        row = {
+            "grasp_id": grasp_id,
+            "label": bool(stored["success"]),
+            "label_again": bool(again["success"]),
+            "pose_identical": all(again[col] == stored[col] for col in FINAL_POSE),
+        }
+        for index, level in enumerate(levels):
+            nudged = simulator.perturbed_trials(COLLECT_STREAM, grasp_id, (AUDIT_KEY, index),
+                                                Perturbations(count, level.position_std, level.rotation_std))
+            row[f"flips_{level.name}"] = sum(result.success != row["label"] for result in nudged)
+        rows.append(row)
+    return rows
+
+
+def audit_dataset(spec: SceneSpec, dataset: pd.DataFrame, grasps: int, levels: list[AuditLevel], count: int,
+                  store_folder, workers: int, progress: bool) -> tuple[pd.DataFrame, dict[str, float]]:
+    """Re-execute a seeded sample of `grasps` rows; returns the per-grasp table and the summary metrics."""
+    sample = dataset.sample(n=min(grasps, len(dataset)), random_state=spec.seed).sort_values("grasp_id")
+    reference = {int(row["grasp_id"]): {col: row[col] for col in ["success", *FINAL_POSE]}
+                 for _, row in sample.iterrows()}
+    task = partial(audit_task, reference=reference, levels=tuple(levels), count=count)
+    store = ChunkStore(store_folder, fingerprint(spec, f"audit:{sorted(reference)}:{levels}:{count}"))
+    table = run_chunked(spec, task, sorted(reference), store, workers, progress, fresh_processes=True)
+    metrics = {
+        "grasps": float(len(table)),
+        "agreement": float((table["label"] == table["label_again"]).mean()),
+        "pose_identical": float(table["pose_identical"].mean()),
+    }
+    for level in levels:
+        metrics[f"flip_rate_{level.name}"] = float(table[f"flips_{level.name}"].sum() / (len(table) * count)) \
+            if count else np.nan
+    return table, metrics

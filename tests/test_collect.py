@@ -1,0 +1,117 @@
+"""Parallel, crash-safe, resumable collection, driven through real processes and real signals."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import mlflow
+import pandas as pd
+
+from conftest import ROOT, tracking_overrides
+from graspexp.pipeline import run
+
+COLLECT = ["stage=collect", "gripper=two", "object=cube", "collect.num_grasps=60", "collect.progress=false",
+           "protocol.hold_duration=0.5"]
+
+
+def start(run_dir: Path, *overrides: str) -> subprocess.Popen:
+    args = [sys.executable, "run.py", *COLLECT, f"hydra.run.dir={run_dir}", *overrides]
+    return subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_chunks(run_dir: Path, count: int, timeout: float = 120.0) -> None:
+    deadline = time.monotonic() + timeout
+    while len(list((run_dir / "chunks" / "collect").glob("chunk_*.parquet"))) < count:
+        assert time.monotonic() < deadline, "no chunks were written"
+        time.sleep(0.05)
+
+
+def dataset(run_dir: Path) -> pd.DataFrame:
+    return pd.read_parquet(run_dir / "dataset.parquet")
+
+
+def uninterrupted(tmp_path: Path, small_cfg) -> pd.DataFrame:
+    run(small_cfg(*COLLECT, "tracking.enabled=false"), tmp_path / "whole")
+    return dataset(tmp_path / "whole")
+
+
+def children(pid: int) -> list[int]:
+    found = []
+    for status in Path("/proc").glob("[0-9]*/status"):
+        try:
+            fields = dict(line.split(":\t", 1) for line in status.read_text().splitlines() if ":\t" in line)
+        except OSError:
+            continue
+        if fields.get("PPid", "").strip() == str(pid):
+            found.append(int(status.parent.name))
+    return found
+
+
+def is_pool_worker(pid: int) -> bool:
+    try:
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
+    return b"spawn_main" in cmdline
+
+
+def test_two_workers_give_the_same_dataset_as_one(small_cfg, tmp_path: Path) -> None:
+    run(small_cfg("stage=collect", "tracking.enabled=false", "collect.num_grasps=24", "collect.workers=2"),
+        tmp_path / "two")
+    run(small_cfg("stage=collect", "tracking.enabled=false", "collect.num_grasps=24", "collect.workers=1"),
+        tmp_path / "one")
+    pd.testing.assert_frame_equal(dataset(tmp_path / "two"), dataset(tmp_path / "one"), check_exact=True)
+
+
+def test_sigkill_then_rerun_completes_with_the_same_rows(small_cfg, tmp_path: Path) -> None:
+    run_dir = tmp_path / "killed"
+    process = start(run_dir, "tracking.enabled=false")
+    wait_for_chunks(run_dir, 2)
+    process.send_signal(signal.SIGKILL)
+    process.wait(timeout=30)
+    kept = len(list((run_dir / "chunks" / "collect").glob("chunk_*.parquet")))
+    assert 2 <= kept < 6 and not (run_dir / "dataset.parquet").exists()
+
+    again = start(run_dir, "tracking.enabled=false")
+    out, err = again.communicate(timeout=300)
+    assert again.returncode == 0, err
+    assert "resuming" in out
+    pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted(tmp_path, small_cfg), check_exact=True)
+
+
+def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(small_cfg, tmp_path: Path) -> None:
+    outputs = tmp_path / "outputs"
+    process = start(outputs / "runs" / "first", f"paths.outputs={outputs}", *tracking_overrides(tmp_path))
+    wait_for_chunks(outputs / "runs" / "first", 2)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130
+    assert "collect.resume=true" in err and "Traceback" not in err
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
+    assert mlflow.search_runs(experiment_names=["graspexp"])["status"].tolist() == ["KILLED"]
+
+    # The same command with collect.resume=true, in a new run directory, picks up the finished chunks.
+    resumed = start(outputs / "runs" / "second", f"paths.outputs={outputs}", "collect.resume=true",
+                    "tracking.enabled=false")
+    out, err = resumed.communicate(timeout=300)
+    assert resumed.returncode == 0, err
+    assert "finished chunks taken from" in out
+    pd.testing.assert_frame_equal(dataset(outputs / "runs" / "second"), uninterrupted(tmp_path, small_cfg),
+                                  check_exact=True)
+
+
+def test_a_worker_killed_mid_run_is_replaced_and_its_grasps_retried(small_cfg, tmp_path: Path) -> None:
+    run_dir = tmp_path / "workers"
+    process = start(run_dir, "tracking.enabled=false", "collect.workers=2")
+    wait_for_chunks(run_dir, 1)
+    workers = [pid for pid in children(process.pid) if is_pool_worker(pid)]
+    assert workers, "no pool worker found"
+    subprocess.run(["kill", "-9", str(workers[0])], check=True)
+    out, err = process.communicate(timeout=300)
+    assert process.returncode == 0, err
+    assert "a worker died; retrying" in out
+    pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted(tmp_path, small_cfg), check_exact=True)
