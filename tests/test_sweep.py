@@ -1,0 +1,194 @@
+"""Hydra multiruns as a user starts them: one parent MLflow run per sweep, a child per job, the report.
+
+Every sweep is a real `python run.py -m ...` in a subprocess, on real PyBullet and a fresh SQLite store.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import mlflow
+import pandas as pd
+import pytest
+from hydra import compose, initialize_config_dir
+from mlflow.entities import Run
+
+from conftest import CONF, ROOT, SMALL, compose_config, tracking_overrides
+from graspexp.errors import ConfigError
+from graspexp.models import load_model
+from graspexp.pipeline import run
+
+# 24 grasps: with 16 or 20 the two-finger gripper has fewer than the 4 failures on the duck that training needs.
+SWEEP_SMALL = [o for o in SMALL if not o.startswith(("gripper=", "object=", "collect.num_grasps="))]
+SWEEP_SMALL.append("collect.num_grasps=24")
+FOUR = [("two", "cube"), ("two", "duck"), ("three", "cube"), ("three", "duck")]  # Hydra's job order
+
+
+def run_py(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+    command = [sys.executable, "run.py", *args, *tracking_overrides(tmp_path), f"hydra.sweep.dir={tmp_path / 'sweep'}"]
+    return subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
+
+
+def client(tmp_path: Path) -> mlflow.MlflowClient:
+    return mlflow.MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+
+
+def sweep_runs(tmp_path: Path) -> tuple[Run, list[Run]]:
+    """The sweep's parent run and its children in job order; nothing else is in the experiment."""
+    experiment = client(tmp_path).get_experiment_by_name("graspexp")
+    runs = client(tmp_path).search_runs([experiment.experiment_id])
+    (parent,) = [r for r in runs if "mlflow.parentRunId" not in r.data.tags]
+    children = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent.info.run_id]
+    assert len(children) == len(runs) - 1
+    return parent, sorted(children, key=lambda r: int(r.data.tags["sweep.job"]))
+
+
+def check_four_jobs(parent: Run, children: list[Run]) -> None:
+    assert parent.info.status == "FINISHED"
+    assert [(c.data.tags["gripper"], c.data.tags["object"]) for c in children] == FOUR
+    for number, (child, (gripper, obj)) in enumerate(zip(children, FOUR)):
+        assert child.info.status == "FINISHED"
+        assert child.data.tags["sweep.job"] == str(number)
+        assert {f"gripper={gripper}", f"object={obj}"} <= set(child.data.tags["sweep.overrides"].split())
+        assert child.data.params["gripper.name"] == gripper and child.data.params["object.name"] == obj
+        assert {"collect/success_rate", "train/accuracy_mean", "train/precision_std", "train/recall_mean",
+                "eval/accuracy", "eval/majority_baseline"} <= set(child.data.metrics)
+
+
+def tables(markdown: str) -> list[dict[tuple[str, ...], list[str]]]:
+    """The report's tables, each {(gripper, object[, variant]): the other cells}."""
+    found = []
+    for block in markdown.split("\n\n"):
+        lines = [line.strip("|").split("|") for line in block.splitlines() if line.startswith("|")]
+        if lines:
+            keys = 3 if lines[0][2].strip() == "Variant" else 2
+            cells = [[cell.strip() for cell in line] for line in lines[2:]]
+            found.append({tuple(row[:keys]): row[keys:] for row in cells})
+    return found
+
+
+def check_report(markdown: str, children: list[Run]) -> None:
+    """Table 2: accuracy, precision, recall as mean ± std over splits; table 3: fresh grasps against the baseline."""
+    splits, fresh = tables(markdown)
+    assert len(splits) == len(fresh) == len(children)
+    for child in children:
+        key, m = (child.data.tags["gripper"], child.data.tags["object"]), child.data.metrics
+        assert splits[key] == [f"{m[f'train/{n}_mean']:.3f} ± {m[f'train/{n}_std']:.3f}"
+                               for n in ("accuracy", "precision", "recall")]
+        assert fresh[key][:3] == [f"{m['eval/grasps']:.0f}", f"{m['eval/accuracy']:.3f}",
+                                  f"{m['eval/majority_baseline']:.3f}"]
+
+
+def parent_report(tmp_path: Path, parent: Run) -> str:
+    c = client(tmp_path)
+    assert {a.path for a in c.list_artifacts(parent.info.run_id, "report")} == {"report/report.md", "report/report.png"}
+    return Path(c.download_artifacts(parent.info.run_id, "report/report.md", str(tmp_path))).read_text()
+
+
+def test_seed_report_preset_runs_the_four_jobs_and_logs_the_report_to_the_parent(tmp_path: Path) -> None:
+    done = run_py(tmp_path, "experiment=seed_report", *SWEEP_SMALL)  # a multirun without -m
+    assert done.returncode == 0, done.stderr
+    parent, children = sweep_runs(tmp_path)
+    check_four_jobs(parent, children)
+    assert (tmp_path / "sweep" / "report" / "report.png").stat().st_size > 0
+    check_report(parent_report(tmp_path, parent), children)
+
+
+def test_joblib_sweep_runs_four_jobs_in_parallel_workers_and_the_report_stage_reads_them(tmp_path: Path) -> None:
+    done = run_py(tmp_path, "-m", "gripper=two,three", "object=cube,duck", "hydra/launcher=joblib",
+                  "hydra.launcher.n_jobs=2", *SWEEP_SMALL)
+    assert done.returncode == 0, done.stderr
+    parent, children = sweep_runs(tmp_path)
+    check_four_jobs(parent, children)
+    # Two workers ran four jobs, so each reused its process: every run holds its own job's dataset.
+    for child in children:
+        path = client(tmp_path).download_artifacts(child.info.run_id, "dataset/dataset.parquet", str(tmp_path))
+        dataset = pd.read_parquet(path)
+        assert {(g, o) for g, o in zip(dataset["gripper"], dataset["object"])} == {
+            (child.data.tags["gripper"], child.data.tags["object"])}
+
+    metrics = run(compose_config([*tracking_overrides(tmp_path), "stage=report", f"report.sweep={parent.info.run_id}"]),
+                  tmp_path / "report")
+    assert metrics == {"report/runs": 4.0}
+    assert (tmp_path / "report" / "report.md").read_text() == parent_report(tmp_path, parent)
+    check_report(parent_report(tmp_path, parent), children)
+    assert client(tmp_path).get_run(parent.info.run_id).info.status == "FINISHED"  # logging the report kept it
+
+    # The whole experiment's report: the same four runs (the parent has no metrics), in a run of its own.
+    assert run(compose_config([*tracking_overrides(tmp_path), "stage=report"]), tmp_path / "all") == metrics
+    check_report((tmp_path / "all" / "report.md").read_text(), children)
+    (own,) = client(tmp_path).search_runs([parent.info.experiment_id], "tags.stage = 'report'")
+    assert own.info.status == "FINISHED" and own.info.run_name == "report-graspexp"
+    assert {a.path for a in client(tmp_path).list_artifacts(own.info.run_id, "report")} == {
+        "report/report.md", "report/report.png"}
+
+
+def test_failed_jobs_are_marked_failed_while_a_hyperparameter_sweep_goes_on(tmp_path: Path) -> None:
+    data = tmp_path / "data"
+    run(compose_config([*SWEEP_SMALL, "gripper=two", "object=cube", "stage=collect", "tracking.enabled=false"]), data)
+    missing = tmp_path / "missing.parquet"
+    # classifier.grid=[{}]: no search, so the swept n_estimators is what gets fitted.
+    done = run_py(tmp_path, "-m", "gripper=two", "object=cube", "stage=train", "train.splits=2", "train.cv_folds=2",
+                  f"train.dataset={missing},{data / 'dataset.parquet'}", "classifier.params.n_estimators=5,10",
+                  "classifier.grid=[{}]")
+    assert done.returncode == 1
+    errors = [line for line in done.stderr.splitlines() if line.startswith("error:")]
+    assert errors[:2] == [f"error: train.dataset='{missing}' is not valid: expected an existing dataset.parquet or "
+                          "dataset.csv file"] * 2
+    assert errors[2].startswith("error: 2 of 4 sweep jobs failed (job 0 FAILED, job 1 FAILED)")
+
+    parent, children = sweep_runs(tmp_path)
+    assert parent.info.status == "FAILED"
+    assert [c.info.status for c in children] == ["FAILED", "FAILED", "FINISHED", "FINISHED"]
+    for child, trees in zip(children[2:], (5, 10)):
+        assert child.data.params["classifier.params.n_estimators"] == str(trees)
+        path = client(tmp_path).download_artifacts(child.info.run_id, "model.skops", str(tmp_path / child.info.run_id))
+        model = load_model(path)
+        assert model.named_steps["classifier"].n_estimators == trees
+
+    run(compose_config([*tracking_overrides(tmp_path), "stage=report", f"report.sweep={parent.info.run_id}"]),
+        tmp_path / "report")
+    markdown = (tmp_path / "report" / "report.md").read_text()
+    splits, _ = tables(markdown)
+    assert set(splits) == {("two", "cube", "classifier.params.n_estimators=5"),
+                           ("two", "cube", "classifier.params.n_estimators=10")}
+    assert markdown.count("FAILED") == 2 and str(missing) in markdown
+
+
+def test_submitit_local_launcher_runs_the_jobs_as_child_runs(tmp_path: Path) -> None:
+    done = run_py(tmp_path, "-m", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5", *SWEEP_SMALL,
+                  "gripper=two", "object=cube", "stage=collect", "collect.num_grasps=4")
+    assert done.returncode == 0, done.stderr
+    parent, (child,) = sweep_runs(tmp_path)
+    assert parent.info.status == child.info.status == "FINISHED"
+    assert child.data.metrics["collect/grasps"] == 4
+    assert list((tmp_path / "sweep" / ".submitit").glob("*/*_log.out"))  # it really went through submitit
+
+
+def test_slurm_launcher_option_sets_partition_time_and_cpus() -> None:
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["hydra/launcher=slurm"], return_hydra_config=True)
+    launcher = cfg.hydra.launcher
+    assert launcher._target_ == "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"
+    assert (launcher.partition, launcher.timeout_min, launcher.cpus_per_task) == ("cpu", 60, 4)
+
+
+def test_a_job_leaves_no_active_run_and_no_tracking_uri_behind(small_cfg, tmp_path: Path) -> None:
+    """A joblib worker runs one job after another in its process: nothing of one may reach the next."""
+    before = mlflow.get_tracking_uri(), os.environ.get("MLFLOW_TRACKING_URI")
+
+    def untouched() -> bool:
+        now = mlflow.get_tracking_uri(), os.environ.get("MLFLOW_TRACKING_URI")
+        return mlflow.active_run() is None and now == before
+
+    run(small_cfg("stage=collect", "collect.num_grasps=4"), tmp_path / "ok")
+    assert untouched()
+    with pytest.raises(ConfigError):  # a valid config: loading the model fails inside the job's run
+        run(small_cfg("stage=evaluate", "evaluate.model=models:/m-missing"), tmp_path / "failed")
+    assert untouched()
+    statuses = {r.data.tags["stage"]: r.info.status for r in client(tmp_path).search_runs(
+        [client(tmp_path).get_experiment_by_name("graspexp").experiment_id])}
+    assert statuses == {"collect": "FINISHED", "evaluate": "FAILED"}
