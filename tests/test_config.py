@@ -9,7 +9,9 @@ from graspexp.config import plain
 from graspexp.errors import ConfigError
 from graspexp.geometry import Pose
 from graspexp.pipeline import scene_spec
-from graspexp.registry import CLASSIFIERS, GRIPPERS, OBJECTS, SAMPLERS
+from graspexp.features import MODEL_INPUT_COLUMNS, input_columns
+from graspexp.registry import CLASSIFIERS, FEATURES, GRIPPERS, OBJECTS, SAMPLERS
+from graspexp.validation import validate
 from graspexp.world import World
 
 
@@ -40,10 +42,26 @@ def test_every_sampler_builds_and_samples_unit_directions(sampler: str) -> None:
 
 
 @pytest.mark.parametrize("classifier", options("classifier"))
-def test_every_classifier_builds(classifier: str) -> None:
-    cfg = compose_config([f"classifier={classifier}"])
-    tunable = CLASSIFIERS.build(cfg.classifier, features=["rel_x"], seed=0)
+@pytest.mark.parametrize("features", options("features"))
+def test_every_classifier_builds_with_every_feature_set(classifier: str, features: str) -> None:
+    cfg = compose_config([f"classifier={classifier}", f"features={features}"])
+    select = FEATURES.build(cfg.features)
+    assert set(input_columns(select)) <= set(MODEL_INPUT_COLUMNS)
+    tunable = CLASSIFIERS.build(cfg.classifier, features=select, seed=0)
     assert tunable.grid and all(key.startswith("classifier__") for key in tunable.grid[0])
+    assert tunable.pipeline.steps[0][1] is select and tunable.pipeline.steps[-1][0] == "classifier"
+
+
+@pytest.mark.parametrize("classifier", options("classifier"))
+def test_every_shipped_grid_passes_validation(classifier: str, tmp_path) -> None:
+    # scikit-learn judges every value of params and grid; a typo in a YAML would fail here.
+    validate(compose_config([f"classifier={classifier}"]), tmp_path, ("collect", "train", "evaluate"))
+
+
+def test_the_best_preset_composes_the_richer_features_with_boosted_trees() -> None:
+    cfg = compose_config(["experiment=best"])
+    assert cfg.features.type == "grasp" and cfg.classifier.type == "hist_gradient_boosting"
+    assert cfg.train.scheme == "repeated_kfold" and cfg.report.after_sweep
 
 
 @pytest.mark.parametrize("group", ["protocol", "sim"])

@@ -1,22 +1,31 @@
 """Classifiers: each registered name builds a scikit-learn estimator and the grid it is tuned over.
 
-The estimator sits in a pipeline behind a column selector, so a saved model takes the dataset's raw
-columns and picks its features itself.
+The estimator sits in a pipeline behind the feature set (graspexp.features), so a saved model takes the
+dataset's raw columns and computes its features itself. Estimators that compare distances or weigh
+features against each other (SVM, logistic regression, MLP, k-NN) get a StandardScaler in between.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from sklearn.base import BaseEstimator
 from sklearn.compose import ColumnTransformer
-from sklearn.ensemble import RandomForestClassifier
+from sklearn.ensemble import HistGradientBoostingClassifier, RandomForestClassifier
+from sklearn.linear_model import LogisticRegression
+from sklearn.neighbors import KNeighborsClassifier
+from sklearn.neural_network import MLPClassifier
 from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVC
 
 from graspexp.errors import ConfigError
+from graspexp.features import select_columns
 from graspexp.registry import CLASSIFIERS
+
+Features = Sequence[str] | ColumnTransformer  # column names to pass through as they are, or a feature set
 
 
 @dataclass(frozen=True)
@@ -33,9 +42,10 @@ def _grid(grid: Mapping[str, Sequence[Any]] | Sequence[Mapping[str, Sequence[Any
     return [{f"classifier__{key}": list(values) for key, values in g.items()} for g in grids]
 
 
-def _tunable(estimator: BaseEstimator, features: Sequence[str], grid: Any) -> TunableClassifier:
-    select = ColumnTransformer([("features", "passthrough", list(features))], remainder="drop")
-    pipeline = Pipeline([("select", select), ("classifier", estimator)])
+def _tunable(estimator: BaseEstimator, features: Features, grid: Any, scale: bool) -> TunableClassifier:
+    select = features if isinstance(features, ColumnTransformer) else select_columns(features)
+    steps = [("select", select), *([("scale", StandardScaler())] if scale else []), ("classifier", estimator)]
+    pipeline = Pipeline(steps)
     tunable = TunableClassifier(pipeline, _grid(grid))
     known = set(pipeline.get_params())
     for g in tunable.grid:
@@ -46,11 +56,37 @@ def _tunable(estimator: BaseEstimator, features: Sequence[str], grid: Any) -> Tu
     return tunable
 
 
-@CLASSIFIERS.register("random_forest")
-def random_forest(params: Mapping[str, Any], grid: Any, features: Sequence[str], seed: int) -> TunableClassifier:
-    """scikit-learn's random forest; `params` are its keyword arguments, seeded from `seed`."""
-    try:
-        estimator = RandomForestClassifier(random_state=seed, **params)
-    except TypeError as error:
-        raise ConfigError("classifier.params", dict(params), "RandomForestClassifier parameters") from error
-    return _tunable(estimator, features, grid)
+def _classifier(name: str, estimator: type[BaseEstimator], scale: bool,
+                fixed: Mapping[str, tuple[Any, str]] | None = None) -> Callable[..., TunableClassifier]:
+    """Register `name` as `estimator`, scaled or not. `fixed`: parameters graspexp sets itself, with
+    why; `random_state` is always one of them where the estimator has it, drawn from `seed`."""
+
+    def build(params: Mapping[str, Any], grid: Any, features: Features, seed: int) -> TunableClassifier:
+        own = {"random_state": (seed, "from seed")} if "random_state" in estimator().get_params() else {}
+        own.update(fixed or {})
+        for key, (_, why) in own.items():
+            if key in params:
+                raise ConfigError(f"classifier.params.{key}", params[key], f"no value: graspexp sets it ({why})")
+        try:
+            built = estimator(**{key: value for key, (value, _) in own.items()}, **params)
+        except TypeError as error:
+            options = ", ".join(CLASSIFIERS.names())
+            raise ConfigError("classifier.params", dict(params), f"{estimator.__name__} parameters",
+                              f"classifier.type={name!r} takes these params as they are; to switch classifiers choose "
+                              f"the option (classifier=NAME, one of {options}), which brings its own params and grid"
+                              ) from error
+        return _tunable(built, features, grid, scale)
+
+    build.__name__ = build.__qualname__ = name
+    build.__doc__ = f"scikit-learn's {estimator.__name__}{' behind a StandardScaler' if scale else ''}; " \
+                    "`params` are its keyword arguments."
+    return CLASSIFIERS.register(name)(build)
+
+
+random_forest = _classifier("random_forest", RandomForestClassifier, scale=False)
+hist_gradient_boosting = _classifier("hist_gradient_boosting", HistGradientBoostingClassifier, scale=False)
+svm = _classifier("svm", SVC, scale=True,
+                  fixed={"probability": (True, "planning ranks grasps by predicted probability")})
+logistic_regression = _classifier("logistic_regression", LogisticRegression, scale=True)
+mlp = _classifier("mlp", MLPClassifier, scale=True)
+knn = _classifier("knn", KNeighborsClassifier, scale=True)

@@ -1,79 +1,136 @@
-"""The train stage: balance the labels, estimate accuracy on held-out splits, fit the final model.
+"""The train stage: estimate how well a classifier predicts held-out grasps, then fit the final model.
 
-Every split is tuned by GridSearchCV on its own training part only, so the split's test part is data
-the tuning never saw and the reported figures are honest.
+Nested cross-validation: every outer training part is tuned by GridSearchCV on its own inner folds, so
+the held-out part it is scored on is data the tuning never saw. Held-out parts keep the dataset's own
+label mix (balancing, when asked for, down-samples training parts only), so their figures are what
+fresh grasps will show. One estimate per pass: with `scheme=repeated_kfold` a pass is one repeat of
+stratified k-fold, its held-out predictions pooled over all rows (each row held out once, as Forman and
+Scholz recommend for F1 and ROC AUC on small data); with `scheme=splits` (the report's) one stratified
+train/test split. Reported: mean and std over the passes.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from sklearn.base import clone
-from sklearn.model_selection import GridSearchCV, StratifiedKFold, StratifiedShuffleSplit
+from sklearn.model_selection import GridSearchCV, RepeatedStratifiedKFold, StratifiedKFold, StratifiedShuffleSplit
 from sklearn.pipeline import Pipeline
 
 from graspexp.classifiers import TunableClassifier
-from graspexp.metrics import binary_metrics
+from graspexp.errors import ConfigError
+from graspexp.evaluation import score_rows, scored_metrics, single_threaded
+from graspexp.trial import GraspOutcome
+
+SCHEMES = ("repeated_kfold", "splits")
+# GridSearchCV scorers that judge the success probability, which planning ranks by, or the label.
+SCORINGS = ("neg_log_loss", "neg_brier_score", "roc_auc", "average_precision", "accuracy", "balanced_accuracy")
+TARGETS = ("success", "robust")
 
 
 @dataclass(frozen=True)
 class TrainSettings:
-    """`splits` stratified train/test splits of `test_size`; `cv_folds` folds for the grid search."""
+    """`scheme`: `repeated_kfold` (`outer_folds` stratified folds, `repeats` times) or `splits`
+    (`splits` stratified train/test splits of `test_size`, the report's). `cv_folds` inner folds tune
+    each training part by `scoring`. `balance`: down-sample the majority label of training parts.
+    `target`: `success` (the trial's label) or `robust` (robustness score >= `robust_threshold`)."""
 
+    scheme: str = "repeated_kfold"
+    outer_folds: int = 5
+    repeats: int = 3
     splits: int = 3
     test_size: float = 0.2
     cv_folds: int = 3
-    balance: bool = True
+    scoring: str = "neg_log_loss"
+    balance: bool = False
     n_jobs: int = 1
+    target: str = "success"
+    robust_threshold: float = 0.8
 
 
 @dataclass
 class TrainResult:
+    """The final model, the held-out figures, the tuned parameters, and every held-out prediction
+    (the rows with `label`, `predicted` and `predicted_probability`; a row once per pass)."""
+
     model: Pipeline
     metrics: dict[str, float]
     best_params: dict[str, Any]
-    test_labels: np.ndarray
-    test_predictions: np.ndarray
-    rows_used: int
+    held_out: pd.DataFrame
 
 
-def balance_classes(df: pd.DataFrame, seed: int) -> pd.DataFrame:
+def labels_for(df: pd.DataFrame, settings: TrainSettings) -> pd.Series:
+    """The label a model learns: the trial's success, or a robustness score above the threshold."""
+    if settings.target == "success":
+        return df["success"].astype(bool)
+    if "robustness" not in df.columns or df["robustness"].isna().all():
+        raise ConfigError("train.target", "robust", "a dataset with robustness scores",
+                          "collect it with collect.perturbations=K (K > 0)")
+    return df["robustness"] >= settings.robust_threshold
+
+
+def usable_rows(df: pd.DataFrame) -> pd.DataFrame:
+    """Rows whose trial says something about the grasp (not unstable, not lost with a worker)."""
+    if "outcome" not in df.columns:
+        return df.reset_index(drop=True)
+    return df[~df["outcome"].isin(GraspOutcome.unusable())].reset_index(drop=True)
+
+
+def min_per_label(settings: TrainSettings) -> int:
+    """Fewest grasps of each label for which every training part still gives each inner fold both labels."""
+    held_out = settings.test_size if settings.scheme == "splits" else 1.0 / settings.outer_folds
+    return math.ceil(settings.cv_folds / (1.0 - held_out)) + 1
+
+
+def balance_classes(df: pd.DataFrame, y: pd.Series, seed: int) -> pd.DataFrame:
     """Down-sample the majority label to the size of the minority, reproducibly from `seed`."""
-    counts = df["success"].value_counts()
-    n = int(counts.min())
-    parts = [group.sample(n=n, random_state=seed) for _, group in df.groupby("success")]
+    n = int(y.value_counts().min())
+    parts = [df[y == label].sample(n=n, random_state=seed) for label in (False, True)]
     return pd.concat(parts).sort_values("grasp_id", ignore_index=True)
 
 
-def _search(tunable: TunableClassifier, settings: TrainSettings, seed: int) -> GridSearchCV:
+def _passes(settings: TrainSettings, seed: int) -> tuple[Any, int]:
+    """The outer splitter and how many of its consecutive splits make one pass."""
+    if settings.scheme == "splits":
+        return StratifiedShuffleSplit(n_splits=settings.splits, test_size=settings.test_size, random_state=seed), 1
+    folds = RepeatedStratifiedKFold(n_splits=settings.outer_folds, n_repeats=settings.repeats, random_state=seed)
+    return folds, settings.outer_folds
+
+
+def _fit(tunable: TunableClassifier, data: pd.DataFrame, settings: TrainSettings, seed: int) -> GridSearchCV:
+    """Tune on `data` alone (balanced first if asked) and refit the best candidate on all of it."""
+    if settings.balance:
+        data = balance_classes(data, labels_for(data, settings), seed)
     cv = StratifiedKFold(n_splits=settings.cv_folds, shuffle=True, random_state=seed)
-    return GridSearchCV(clone(tunable.pipeline), tunable.grid, cv=cv, scoring="accuracy", n_jobs=settings.n_jobs)
+    search = GridSearchCV(clone(tunable.pipeline), tunable.grid, cv=cv, scoring=settings.scoring,
+                          n_jobs=settings.n_jobs, error_score="raise")
+    return search.fit(data, labels_for(data, settings).to_numpy(dtype=bool))
 
 
+@single_threaded
 def train_classifier(df: pd.DataFrame, tunable: TunableClassifier, settings: TrainSettings, seed: int) -> TrainResult:
-    data = balance_classes(df, seed) if settings.balance else df.reset_index(drop=True)
-    y = data["success"].to_numpy(dtype=bool)
-    splitter = StratifiedShuffleSplit(n_splits=settings.splits, test_size=settings.test_size, random_state=seed)
-    per_split: list[dict[str, float]] = []
-    labels, predictions = [], []
-    for train_idx, test_idx in splitter.split(data, y):
-        search = _search(tunable, settings, seed).fit(data.iloc[train_idx], y[train_idx])
-        test = data.iloc[test_idx]
-        predicted = search.predict(test)
-        per_split.append(binary_metrics(y[test_idx], predicted, search.predict_proba(test)[:, 1]))
-        labels.append(y[test_idx])
-        predictions.append(predicted)
+    """The held-out estimate over the passes, then the final model tuned and fitted on all usable rows."""
+    data = usable_rows(df)
+    y = labels_for(data, settings).to_numpy(dtype=bool)
+    splitter, per_pass = _passes(settings, seed)
+    held_out: list[pd.DataFrame] = []
+    for number, (train_idx, test_idx) in enumerate(splitter.split(data, y)):
+        search = _fit(tunable, data.iloc[train_idx], settings, seed)
+        held_out.append(score_rows(search, data.iloc[test_idx], y[test_idx]).assign(held_out_pass=number // per_pass))
+    predictions = pd.concat(held_out, ignore_index=True)
+    per_pass_metrics = [scored_metrics(rows) for _, rows in predictions.groupby("held_out_pass")]
     metrics: dict[str, float] = {}
-    for name in per_split[0]:
-        values = np.array([m[name] for m in per_split])
+    for name in per_pass_metrics[0]:
+        values = np.array([m[name] for m in per_pass_metrics])
         metrics[f"{name}_mean"] = float(values.mean())
         metrics[f"{name}_std"] = float(values.std())
-    final = _search(tunable, settings, seed).fit(data, y)
-    metrics["rows"] = float(len(df))
-    metrics["rows_balanced"] = float(len(data))
-    metrics["cv_best_accuracy"] = float(final.best_score_)
+    final = _fit(tunable, data, settings, seed)
+    fitted = 2 * int(pd.Series(y).value_counts().min()) if settings.balance else len(data)
+    metrics.update(rows=float(len(data)), rows_fitted=float(fitted), passes=float(len(per_pass_metrics)),
+                   cv_best_score=float(final.best_score_))
     best = {k.removeprefix("classifier__"): v for k, v in final.best_params_.items()}
-    return TrainResult(final.best_estimator_, metrics, best, np.concatenate(labels), np.concatenate(predictions), len(data))
+    return TrainResult(final.best_estimator_, metrics, best, predictions)

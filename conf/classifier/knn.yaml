@@ -1,0 +1,5 @@
+# scikit-learn KNeighborsClassifier behind a StandardScaler: success as the share of similar grasps that held.
+type: knn
+params: {}
+grid:                # one product grid (a list of them is searched as their union)
+  - {n_neighbors: [5, 10, 20], weights: [uniform, distance]}

@@ -1,0 +1,123 @@
+"""Feature sets: how the grasp pose a dataset row records becomes the numbers a classifier learns from.
+
+Each set is the first step of a model's pipeline, a ColumnTransformer that selects the raw dataset
+columns it reads and computes its features from them, so a saved model takes dataset rows as they are.
+
+`pose` is the report's six: the TCP position (m) and roll, pitch, yaw (rad) in the object frame. Euler
+angles jump from +pi to -pi (wrap-around) and at pitch +-pi/2 two of them turn about the same axis
+(gimbal lock), so nearly equal grasps can look far apart. `rotation` and `grasp` read the TCP quaternion
+instead and describe the orientation by the first two columns of its rotation matrix: continuous and
+unique for every rotation, and the same for q and -q (Zhou et al., "On the continuity of rotation
+representations in neural networks", CVPR 2019).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.compose import ColumnTransformer
+
+from graspexp.registry import FEATURES
+from graspexp.simulator import POSE_COLUMNS
+
+QUATERNION_COLUMNS = ["qx", "qy", "qz", "qw"]  # the TCP orientation in the object frame (x, y, z, w)
+TCP_COLUMNS = ["rel_x", "rel_y", "rel_z", *QUATERNION_COLUMNS]
+MODEL_INPUT_COLUMNS = [*POSE_COLUMNS, *QUATERNION_COLUMNS]  # every dataset column a feature set may read
+
+POSITION_NAMES = ["rel_x", "rel_y", "rel_z"]
+ROTATION_NAMES = ["x_axis_x", "x_axis_y", "x_axis_z", "y_axis_x", "y_axis_y", "y_axis_z"]
+GEOMETRY_NAMES = ["approach_x", "approach_y", "approach_z", "approach_angle", "tcp_distance", "approach_offset",
+                  "approach_depth"]
+
+
+def rotation_matrices(quaternions: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) rotation matrices of (n, 4) quaternions (x, y, z, w), normalised first; q and -q give the same."""
+    q = np.asarray(quaternions, dtype=float)
+    x, y, z, w = (q / np.linalg.norm(q, axis=1, keepdims=True)).T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=1)
+
+
+def approach_directions(frame: pd.DataFrame) -> np.ndarray:
+    """(n, 3) unit approach directions (the TCP z axis, gripper towards object) in the object frame.
+
+    From roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll), PyBullet's convention), which every dataset
+    has; a direction is continuous in them, so wrap-around does not matter here.
+    """
+    roll, pitch, yaw = (frame[column].to_numpy(dtype=float) for column in ("roll", "pitch", "yaw"))
+    return np.stack([np.cos(yaw) * np.sin(pitch) * np.cos(roll) + np.sin(yaw) * np.sin(roll),
+                     np.sin(yaw) * np.sin(pitch) * np.cos(roll) - np.cos(yaw) * np.sin(roll),
+                     np.cos(pitch) * np.cos(roll)], axis=1)
+
+
+def approach_angles(directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Polar angle (rad, 0 = straight down) and azimuth (rad, of the side the gripper comes from)."""
+    d = np.asarray(directions, dtype=float)
+    return np.arccos(np.clip(-d[:, 2], -1.0, 1.0)), np.arctan2(-d[:, 1], -d[:, 0])
+
+
+class GraspFeatures(TransformerMixin, BaseEstimator):
+    """TCP position (m) and orientation (the first two rotation-matrix columns) from the TCP_COLUMNS;
+    with `geometry`, also the approach direction, its angle to the object's vertical (rad), the TCP's
+    distance to the object-frame origin (m), and that origin's offset from the approach line and depth
+    along it (m), which a tree cannot easily compute from the coordinates."""
+
+    def __init__(self, geometry: bool = True) -> None:
+        self.geometry = geometry
+
+    def fit(self, X: Any, y: Any = None) -> GraspFeatures:
+        self.n_features_in_ = np.asarray(X).shape[1]
+        return self
+
+    def transform(self, X: Any) -> np.ndarray:
+        values = np.asarray(X, dtype=float)
+        if values.ndim != 2 or values.shape[1] != len(TCP_COLUMNS):
+            raise ValueError(f"GraspFeatures takes the columns {TCP_COLUMNS}, got an array of shape {values.shape}")
+        position, rotation = values[:, :3], rotation_matrices(values[:, 3:])
+        parts = [position, rotation[:, :, 0], rotation[:, :, 1]]
+        if self.geometry:
+            approach = rotation[:, :, 2]
+            depth = np.einsum("ij,ij->i", -position, approach)  # how far along the approach the origin lies
+            offset = np.linalg.norm(-position - depth[:, None] * approach, axis=1)
+            parts += [approach, approach_angles(approach)[0][:, None], np.linalg.norm(position, axis=1)[:, None],
+                      offset[:, None], depth[:, None]]
+        return np.hstack(parts)
+
+    def get_feature_names_out(self, input_features: Any = None) -> np.ndarray:
+        return np.array(POSITION_NAMES + ROTATION_NAMES + (GEOMETRY_NAMES if self.geometry else []), dtype=object)
+
+
+def select_columns(columns: Sequence[str], transformer: Any = "passthrough") -> ColumnTransformer:
+    """The pipeline's first step: read `columns` of a dataset row, drop the rest, apply `transformer`."""
+    return ColumnTransformer([("features", transformer, list(columns))], remainder="drop",
+                             verbose_feature_names_out=False)
+
+
+def input_columns(select: ColumnTransformer) -> list[str]:
+    """The dataset columns a feature set reads."""
+    return [column for _, _, columns in select.transformers for column in columns]
+
+
+@FEATURES.register("pose")
+def pose() -> ColumnTransformer:
+    """The report's six: rel_x, rel_y, rel_z (m) and roll, pitch, yaw (rad), in the object frame."""
+    return select_columns(POSE_COLUMNS)
+
+
+@FEATURES.register("rotation")
+def rotation() -> ColumnTransformer:
+    """Position (m) and the 6D rotation (two rotation-matrix columns): no wrap-around, no gimbal lock."""
+    return select_columns(TCP_COLUMNS, GraspFeatures(geometry=False))
+
+
+@FEATURES.register("grasp")
+def grasp() -> ColumnTransformer:
+    """`rotation` plus the approach direction, its angle to the vertical and the TCP's offsets from the object."""
+    return select_columns(TCP_COLUMNS, GraspFeatures(geometry=True))

@@ -1,0 +1,257 @@
+"""Feature sets, classifiers, training and evaluation on real grasps: every classifier with every feature
+set trains, saves, loads and evaluates; the held-out figures cannot flatter; the planning figures rank."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pybullet as pb
+import pytest
+
+from conftest import SMALL, compose_config, options
+from graspexp.collect import ChunkStore, fingerprint, simulate_grasps
+from graspexp.config import plain
+from graspexp.errors import ConfigError
+from graspexp.evaluation import EvaluateSettings, evaluate_model, save_evaluation, score_rows
+from graspexp.features import (
+    MODEL_INPUT_COLUMNS,
+    QUATERNION_COLUMNS,
+    approach_directions,
+    input_columns,
+    rotation_matrices,
+)
+from graspexp.metrics import planning_metrics, top_k_success
+from graspexp.models import load_model, save_model
+from graspexp.pipeline import run, scene_spec
+from graspexp.registry import CLASSIFIERS, FEATURES
+from graspexp.simulator import EVALUATE_STREAM, POSE_COLUMNS
+from graspexp.training import TrainSettings, train_classifier, usable_rows
+
+# One candidate each, small enough for 40 grasps: the shipped grids are for a few hundred.
+TINY_GRIDS = {
+    "random_forest": [{"n_estimators": [10]}],
+    "hist_gradient_boosting": [{"max_iter": [30], "min_samples_leaf": [3]}],
+    "svm": [{"C": [1.0]}],
+    "logistic_regression": [{"C": [1.0]}],
+    "mlp": [{"hidden_layer_sizes": [[16]], "alpha": [0.1]}],
+    "knn": [{"n_neighbors": [5]}],
+}
+FEATURE_COUNTS = {"pose": 6, "rotation": 9, "grasp": 16}
+FAST = TrainSettings(outer_folds=3, repeats=2, cv_folds=2)
+METRICS = {"accuracy", "balanced_accuracy", "precision", "recall", "f1", "roc_auc", "average_precision", "brier"}
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def grasps(tmp_path_factory: pytest.TempPathFactory) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """40 collected grasps (two-finger gripper, cube) and 24 fresh ones from the evaluation stream."""
+    folder = tmp_path_factory.mktemp("grasps")
+    cfg = compose_config([*SMALL, "stage=collect", "tracking.enabled=false", "collect.num_grasps=40"])
+    run(cfg, folder)
+    spec = scene_spec(cfg)
+    store = ChunkStore(folder / "chunks" / "fresh", fingerprint(spec, f"evaluate:{EVALUATE_STREAM}"))
+    fresh = usable_rows(simulate_grasps(spec, list(range(24)), EVALUATE_STREAM, store, 1, False))
+    dataset = usable_rows(pd.read_parquet(folder / "dataset.parquet"))
+    assert dataset["success"].nunique() == 2 and fresh["success"].nunique() == 2  # both labels, or nothing to learn
+    return dataset, fresh
+
+
+def tunable(classifier: str, features: str, seed: int = 0):
+    cfg = compose_config([f"classifier={classifier}", f"features={features}"])
+    return CLASSIFIERS.build({**plain(cfg.classifier), "grid": TINY_GRIDS[classifier]},
+                             features=FEATURES.build(cfg.features), seed=seed)
+
+
+def test_every_classifier_has_a_tiny_grid() -> None:
+    assert sorted(TINY_GRIDS) == options("classifier") == CLASSIFIERS.names()
+    assert sorted(FEATURE_COUNTS) == options("features") == FEATURES.names()
+
+
+@pytest.mark.parametrize("features", options("features"))
+@pytest.mark.parametrize("classifier", options("classifier"))
+def test_every_classifier_and_feature_set_trains_saves_and_evaluates(classifier: str, features: str, grasps,
+                                                                     tmp_path: Path) -> None:
+    dataset, fresh = grasps
+    result = train_classifier(dataset, tunable(classifier, features), FAST, seed=0)
+    assert {f"{name}_{stat}" for name in METRICS for stat in ("mean", "std")} <= set(result.metrics)
+    assert result.metrics["passes"] == FAST.repeats and result.metrics["rows"] == len(dataset)
+    # Every grasp is held out exactly once per repeat, never twice, never left out.
+    for _, rows in result.held_out.groupby("held_out_pass"):
+        assert sorted(rows["grasp_id"]) == sorted(dataset["grasp_id"])
+    assert 0.0 <= result.metrics["roc_auc_mean"] <= 1.0
+
+    # The saved model loads through the trusted-types check and predicts exactly as before.
+    loaded = load_model(save_model(result.model, tmp_path / "model.skops"))
+    assert sorted(set(input_columns(loaded[0]))) == sorted(set(input_columns(FEATURES.build({"type": features}))))
+    np.testing.assert_array_equal(loaded.predict_proba(fresh), result.model.predict_proba(fresh))
+
+    evaluation = evaluate_model(loaded, fresh, fresh["success"], EvaluateSettings(importance_repeats=2), seed=0)
+    assert METRICS | {"majority_baseline", "top_k_success", "top_k_lift", "top_fraction_success"} <= set(
+        evaluation.metrics)
+    assert evaluation.metrics["top_k"] == 10 and evaluation.metrics["top_fraction_grasps"] == 3  # ceil(10 % of 24)
+    assert len(evaluation.importance) == FEATURE_COUNTS[features]
+    assert evaluation.importance["feature"].is_unique and evaluation.importance["importance_mean"].notna().all()
+
+
+def perfect_fraction(n: int) -> int:
+    return math.ceil(0.1 * n)
+
+
+def test_a_constant_score_picks_at_the_base_rate_and_a_perfect_one_picks_only_successes(grasps) -> None:
+    label = grasps[1]["success"].to_numpy()
+    base = label.mean()
+    constant = planning_metrics(label, np.full(len(label), 0.5), top_k=10, top_fraction=0.1)
+    assert constant["top_k_success"] == pytest.approx(base) and constant["top_k_lift"] == pytest.approx(1.0)
+    assert constant["top_fraction_success"] == pytest.approx(base)
+    k = int(label.sum())  # as many as there are successes
+    assert k >= perfect_fraction(len(label))
+    perfect = planning_metrics(label, label.astype(float), top_k=k, top_fraction=0.1)
+    assert perfect["top_k_success"] == 1.0 and perfect["top_fraction_success"] == 1.0
+    assert perfect["top_k_lift"] == pytest.approx(1.0 / base)
+    assert top_k_success(label, -label.astype(float), int((~label).sum())) == 0.0  # the worst ranking
+    # One more than the successes: the pick must include a failure.
+    assert top_k_success(label, label.astype(float), k + 1) == pytest.approx(k / (k + 1))
+
+
+def test_ties_at_the_cut_do_not_depend_on_row_order() -> None:
+    label = np.array([True, False, True, False, False, True])
+    score = np.array([0.9, 0.5, 0.5, 0.5, 0.5, 0.1])  # the first is in; 1 of the 4 tied at 0.5 succeeds
+    for order in (np.arange(6), np.arange(6)[::-1]):
+        assert top_k_success(label[order], score[order], 3) == pytest.approx((1 + 2 * 0.25) / 3)
+
+
+def quaternions(rpy: list[tuple[float, float, float]]) -> pd.DataFrame:
+    rows = [(*rpy_, *pb.getQuaternionFromEuler(rpy_)) for rpy_ in rpy]
+    frame = pd.DataFrame(rows, columns=["roll", "pitch", "yaw", *QUATERNION_COLUMNS])
+    return frame.assign(rel_x=0.01, rel_y=-0.02, rel_z=0.03)
+
+
+@pytest.mark.parametrize("features", ["rotation", "grasp"])
+def test_rich_features_have_no_wrap_around(features: str) -> None:
+    # Roll +pi and -pi are one rotation; so are q and -q.
+    frame = quaternions([(math.pi, 0.4, -1.0), (-math.pi, 0.4, -1.0)])
+    flipped = frame.copy()
+    flipped[QUATERNION_COLUMNS] *= -1.0
+    frames = [frame, flipped]
+    transformer = FEATURES.build({"type": features})
+    out = [transformer.fit_transform(f) for f in frames]
+    np.testing.assert_allclose(out[0][0], out[0][1], atol=1e-12)
+    np.testing.assert_allclose(out[0], out[1], atol=1e-12)
+    assert out[0].shape == (2, FEATURE_COUNTS[features])
+    pose = FEATURES.build({"type": "pose"}).fit_transform(frame)
+    assert abs(pose[0, 3] - pose[1, 3]) == pytest.approx(2 * math.pi)  # the report's features see two far-apart grasps
+
+
+def test_rotation_matrices_and_approach_directions_agree_with_pybullet() -> None:
+    rng = np.random.default_rng(0)
+    frame = quaternions([tuple(rng.uniform(-math.pi, math.pi, 3)) for _ in range(20)])
+    expected = np.array([np.reshape(pb.getMatrixFromQuaternion(q), (3, 3))
+                         for q in frame[QUATERNION_COLUMNS].to_numpy()])
+    np.testing.assert_allclose(rotation_matrices(frame[QUATERNION_COLUMNS].to_numpy()), expected, atol=1e-12)
+    # The approach map reads roll, pitch, yaw: the same TCP z axis.
+    np.testing.assert_allclose(approach_directions(frame), expected[:, :, 2], atol=1e-12)
+
+
+def test_held_out_parts_keep_the_natural_label_mix_when_training_parts_are_balanced(grasps) -> None:
+    dataset = grasps[0]
+    settings = TrainSettings(outer_folds=3, repeats=1, cv_folds=2, balance=True)
+    result = train_classifier(dataset, tunable("random_forest", "pose"), settings, seed=0)
+    assert result.held_out["label"].mean() == pytest.approx(dataset["success"].mean())
+    assert result.metrics["rows_fitted"] == 2 * dataset["success"].value_counts().min()
+
+
+def test_held_out_figures_do_not_flatter_a_model_of_noise(grasps) -> None:
+    """Labels shuffled at random carry nothing to learn: the fitted forest still separates its own
+    training rows, but its held-out ROC AUC stays near chance."""
+    dataset = grasps[0].assign(success=np.random.default_rng(0).permutation(grasps[0]["success"].to_numpy()))
+    result = train_classifier(dataset, tunable("random_forest", "grasp"), TrainSettings(repeats=3, cv_folds=2), seed=0)
+    scored = score_rows(result.model, dataset, dataset["success"])
+    own = (scored["predicted"] == scored["label"]).mean()
+    assert own > 0.9 and result.metrics["roc_auc_mean"] < 0.7 and result.metrics["accuracy_mean"] < own - 0.2
+
+
+def test_the_report_splits_remain_an_option_and_training_is_deterministic(grasps) -> None:
+    dataset = grasps[0]
+    settings = TrainSettings(scheme="splits", splits=3, test_size=0.25, cv_folds=2)
+    first = train_classifier(dataset, tunable("svm", "grasp"), settings, seed=3)
+    assert first.metrics["passes"] == 3
+    assert first.held_out.groupby("held_out_pass").size().tolist() == [math.ceil(len(dataset) / 4)] * 3
+    again = train_classifier(dataset, tunable("svm", "grasp"), settings, seed=3)
+    assert again.metrics == first.metrics
+    assert train_classifier(dataset, tunable("svm", "grasp"), settings, seed=4).metrics != first.metrics
+
+
+def test_evaluation_files_are_pngs_and_a_table(grasps, tmp_path: Path) -> None:
+    dataset, fresh = grasps
+    model = train_classifier(dataset, tunable("hist_gradient_boosting", "grasp"), FAST, seed=0).model
+    evaluation = evaluate_model(model, fresh, fresh["success"], EvaluateSettings(importance_repeats=2), seed=0)
+    paths = save_evaluation(evaluation, "two-cube: fresh grasps", tmp_path)
+    names = {path.name for path in paths}
+    assert names == {"feature_importance.csv", "confusion_matrix_eval.png", "approach_map_eval.png",
+                     "feature_importance_eval.png", "roc_curve_eval.png", "calibration_eval.png"}
+    assert all(path.read_bytes().startswith(PNG) for path in paths if path.suffix == ".png")
+    table = pd.read_csv(tmp_path / "feature_importance.csv")
+    assert len(table) == FEATURE_COUNTS["grasp"] and list(table.columns) == ["feature", "importance_mean",
+                                                                           "importance_std"]
+
+    # Fresh grasps of one label: no ROC curve or calibration to draw, no ranking to spoil, no crash.
+    one = fresh[fresh["success"]]
+    single = evaluate_model(model, one, one["success"], EvaluateSettings(importance_repeats=2), seed=0)
+    assert math.isnan(single.metrics["roc_auc"]) and single.metrics["majority_baseline"] == 1.0
+    assert single.importance["importance_mean"].isna().all()
+    (tmp_path / "one").mkdir()
+    names = {path.name for path in save_evaluation(single, "one label", tmp_path / "one")}
+    assert "roc_curve_eval.png" not in names and "approach_map_eval.png" in names
+
+
+def test_a_richer_feature_set_runs_end_to_end_and_logs_its_figures(small_cfg, tmp_path: Path) -> None:
+    import mlflow
+
+    cfg = small_cfg("features=grasp", "classifier=hist_gradient_boosting",
+                    "classifier.grid=[{max_iter:[30],min_samples_leaf:[3]}]", "collect.num_grasps=24",
+                    "evaluate.num_grasps=12", "evaluate.importance_repeats=2", "train.repeats=1")
+    metrics = run(cfg, tmp_path / "run")
+    assert {"train/roc_auc_mean", "eval/brier", "eval/top_k_success", "eval/top_k_lift"} <= set(metrics)
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
+    (row,) = mlflow.search_runs(experiment_names=["graspexp"], output_format="list")
+    artifacts = {a.path for a in mlflow.MlflowClient().list_artifacts(row.info.run_id)}
+    assert {"approach_map_train.png", "approach_map_eval.png", "feature_importance.csv",
+            "feature_importance_eval.png"} <= artifacts
+    assert row.data.params["features.type"] == "grasp"
+    model = load_model(tmp_path / "run" / "model.skops")
+    assert set(input_columns(model[0])) <= set(MODEL_INPUT_COLUMNS) and "qw" in input_columns(model[0])
+
+
+@pytest.mark.parametrize("override, words", [
+    ("features.type=euler", ["features.type", "euler", "grasp", "pose", "rotation"]),
+    ("train.scheme=loo", ["train.scheme", "loo", "repeated_kfold", "splits"]),
+    ("train.scoring=auc", ["train.scoring", "auc", "neg_log_loss"]),
+    ("train.outer_folds=1", ["train.outer_folds", ">= 2"]),
+    ("evaluate.top_k=0", ["evaluate.top_k", ">= 1"]),
+    ("evaluate.top_fraction=1.5", ["evaluate.top_fraction", "<= 1"]),
+    ("+evaluate.top_n=5", ["evaluate.top_n", "top_k"]),
+])
+def test_bad_learning_settings_fail_before_anything_runs(override: str, words: list[str], small_cfg,
+                                                          tmp_path: Path) -> None:
+    with pytest.raises(ConfigError) as raised:
+        run(small_cfg(override), tmp_path / "run")
+    assert all(word in str(raised.value) for word in words), str(raised.value)
+    assert not (tmp_path / "run" / "chunks").exists()
+
+
+def test_svm_probability_is_set_by_graspexp() -> None:
+    cfg = compose_config(["classifier=svm", "+classifier.params.probability=false"])
+    with pytest.raises(ConfigError, match="classifier.params.probability=False .* graspexp sets it"):
+        CLASSIFIERS.build(cfg.classifier, features=POSE_COLUMNS, seed=0)
+
+
+def test_a_dataset_without_the_quaternion_is_named_for_the_feature_sets_that_read_it(grasps, tmp_path: Path) -> None:
+    path = tmp_path / "old.parquet"
+    grasps[0].drop(columns=QUATERNION_COLUMNS).to_parquet(path)
+    train = [*SMALL, "stage=train", f"train.dataset={path}", "tracking.enabled=false"]
+    with pytest.raises(ConfigError, match=r"features=rotation reads; missing \['qx', 'qy', 'qz', 'qw'\]"):
+        run(compose_config([*train, "features=rotation"]), tmp_path / "rotation")
+    assert "train/roc_auc_mean" in run(compose_config([*train, "features=pose"]), tmp_path / "pose")
