@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
 import hydra
@@ -13,18 +15,43 @@ from omegaconf import DictConfig
 
 from graspexp.errors import ConfigError
 from graspexp.pipeline import run
+from graspexp.sweep import record_failure, sweep_job
+
+log = logging.getLogger("graspexp")
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> float | None:
+    hydra_cfg = HydraConfig.get()
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _interrupt)  # a scheduler's SIGTERM ends the job like Ctrl-C
+    job = sweep_job(hydra_cfg)
     try:
-        metrics = run(cfg, Path(HydraConfig.get().runtime.output_dir))
+        metrics = run(cfg, Path(hydra_cfg.runtime.output_dir), job)
+    except KeyboardInterrupt:
+        # Finished chunks are on disk and the MLflow run is KILLED; say how to pick up from here.
+        print(f"interrupted: finished grasps are kept in {hydra_cfg.runtime.output_dir}/chunks; resume with the "
+              "same command plus collect.resume=true", file=sys.stderr)
+        sys.exit(130)
     except ConfigError as error:
         if os.environ.get("HYDRA_FULL_ERROR") == "1":
             raise
-        logging.getLogger("graspexp").error("%s", error)
+        log.error("%s", error)
         print(f"error: {error}", file=sys.stderr)
-        sys.exit(2)
+        if job is None:
+            sys.exit(2)
+        record_failure(cfg, job, error)  # a sweep goes on: the job shows as a FAILED child run
+        return None
+    except Exception as error:
+        if job is None:
+            raise
+        log.exception("sweep job %d failed", job.number)
+        record_failure(cfg, job, error)
+        return None
     return metrics.get("eval/balanced_accuracy")
 
 

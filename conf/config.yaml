@@ -4,31 +4,55 @@ defaults:
   - gripper: three
   - object: duck
   - sampler: hemisphere
+  - features: pose
   - classifier: random_forest
   - protocol: default
   - sim: default
+  - report: default
   - _self_
   - optional experiment: null
+  - override hydra/callbacks: mlflow_sweep   # a multirun = one MLflow parent run, its jobs children
 
 seed: 0
-stage: all            # all | collect | train | evaluate
+stage: all            # all | collect | train | evaluate | audit | report
 
 collect:
   num_grasps: 250     # the report's dataset size per combination
-  workers: 1
+  workers: 1          # worker processes, or auto (one per core); the dataset is the same for any count
   progress: true
+  resume: false       # true: continue the latest matching interrupted collection; or a run directory
+  perturbations: 0    # K > 0: K extra trials per grasp with its pose nudged -> robustness column
+  perturb_position_std: 0.005   # m per axis
+  perturb_rotation_std: 0.05    # rad
 
 train:
   dataset: null       # path to a dataset.parquet/.csv; null: this run's own
-  splits: 3           # stratified train/test splits, as in the report
-  test_size: 0.2
-  cv_folds: 3         # GridSearchCV folds on each split's training part
-  balance: true       # down-sample the majority label (seeded)
+  scheme: repeated_kfold  # held-out estimate: repeated_kfold | splits (the report's stratified train/test splits)
+  outer_folds: 5      # repeated_kfold: stratified folds per repeat (each row held out once per repeat)
+  repeats: 3          # repeated_kfold: repeats, each a new shuffle; mean and std are over them
+  splits: 3           # splits: stratified train/test splits, as in the report
+  test_size: 0.2      # splits: the held-out share of each
+  cv_folds: 3         # GridSearchCV folds tuning each training part (and the final model)
+  scoring: neg_log_loss  # the tuning score: neg_log_loss, neg_brier_score, roc_auc, average_precision, accuracy, ...
+  balance: true       # down-sample the majority label of each training part (seeded); held-out parts keep their mix
   n_jobs: 1           # processes for the grid search
+  target: success     # success (the trial's label) | robust (robustness >= robust_threshold)
+  robust_threshold: 0.8
 
 evaluate:
   num_grasps: 100     # fresh grasps, from a seed stream collection never uses
   model: null         # path to model.skops or an MLflow models:/ or runs:/ URI; null: this run's
+  top_k: 10           # planning: the simulated success rate of the k grasps ranked most likely to succeed
+  top_fraction: 0.1   # ... and of the top 10 % of them
+  importance_repeats: 10  # shuffles per feature for the permutation importance
+
+audit:                # stage=audit: re-execute a sample of a dataset's grasps in fresh processes
+  dataset: null       # path to a dataset.parquet; null: this run's own
+  grasps: 100         # how many rows to re-execute (a seeded sample)
+  perturbations: 3    # nudged re-executions per grasp and level, each counted
+  levels:             # Gaussian std of the nudge: 1 mm / 1 degree, and 0.01 mm / 0.01 degree (pure chaos)
+    - {position_std: 0.001, rotation_std: 0.017453}
+    - {position_std: 0.00001, rotation_std: 0.00017453}
 
 tracking:
   enabled: true

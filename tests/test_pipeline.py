@@ -11,6 +11,7 @@ import pytest
 
 from graspexp.errors import ConfigError
 from graspexp.pipeline import run
+from graspexp.simulator import POSE_COLUMNS
 
 EXPECTED_COLUMNS = {"grasp_id", "gripper", "object", "rel_x", "rel_y", "rel_z", "roll", "pitch", "yaw", "success"}
 
@@ -64,8 +65,12 @@ def test_stages_run_one_at_a_time_from_files(small_cfg, tmp_path: Path) -> None:
 
 
 def test_failed_stage_marks_the_mlflow_run_failed(small_cfg, tmp_path: Path) -> None:
+    # The run's own dataset passes validation (it exists) and fails inside the train stage: one label only.
+    (tmp_path / "run").mkdir()
+    rows = {**{column: [0.0] * 8 for column in POSE_COLUMNS}, "grasp_id": range(8), "success": [True] * 8}
+    pd.DataFrame(rows).to_parquet(tmp_path / "run" / "dataset.parquet")
     with pytest.raises(ConfigError, match="train.dataset"):
-        run(small_cfg("stage=train", f"train.dataset={tmp_path / 'missing.parquet'}"), tmp_path / "run")
+        run(small_cfg("stage=train"), tmp_path / "run")
     assert runs(tmp_path)["status"].tolist() == ["FAILED"]
 
 

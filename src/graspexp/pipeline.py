@@ -1,41 +1,89 @@
-"""The job: compose components from config and run the collect, train and evaluate stages."""
+"""The job: compose components from config and run its stages (collect, train, evaluate, audit; or report)."""
 
 from __future__ import annotations
 
 import json
-import math
 import logging
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import mlflow.sklearn
 import pandas as pd
 from omegaconf import DictConfig
 
-from graspexp.collect import simulate_grasps, write_dataset
+from graspexp.audit import AuditLevel, audit_dataset
+from graspexp.collect import ChunkStore, find_resumable, fingerprint, simulate_grasps, write_dataset
 from graspexp.config import dataclass_from, plain
 from graspexp.errors import ConfigError
-from graspexp.evaluation import score_fresh_grasps
-from graspexp.models import load_model, save_model
-from graspexp.plots import save_confusion_matrix
-from graspexp.registry import CLASSIFIERS
-from graspexp.simulator import COLLECT_STREAM, EVALUATE_STREAM, POSE_COLUMNS, SceneSpec
+from graspexp.evaluation import EvaluateSettings, evaluate_model, save_evaluation
+from graspexp.features import input_columns
+from graspexp.files import atomic_write
+from graspexp.models import load_model, model_features, save_model
+from graspexp.plots import save_approach_map, save_confusion_matrix
+from graspexp.registry import CLASSIFIERS, FEATURES
+from graspexp.report import report_stage
+from graspexp.simulator import COLLECT_STREAM, EVALUATE_STREAM, POSE_COLUMNS, Perturbations, SceneSpec
 from graspexp.tracking import Tracker
-from graspexp.training import TrainSettings, train_classifier
+from graspexp.training import TrainSettings, labels_for, min_per_label, train_classifier, usable_rows
 from graspexp.trial import GraspOutcome, GraspProtocol
+from graspexp.validation import validate
 from graspexp.world import PhysicsSettings
+
+if TYPE_CHECKING:  # sweep.py imports this module
+    from graspexp.sweep import SweepJob
 
 log = logging.getLogger("graspexp")
 
-STAGES = {"all": ("collect", "train", "evaluate"), "collect": ("collect",), "train": ("train",), "evaluate": ("evaluate",)}
+STAGES = {
+    "all": ("collect", "train", "evaluate"),
+    "collect": ("collect",),
+    "train": ("train",),
+    "evaluate": ("evaluate",),
+    "audit": ("audit",),
+    "report": ("report",),  # alone: reads finished runs from MLflow, see report.py
+}
 REQUIRED_COLUMNS = [*POSE_COLUMNS, "grasp_id", "success"]
+
+
+@dataclass
+class Job:
+    """What the stages of one job share: its config, scene, folder, tracker and results so far."""
+
+    cfg: DictConfig
+    spec: SceneSpec
+    run_dir: Path
+    tracker: Tracker
+    metrics: dict[str, float] = field(default_factory=dict)
+    dataset: pd.DataFrame | None = None
+    model: Any = None
+
+    def log_metrics(self, stage: str, found: dict[str, float]) -> None:
+        self.metrics.update(self.tracker.log_metrics(stage, found))
+
+    @property
+    def workers(self) -> int:
+        """`collect.workers`: a count, or `auto` for the machine's cores."""
+        value = self.cfg.collect.workers
+        return (os.cpu_count() or 1) if value == "auto" else int(value)
+
+    def chunk_store(self, name: str, stream: int) -> ChunkStore:
+        return ChunkStore(self.run_dir / "chunks" / name, fingerprint(self.spec, f"{name}:{stream}"))
 
 
 def run_name(cfg: DictConfig) -> str:
     return f"{cfg.gripper.name}-{cfg.object.name}-{cfg.sampler.type}-{cfg.classifier.type}"
 
 
+def run_tags(cfg: DictConfig, sweep: SweepJob | None = None) -> dict[str, str]:
+    """The job's choices and stage, and in a sweep its job number and overrides."""
+    return {"gripper": cfg.gripper.name, "object": cfg.object.name, "sampler": cfg.sampler.type,
+            "classifier": cfg.classifier.type, "stage": cfg.stage, **(sweep.tags() if sweep else {})}
+
+
 def scene_spec(cfg: DictConfig) -> SceneSpec:
+    c = cfg.collect
     return SceneSpec(
         gripper=plain(cfg.gripper),
         object=plain(cfg.object),
@@ -43,118 +91,176 @@ def scene_spec(cfg: DictConfig) -> SceneSpec:
         physics=dataclass_from(PhysicsSettings, cfg.sim, "sim"),
         protocol=dataclass_from(GraspProtocol, cfg.protocol, "protocol"),
         seed=int(cfg.seed),
+        robustness=Perturbations(int(c.perturbations), float(c.perturb_position_std), float(c.perturb_rotation_std)),
     )
 
 
-def run(cfg: DictConfig, run_dir: Path) -> dict[str, float]:
-    """Run the stages `cfg.stage` names; returns every stage-prefixed metric (also in metrics.json)."""
+def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None) -> dict[str, float]:
+    """Run the stages `cfg.stage` names; returns every stage-prefixed metric (also in metrics.json).
+
+    In a multirun, `sweep` makes the job's MLflow run a child of the sweep's parent run.
+    """
     if cfg.stage not in STAGES:
         raise ConfigError("stage", cfg.stage, f"one of {', '.join(STAGES)}")
-    run_dir.mkdir(parents=True, exist_ok=True)
-    spec = scene_spec(cfg)
-    t = cfg.tracking
-    tracker = Tracker(t.uri, t.experiment, t.get("artifact_root"), enabled=bool(t.enabled))
-    tags = {"gripper": cfg.gripper.name, "object": cfg.object.name, "sampler": cfg.sampler.type,
-            "classifier": cfg.classifier.type, "stage": cfg.stage}
+    validate(cfg, run_dir, STAGES[cfg.stage])  # before anything is simulated, logged or written
+    if cfg.stage == "report":
+        return report_stage(cfg, run_dir)
+    job = Job(cfg, scene_spec(cfg), run_dir, Tracker.from_config(cfg.tracking))
     params = {k: v for k, v in plain(cfg).items() if k != "hydra"}
-    metrics: dict[str, float] = {}
-    with tracker.start(run_name(cfg), tags, params):
-        dataset, model = None, None
+    with job.tracker.start(run_name(cfg), run_tags(cfg, sweep), params, sweep.parent_run_id if sweep else None):
         for stage in STAGES[cfg.stage]:
             log.info("stage %s", stage)
-            if stage == "collect":
-                dataset = collect_stage(cfg, spec, run_dir, tracker, metrics)
-            elif stage == "train":
-                model = train_stage(cfg, run_dir, tracker, metrics, dataset)
-            else:
-                evaluate_stage(cfg, spec, run_dir, tracker, metrics, model)
-            (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
-        tracker.log_artifact(run_dir / "metrics.json")
-        tracker.log_artifact(run_dir / ".hydra", "hydra")
-        tracker.log_artifact(run_dir / "run.log")
-    return metrics
+            STAGE_RUNNERS[stage](job)
+            text = json.dumps(job.metrics, indent=2, sort_keys=True)
+            atomic_write(run_dir / "metrics.json", lambda tmp: tmp.write_text(text))
+        for artifact in ("metrics.json", ".hydra", "run.log"):
+            job.tracker.log_artifact(run_dir / artifact, "hydra" if artifact == ".hydra" else None)
+    return job.metrics
 
 
-def collect_stage(cfg: DictConfig, spec: SceneSpec, run_dir: Path, tracker: Tracker, metrics: dict) -> pd.DataFrame:
-    c = cfg.collect
-    df = simulate_grasps(spec, list(range(int(c.num_grasps))), COLLECT_STREAM, int(c.workers), bool(c.progress))
-    path = write_dataset(df, run_dir)
+def collect_stage(job: Job) -> None:
+    c = job.cfg.collect
+    store = job.chunk_store("collect", COLLECT_STREAM)
+    if c.resume:
+        earlier = Path(str(c.resume)) / "chunks" / "collect" if c.resume is not True else \
+            find_resumable([Path(job.cfg.paths.runs), Path(job.cfg.paths.multirun)], store)
+        if earlier is None:
+            log.warning("resume: no earlier collection with this config under %s", job.cfg.paths.outputs)
+        elif earlier.resolve() != store.folder.resolve():
+            log.info("resume: %d finished chunks taken from %s", store.adopt(earlier), earlier)
+    df = simulate_grasps(job.spec, list(range(int(c.num_grasps))), COLLECT_STREAM, store, job.workers, bool(c.progress))
+    path = write_dataset(df, job.run_dir)
     found = {"grasps": len(df), "success_rate": float(df["success"].mean())}
     found.update({f"outcome_{o.value}": float((df["outcome"] == o.value).mean()) for o in GraspOutcome})
-    metrics.update(tracker.log_metrics("collect", found))
-    tracker.log_artifact(path, "dataset")
-    tracker.log_artifact(path.with_suffix(".csv"), "dataset")
+    found["unstable_rate"] = found["outcome_unstable"]
+    if job.spec.robustness.count:
+        found["robustness_mean"] = float(df["robustness"].mean())
+    job.log_metrics("collect", found)
+    job.tracker.log_artifact(path, "dataset")
+    job.tracker.log_artifact(path.with_suffix(".csv"), "dataset")
     log.info("collected %d grasps, success rate %.3f -> %s", len(df), found["success_rate"], path)
-    return df
+    job.dataset = df
 
 
-def load_dataset(path: str | Path) -> pd.DataFrame:
+def load_dataset(path: str | Path, key: str = "train.dataset") -> pd.DataFrame:
     path = Path(path)
     if not path.is_file():
-        raise ConfigError("train.dataset", str(path), "an existing dataset.parquet or dataset.csv file")
-    df = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+        raise ConfigError(key, str(path), "an existing dataset.parquet or dataset.csv file")
+    try:
+        df = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    except (OSError, ValueError) as error:  # what pyarrow and the csv parser raise for a damaged file
+        raise ConfigError(key, str(path), "a readable dataset.parquet or dataset.csv file", str(error)) from error
     missing = [col for col in REQUIRED_COLUMNS if col not in df.columns]
     if missing:
-        raise ConfigError("train.dataset", str(path), f"a dataset with the columns {REQUIRED_COLUMNS}; missing {missing}")
+        raise ConfigError(key, str(path), f"a dataset with the columns {REQUIRED_COLUMNS}; missing {missing}")
     return df
+
+
+def _job_dataset(job: Job, source: Any, key: str) -> pd.DataFrame:
+    """The dataset named by `source`, else this job's own (in memory or in its run directory)."""
+    if source is not None:
+        return load_dataset(source, key)
+    return job.dataset if job.dataset is not None else load_dataset(job.run_dir / "dataset.parquet", key)
 
 
 def check_trainable(dataset: pd.DataFrame, settings: TrainSettings, source: str) -> None:
     """Both labels, and enough of the rarer one for every split and fold to see it."""
-    counts = dataset["success"].astype(bool).value_counts()
-    needed = math.ceil(settings.cv_folds / (1.0 - settings.test_size)) + 1
+    counts = labels_for(usable_rows(dataset), settings).value_counts()
+    needed = min_per_label(settings)
     rarest = int(counts.min()) if len(counts) == 2 else 0
     if rarest < needed:
-        found = ", ".join(f"{int(n)} {'successes' if label else 'failures'}" for label, n in counts.items())
-        raise ConfigError("train.dataset", f"{source} ({found})",
+        found = ", ".join(f"{int(n)} {'positives' if label else 'negatives'}" for label, n in counts.items())
+        raise ConfigError("train.dataset", f"{source} ({found or 'no usable rows'})",
                           f"at least {needed} grasps of each label for train.cv_folds={settings.cv_folds}",
                           "collect more grasps (collect.num_grasps) or change the sampler so both outcomes occur")
 
 
-def train_stage(cfg: DictConfig, run_dir: Path, tracker: Tracker, metrics: dict, dataset: pd.DataFrame | None) -> Any:
-    tc = cfg.train
-    if tc.dataset is not None:
-        dataset = load_dataset(tc.dataset)
-    elif dataset is None:
-        dataset = load_dataset(run_dir / "dataset.parquet")
-    settings = dataclass_from(TrainSettings, {k: v for k, v in plain(tc).items() if k != "dataset"}, "train")
-    check_trainable(dataset, settings, str(tc.dataset or run_dir / "dataset.parquet"))
-    tunable = CLASSIFIERS.build(cfg.classifier, features=list(POSE_COLUMNS), seed=int(cfg.seed))
+def train_settings(cfg: DictConfig) -> TrainSettings:
+    return dataclass_from(TrainSettings, {k: v for k, v in plain(cfg.train).items() if k != "dataset"}, "train")
+
+
+def evaluate_settings(cfg: DictConfig) -> EvaluateSettings:
+    return dataclass_from(EvaluateSettings, {k: v for k, v in plain(cfg.evaluate).items()
+                                             if k not in ("num_grasps", "model")}, "evaluate")
+
+
+def train_stage(job: Job) -> None:
+    cfg = job.cfg
+    dataset = _job_dataset(job, cfg.train.dataset, "train.dataset")
+    source = str(cfg.train.dataset or job.run_dir / "dataset.parquet")
+    settings = train_settings(cfg)
+    check_trainable(dataset, settings, source)
+    features = FEATURES.build(cfg.features)
+    missing = [column for column in input_columns(features) if column not in dataset.columns]
+    if missing:
+        raise ConfigError("train.dataset", source, f"a dataset with the columns features={cfg.features.type} reads; "
+                          f"missing {missing}", "collect it again, or train with features=pose")
+    tunable = CLASSIFIERS.build(cfg.classifier, features=features, seed=int(cfg.seed))
     result = train_classifier(dataset, tunable, settings, int(cfg.seed))
-    metrics.update(tracker.log_metrics("train", result.metrics))
-    plot = save_confusion_matrix(result.test_labels, result.test_predictions,
-                                 f"{run_name(cfg)}: train splits", run_dir / "confusion_matrix_train.png")
-    model_path = save_model(result.model, run_dir / "model.skops")
-    (run_dir / "best_params.json").write_text(json.dumps(result.best_params, indent=2, default=str))
-    for artifact in (plot, model_path, run_dir / "best_params.json"):
-        tracker.log_artifact(artifact)
-    tracker.log_model(result.model, dataset[POSE_COLUMNS].head(20))
-    log.info("train accuracy %.3f +- %.3f, best %s", result.metrics["accuracy_mean"], result.metrics["accuracy_std"],
+    job.log_metrics("train", result.metrics)
+    title = f"{run_name(cfg)}: held-out folds"
+    plot = save_confusion_matrix(result.held_out["label"], result.held_out["predicted"], title,
+                                 job.run_dir / "confusion_matrix_train.png")
+    model_path = save_model(result.model, job.run_dir / "model.skops")
+    best = json.dumps(result.best_params, indent=2, default=str)
+    atomic_write(job.run_dir / "best_params.json", lambda tmp: tmp.write_text(best))
+    approach = save_approach_map(result.held_out, title, job.run_dir / "approach_map_train.png")
+    for artifact in (plot, model_path, job.run_dir / "best_params.json", approach):
+        job.tracker.log_artifact(artifact)
+    job.tracker.log_model(result.model, dataset[model_features(result.model)].head(20))
+    log.info("train accuracy %.3f +- %.3f, ROC AUC %.3f +- %.3f, best %s", result.metrics["accuracy_mean"],
+             result.metrics["accuracy_std"], result.metrics["roc_auc_mean"], result.metrics["roc_auc_std"],
              result.best_params)
-    return result.model
+    job.model = result.model
 
 
-def _model_for_evaluation(cfg: DictConfig, run_dir: Path, model: Any) -> Any:
-    source = cfg.evaluate.model
+def _model_for_evaluation(job: Job) -> Any:
+    source = job.cfg.evaluate.model
     if source is None:
-        return model if model is not None else load_model(run_dir / "model.skops")
-    source = str(source)
-    if source.startswith(("runs:/", "models:/", "mlflow-artifacts:/")):
-        return mlflow.sklearn.load_model(source)
-    return load_model(source)
+        return job.model if job.model is not None else load_model(job.run_dir / "model.skops")
+    return load_model(str(source))
 
 
-def evaluate_stage(cfg: DictConfig, spec: SceneSpec, run_dir: Path, tracker: Tracker, metrics: dict, model: Any) -> None:
-    model = _model_for_evaluation(cfg, run_dir, model)
-    e = cfg.evaluate
-    fresh = simulate_grasps(spec, list(range(int(e.num_grasps))), EVALUATE_STREAM, int(cfg.collect.workers),
-                            bool(cfg.collect.progress))
-    scored, found = score_fresh_grasps(model, fresh)
-    path = write_dataset(scored, run_dir, "evaluation")
-    metrics.update(tracker.log_metrics("eval", found))
-    plot = save_confusion_matrix(scored["success"], scored["predicted"], f"{run_name(cfg)}: fresh grasps",
-                                 run_dir / "confusion_matrix_eval.png")
-    for artifact in (path, plot):
-        tracker.log_artifact(artifact)
-    log.info("eval accuracy %.3f (majority baseline %.3f), balanced %.3f, ROC AUC %.3f", found["accuracy"],
-             found["majority_baseline"], found["balanced_accuracy"], found["roc_auc"])
+def evaluate_stage(job: Job) -> None:
+    model = _model_for_evaluation(job)
+    ids = list(range(int(job.cfg.evaluate.num_grasps)))
+    fresh = simulate_grasps(job.spec, ids, EVALUATE_STREAM, job.chunk_store("evaluate", EVALUATE_STREAM), job.workers,
+                            bool(job.cfg.collect.progress))
+    fresh = usable_rows(fresh)
+    truth = labels_for(fresh, train_settings(job.cfg))
+    evaluation = evaluate_model(model, fresh, truth, evaluate_settings(job.cfg), int(job.cfg.seed))
+    path = write_dataset(evaluation.scored, job.run_dir, "evaluation")
+    job.log_metrics("eval", evaluation.metrics)
+    for artifact in (path, *save_evaluation(evaluation, f"{run_name(job.cfg)}: fresh grasps", job.run_dir)):
+        job.tracker.log_artifact(artifact)
+    found = evaluation.metrics
+    log.info("eval accuracy %.3f (majority baseline %.3f), balanced %.3f, ROC AUC %.3f; top %d success %.3f "
+             "(all %.3f, lift %.2f)", found["accuracy"], found["majority_baseline"], found["balanced_accuracy"],
+             found["roc_auc"], found["top_k"], found["top_k_success"], found["success_rate"], found["top_k_lift"])
+
+
+def audit_stage(job: Job) -> None:
+    a = job.cfg.audit
+    dataset = _job_dataset(job, a.dataset, "audit.dataset")
+    names = {(str(g), str(o)) for g, o in dataset[["gripper", "object"]].drop_duplicates().itertuples(index=False)}
+    if names != {(job.cfg.gripper.name, job.cfg.object.name)}:
+        raise ConfigError("audit.dataset", str(a.dataset), f"a dataset of gripper={job.cfg.gripper.name} "
+                          f"object={job.cfg.object.name} (it holds {sorted(names)})",
+                          "audit with the same config the dataset was collected with")
+    levels = [AuditLevel(float(level.position_std), float(level.rotation_std)) for level in a.levels]
+    table, found = audit_dataset(job.spec, usable_rows(dataset), int(a.grasps), levels, int(a.perturbations),
+                                 job.run_dir / "chunks" / "audit", job.workers, bool(job.cfg.collect.progress))
+    path = write_dataset(table, job.run_dir, "audit")
+    job.log_metrics("audit", found)
+    job.tracker.log_artifact(path)
+    log.info("audit of %d grasps: agreement %.3f, identical final poses %.3f, %s", found["grasps"],
+             found["agreement"], found["pose_identical"],
+             ", ".join(f"{k} {v:.3f}" for k, v in found.items() if k.startswith("flip_rate")))
+
+
+STAGE_RUNNERS: dict[str, Callable[[Job], None]] = {
+    "collect": collect_stage,
+    "train": train_stage,
+    "evaluate": evaluate_stage,
+    "audit": audit_stage,
+}
