@@ -10,7 +10,9 @@ import threading
 from pathlib import Path
 
 import hydra
+import requests
 from hydra.core.hydra_config import HydraConfig
+from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig
 
 from graspexp.errors import ConfigError
@@ -22,6 +24,23 @@ log = logging.getLogger("graspexp")
 
 def _interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
+
+
+def _lost_server(error: Exception) -> str | None:
+    """Why the tracking server stopped answering, if that is what `error` is; a fault, not a config mistake.
+
+    MLflow wraps the connection error or timeout of its HTTP client in an MlflowException; the innermost
+    cause (e.g. `[Errno 111] Connection refused`) is what the user needs.
+    """
+    if not isinstance(error, (MlflowException, requests.RequestException)):
+        return None
+    chain, link = [], error
+    while link is not None:
+        chain.append(link)
+        link = link.__cause__ or link.__context__
+    if not any(isinstance(link, (requests.ConnectionError, requests.Timeout)) for link in chain):
+        return None
+    return " ".join(str(chain[-1]).split()) or type(chain[-1]).__name__
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
@@ -48,7 +67,14 @@ def main(cfg: DictConfig) -> float | None:
         return None
     except Exception as error:
         if job is None:
-            raise
+            reason = _lost_server(error)
+            if reason is None or os.environ.get("HYDRA_FULL_ERROR") == "1":
+                raise
+            message = (f"lost the tracking server at {cfg.tracking.uri} ({reason}); finished grasps are kept in "
+                       f"{hydra_cfg.runtime.output_dir}/chunks; rerun with collect.resume=true")
+            log.error("%s", message)
+            print(f"error: {message}", file=sys.stderr)
+            sys.exit(1)
         log.exception("sweep job %d failed", job.number)
         record_failure(cfg, job, error)
         return None
