@@ -56,6 +56,7 @@ class Gripper:
         self._constraint = -1
         self._joint_ids: list[int] = []
         self._tcp_in_com = self.tcp_in_link
+        self._com_in_tcp = self.tcp_in_link.inverse()  # cached: the constraint target needs it every step
         self._target = Pose((0.0, 0.0, 0.0))
 
     # -- loading -------------------------------------------------------------------------------
@@ -76,7 +77,8 @@ class Gripper:
         info = client.getDynamicsInfo(self.body, -1)
         com_in_link = Pose(tuple(info[3]), tuple(info[4]))
         self._tcp_in_com = com_in_link.inverse() * self.tcp_in_link
-        com = tcp * self._tcp_in_com.inverse()
+        self._com_in_tcp = self._tcp_in_com.inverse()
+        com = tcp * self._com_in_tcp
         self._constraint = client.createConstraint(
             self.body, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], com.position, childFrameOrientation=com.orientation
         )
@@ -124,7 +126,7 @@ class Gripper:
         self._drive_target(tcp)
 
     def _drive_target(self, tcp: Pose) -> None:
-        com = tcp * self._tcp_in_com.inverse()
+        com = tcp * self._com_in_tcp
         self.client.changeConstraint(
             self._constraint, com.position, jointChildFrameOrientation=com.orientation, maxForce=self.base_force
         )
