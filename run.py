@@ -10,14 +10,13 @@ import threading
 from pathlib import Path
 
 import hydra
-import requests
 from hydra.core.hydra_config import HydraConfig
-from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig
 
 from graspexp.errors import ConfigError
-from graspexp.pipeline import run
-from graspexp.sweep import record_failure, sweep_job
+
+# The heavy imports (the pipeline, MLflow) live inside the functions: collection workers are spawned
+# processes, and each one re-imports this script before its first trial.
 
 log = logging.getLogger("graspexp")
 
@@ -32,6 +31,9 @@ def _lost_server(error: Exception) -> str | None:
     MLflow wraps the connection error or timeout of its HTTP client in an MlflowException; the innermost
     cause (e.g. `[Errno 111] Connection refused`) is what the user needs.
     """
+    import requests
+    from mlflow.exceptions import MlflowException
+
     if not isinstance(error, (MlflowException, requests.RequestException)):
         return None
     chain, link = [], error
@@ -45,6 +47,9 @@ def _lost_server(error: Exception) -> str | None:
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> float | None:
+    from graspexp.pipeline import run
+    from graspexp.sweep import record_failure, sweep_job
+
     hydra_cfg = HydraConfig.get()
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _interrupt)  # a scheduler's SIGTERM ends the job like Ctrl-C
