@@ -13,7 +13,7 @@ from conftest import compose_config
 from graspexp.geometry import quaternion_facing
 from graspexp.pipeline import run, scene_spec
 from graspexp.samplers import GraspCandidate
-from graspexp.simulator import COLLECT_STREAM, Simulator
+from graspexp.simulator import Simulator
 from graspexp.training import usable_rows
 from graspexp.trial import GraspOutcome, run_trial
 

@@ -17,16 +17,17 @@ from graspexp.audit import AuditLevel, audit_dataset
 from graspexp.collect import ChunkStore, find_resumable, fingerprint, simulate_grasps, write_dataset
 from graspexp.config import dataclass_from, plain
 from graspexp.errors import ConfigError
-from graspexp.evaluation import EvaluateSettings, evaluate_model, save_evaluation
+from graspexp.evaluation import evaluate_model, save_evaluation
 from graspexp.features import input_columns
+from graspexp.inputs import check_trainable, evaluate_settings, load_dataset, train_settings
 from graspexp.files import atomic_write
 from graspexp.models import load_model, model_features, save_model
 from graspexp.plots import save_approach_map, save_confusion_matrix
 from graspexp.registry import CLASSIFIERS, FEATURES
 from graspexp.report import report_stage
-from graspexp.simulator import COLLECT_STREAM, EVALUATE_STREAM, POSE_COLUMNS, Perturbations, SceneSpec
+from graspexp.simulator import COLLECT_STREAM, EVALUATE_STREAM, Perturbations, SceneSpec
 from graspexp.tracking import Tracker
-from graspexp.training import TrainSettings, labels_for, min_per_label, train_classifier, usable_rows
+from graspexp.training import labels_for, train_classifier, usable_rows
 from graspexp.trial import GraspOutcome, GraspProtocol
 from graspexp.validation import validate
 from graspexp.world import PhysicsSettings
@@ -44,7 +45,6 @@ STAGES = {
     "audit": ("audit",),
     "report": ("report",),  # alone: reads finished runs from MLflow, see report.py
 }
-REQUIRED_COLUMNS = [*POSE_COLUMNS, "grasp_id", "success"]
 
 
 @dataclass
@@ -142,46 +142,11 @@ def collect_stage(job: Job) -> None:
     job.dataset = df
 
 
-def load_dataset(path: str | Path, key: str = "train.dataset") -> pd.DataFrame:
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(key, str(path), "an existing dataset.parquet or dataset.csv file")
-    try:
-        df = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
-    except (OSError, ValueError) as error:  # what pyarrow and the csv parser raise for a damaged file
-        raise ConfigError(key, str(path), "a readable dataset.parquet or dataset.csv file", str(error)) from error
-    missing = [col for col in REQUIRED_COLUMNS if col not in df.columns]
-    if missing:
-        raise ConfigError(key, str(path), f"a dataset with the columns {REQUIRED_COLUMNS}; missing {missing}")
-    return df
-
-
 def _job_dataset(job: Job, source: Any, key: str) -> pd.DataFrame:
     """The dataset named by `source`, else this job's own (in memory or in its run directory)."""
     if source is not None:
         return load_dataset(source, key)
     return job.dataset if job.dataset is not None else load_dataset(job.run_dir / "dataset.parquet", key)
-
-
-def check_trainable(dataset: pd.DataFrame, settings: TrainSettings, source: str) -> None:
-    """Both labels, and enough of the rarer one for every split and fold to see it."""
-    counts = labels_for(usable_rows(dataset), settings).value_counts()
-    needed = min_per_label(settings)
-    rarest = int(counts.min()) if len(counts) == 2 else 0
-    if rarest < needed:
-        found = ", ".join(f"{int(n)} {'positives' if label else 'negatives'}" for label, n in counts.items())
-        raise ConfigError("train.dataset", f"{source} ({found or 'no usable rows'})",
-                          f"at least {needed} grasps of each label for train.cv_folds={settings.cv_folds}",
-                          "collect more grasps (collect.num_grasps) or change the sampler so both outcomes occur")
-
-
-def train_settings(cfg: DictConfig) -> TrainSettings:
-    return dataclass_from(TrainSettings, {k: v for k, v in plain(cfg.train).items() if k != "dataset"}, "train")
-
-
-def evaluate_settings(cfg: DictConfig) -> EvaluateSettings:
-    return dataclass_from(EvaluateSettings, {k: v for k, v in plain(cfg.evaluate).items()
-                                             if k not in ("num_grasps", "model")}, "evaluate")
 
 
 def train_stage(job: Job) -> None:

@@ -29,6 +29,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from graspexp.config import dataclass_from, plain
 from graspexp.errors import ConfigError
+from graspexp.inputs import check_trainable, evaluate_settings, load_dataset, train_settings
 from graspexp.models import is_model_uri, load_model
 from graspexp.evaluation import EvaluateSettings
 from graspexp.registry import CLASSIFIERS, FEATURES, GRIPPERS, OBJECTS, SAMPLERS, Registry
@@ -300,8 +301,6 @@ def _check_output_dir(run_dir: Path) -> None:
 def _check_inputs(cfg: DictConfig, values: Mapping[str, Any], run_dir: Path, stages: Sequence[str]) -> None:
     """The dataset and model files the stages will read: named in the config, or this run's own when
     no earlier stage of the job makes them."""
-    # pipeline.py calls validate() and holds the dataset helpers, so they are imported at call time.
-    from graspexp.pipeline import check_trainable, evaluate_settings, load_dataset, train_settings
 
     settings = train_settings(cfg)  # names unknown train keys
     evaluate_settings(cfg)  # and evaluate keys
