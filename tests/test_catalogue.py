@@ -94,6 +94,7 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["object.mass=-1"], ["object.mass", "-1", "> 0"]),
     (["object.scale=big"], ["object.scale", "'big'", "a number"]),
     (["classifier.type=svm"], ["classifier.type", "'svm'", "random_forest"]),
+    (["classifier.type=svn"], ["classifier.type", "'svn'", "hist_gradient_boosting", "svm"]),
     (["+classifier.params.n_trees=5"], ["classifier.params", "n_trees", "RandomForestClassifier"]),
     (["classifier.params.n_estimators=0"], ["classifier.params.n_estimators", "=0", "range [1, inf)"]),
     (["classifier.grid=[{max_depth:[-3]}]"], ["classifier.grid.max_depth", "-3", "range [1, inf)"]),
