@@ -115,7 +115,7 @@ def render_markdown(title: str, rows: Sequence[Row], left_out: Sequence[str], ch
     parts = [
         f"# {title}",
         f"{len(rows)} runs compared.",
-        "## Held-out splits of the training data (mean ± std over the splits)",
+        "## Held-out parts of the training data (mean ± std over the repeats or splits of train.scheme)",
         splits,
         "## Fresh simulated grasps, against always guessing the majority label",
         fresh,
