@@ -37,10 +37,6 @@ class Pose:
         """Roll, pitch, yaw (rad), PyBullet's extrinsic x-y-z convention."""
         return tuple(pb.getEulerFromQuaternion(self.orientation))
 
-    @property
-    def rotation_matrix(self) -> np.ndarray:
-        return np.asarray(pb.getMatrixFromQuaternion(self.orientation)).reshape(3, 3)
-
 
 def quaternion_facing(direction: np.ndarray, roll: float) -> tuple[float, float, float, float]:
     """Orientation whose z axis points along `direction`, turned by `roll` (rad) about that axis."""

@@ -131,7 +131,4 @@ class Gripper:
             self._constraint, com.position, jointChildFrameOrientation=com.orientation, maxForce=self.base_force
         )
 
-    def link_indices(self) -> list[int]:
-        return list(range(-1, self.client.getNumJoints(self.body)))
-
 
