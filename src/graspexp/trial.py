@@ -129,16 +129,24 @@ class _Trial:
     def _object_in_tcp(self) -> Pose:
         return self.gripper.tcp_pose().inverse() * self.world.object.frame(self.client)
 
-    def _move(self, goal: Pose, speed: float, guarded: bool = False) -> None:
+    def _move(self, goal: Pose, speed: float, guarded: bool = False, lost: GraspOutcome | None = None) -> None:
         """Follow a bounded-speed path to `goal`; a guarded move stops where the hand touches the ground,
-        as a robot with a force-torque sensor would, instead of pressing into it."""
-        for target in self.gripper.plan_motion(goal, speed, self.protocol.angular_speed, self.dt):
+        as a robot with a force-torque sensor would, instead of pressing into it. With `lost`, the
+        object must stay held, checked every interval: the trial ends with that outcome when it is not."""
+        path = self.gripper.plan_motion(goal, speed, self.protocol.angular_speed, self.dt)
+        for step, target in enumerate(path, start=1):
             self.gripper.set_target(target)
             self.world.step()
             if guarded and self.client.getContactPoints(self.gripper.body, self.world.plane):
                 self.gripper.set_target(self.gripper.tcp_pose())
                 break
+            if lost is not None and step % self.check_every == 0:
+                self._check_stable()
+                if not self.in_hand():  # the ground may still touch it early in the lift: not yet judged
+                    raise _Ended(lost)
         self._check_stable()
+        if lost is not None and not self.holding():
+            raise _Ended(lost)
 
     def _check_stable(self) -> None:
         """End as `unstable` on NaN, a flung object or deep penetration anywhere."""
@@ -168,9 +176,7 @@ class _Trial:
             raise _Ended(GraspOutcome.NO_CONTACT)
 
     def lift(self, lifted: Pose) -> None:
-        self._move(lifted, self.protocol.lift_speed)
-        if not self.holding():
-            raise _Ended(GraspOutcome.SLIPPED)
+        self._move(lifted, self.protocol.lift_speed, lost=GraspOutcome.SLIPPED)
 
     def hold(self) -> None:
         self.held_at = self._object_in_tcp()
@@ -211,10 +217,13 @@ class _Trial:
         """The report's rule (TCP-object distance under the bound), made strict: the object touches the
         hand and not the ground. Without the contact test an object caught mid-fall between two checks
         would count as held."""
+        return self.in_hand() and not self.client.getContactPoints(self.world.object.body, self.world.plane)
+
+    def in_hand(self) -> bool:
+        """The object is near the TCP and touches the hand."""
         position = self.client.getBasePositionAndOrientation(self.world.object.body)[0]
         near = math.dist(position, self.gripper.tcp_pose().position) < self.protocol.max_distance
-        return near and self.finger_contacts() > 0 and not self.client.getContactPoints(self.world.object.body,
-                                                                                          self.world.plane)
+        return near and self.finger_contacts() > 0
 
     def finger_contacts(self) -> int:
         """Number of gripper links touching the object."""
