@@ -287,6 +287,9 @@ class Recorder:
         world.reset = self._timed_reset
 
     def _timed_step(self) -> None:
+        if not self._recording:  # the steps that empty contact caches inside world.reset belong to the reset
+            self._step()
+            return
         self.trials[-1].calls.append(("stepSimulation", (), {}))
         self.trials[-1].steps += 1
         start = time.perf_counter()
@@ -295,7 +298,7 @@ class Recorder:
 
     def _logged(self, name: str, call: Callable[..., Any]) -> Callable[..., Any]:
         def logged(*args: Any, **kwargs: Any) -> Any:
-            if self._recording:  # the gripper's own calls while loading belong to the reset
+            if self._recording:  # the gripper's own calls while being placed belong to the reset
                 self.trials[-1].calls.append((name, args, kwargs))
             return call(*args, **kwargs)
 
@@ -472,8 +475,8 @@ def measure(combo: str, grasps: int, repeat: int, iterations: int, work: Path, p
         f"{f.overhead('wall'):.1f} % wall (target <= {TARGET_OVERHEAD:.0f} %); without the per-trial rebuild "
         f"{f.overhead_without_rebuild('cpu'):.1f} % CPU, {f.overhead_without_rebuild('wall'):.1f} % wall")
     row("per-trial rebuild", f"{1000 * f.rebuild.wall / grasps:.2f} ms/trial",
-        f"{1000 * f.rebuild.cpu / grasps:.2f} ms CPU; world.reset: resetSimulation, plane, object and gripper "
-        f"reloaded = {100 * f.rebuild.cpu / f.one_worker.cpu:.1f} % of the 1-worker CPU time")
+        f"{1000 * f.rebuild.cpu / grasps:.2f} ms CPU; world.reset: bodies parked, contact caches emptied, "
+        f"state restored, bodies placed = {100 * f.rebuild.cpu / f.one_worker.cpu:.1f} % of the 1-worker CPU time")
     row("in-run wall time", f"{100 * run.step_seconds / run.wall:.1f} % steps",
         f"inside stepSimulation during Simulator.run ({run.wall:.2f} s); "
         f"rebuild {100 * run.reset_seconds / run.wall:.1f} %, the rest {100 * rest / run.wall:.1f} % "

@@ -46,16 +46,17 @@ def test_closing_short_of_the_object_is_no_contact(two_cube: Simulator) -> None:
 
 
 def test_trial_outcome_and_final_pose_do_not_depend_on_history(two_cube: Simulator) -> None:
-    rng = np.random.default_rng(7)
-    candidates = [two_cube.sampler.sample(rng) for _ in range(4)]
+    # Trials share one world, restored between them; each must end bit for bit as it does as the first
+    # trial of a new world, whichever trials ran before it and in whichever order.
+    candidates = [two_cube.candidate(0, grasp_id) for grasp_id in range(6)]
     protocol = two_cube.spec.protocol
-    first = run_trial(two_cube.world, candidates[0], protocol)
-    for other in candidates[1:]:
-        run_trial(two_cube.world, other, protocol)
-    again = run_trial(two_cube.world, candidates[0], protocol)
-    assert again.outcome == first.outcome
-    assert again.object_pose == first.object_pose  # bit for bit, not approximately
-    assert again.grasp_in_object == first.grasp_in_object
-    with Simulator(two_cube.spec) as fresh:
-        in_new_world = run_trial(fresh.world, candidates[0], protocol)
-    assert in_new_world.object_pose == first.object_pose
+    in_order = [run_trial(two_cube.world, c, protocol) for c in candidates]
+    reversed_order = [run_trial(two_cube.world, c, protocol) for c in reversed(candidates)][::-1]
+    for candidate, a, b in zip(candidates, in_order, reversed_order):
+        with Simulator(two_cube.spec) as fresh:
+            first = run_trial(fresh.world, candidate, protocol)
+        assert a.outcome == b.outcome == first.outcome
+        assert a.object_pose == b.object_pose == first.object_pose  # bit for bit, not approximately
+        assert a.grasp_in_object == b.grasp_in_object == first.grasp_in_object
+    assert len({r.outcome for r in in_order}) > 1  # the trials differ, so a leak between them would show
+

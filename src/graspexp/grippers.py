@@ -61,7 +61,7 @@ class Gripper:
 
     # -- loading -------------------------------------------------------------------------------
     def load(self, client: BulletClient, tcp: Pose) -> int:
-        """Load the hand open, with its TCP at `tcp`, held there by the base constraint."""
+        """Load the hand, open, with its TCP at `tcp` and no base constraint yet; `place` gives it one."""
         self.client = client
         link = tcp * self.tcp_in_link.inverse()
         self.body = client.loadURDF(str(self.urdf), link.position, link.orientation)
@@ -72,20 +72,38 @@ class Gripper:
         self._joint_ids = [joints[name] for name in self.finger_joints]
         for link_index in range(-1, client.getNumJoints(self.body)):
             client.changeDynamics(self.body, link_index, **self.friction)
-        for joint, (opened, _) in zip(self._joint_ids, self.finger_joints.values()):
-            client.resetJointState(self.body, joint, opened)
         info = client.getDynamicsInfo(self.body, -1)
         com_in_link = Pose(tuple(info[3]), tuple(info[4]))
         self._tcp_in_com = com_in_link.inverse() * self.tcp_in_link
         self._com_in_tcp = self._tcp_in_com.inverse()
+        self._constraint = -1
+        self._open_joints()
+        return self.body
+
+    def place(self, tcp: Pose) -> None:
+        """Put the hand at rest, open, with its TCP at `tcp`, held there by a new base constraint."""
+        c = self.client
+        self.release()
         com = tcp * self._com_in_tcp
-        self._constraint = client.createConstraint(
+        c.resetBasePositionAndOrientation(self.body, com.position, com.orientation)
+        c.resetBaseVelocity(self.body, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        self._open_joints()
+        self._constraint = c.createConstraint(
             self.body, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], com.position, childFrameOrientation=com.orientation
         )
         self._target = tcp
         self._drive_target(tcp)
         self.command_fingers(closed=False)
-        return self.body
+
+    def release(self) -> None:
+        """Remove the base constraint, if there is one: the hand then falls freely."""
+        if self._constraint >= 0:
+            self.client.removeConstraint(self._constraint)
+            self._constraint = -1
+
+    def _open_joints(self) -> None:
+        for joint, (opened, _) in zip(self._joint_ids, self.finger_joints.values()):
+            self.client.resetJointState(self.body, joint, opened, 0.0)
 
     # -- state ---------------------------------------------------------------------------------
     def tcp_pose(self) -> Pose:

@@ -55,6 +55,19 @@ class GraspObject:
         client.changeDynamics(self.body, -1, mass=self.mass, **self.friction)
         return self.body
 
+    def place(
+        self,
+        client: BulletClient,
+        frame: Pose,
+        linear_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        angular_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    ) -> None:
+        """Move the object's URDF frame to `frame`, with this velocity (PyBullet places the centre of mass)."""
+        info = client.getDynamicsInfo(self.body, -1)
+        com = frame * Pose(tuple(info[3]), tuple(info[4]))
+        client.resetBasePositionAndOrientation(self.body, com.position, com.orientation)
+        client.resetBaseVelocity(self.body, linear_velocity, angular_velocity)
+
     def frame(self, client: BulletClient) -> Pose:
         """The object's URDF frame now (PyBullet reports the centre of mass frame; this undoes that)."""
         com = Pose(*client.getBasePositionAndOrientation(self.body))

@@ -1,8 +1,11 @@
 """The simulated world: one PyBullet client, a ground plane, one object and one gripper.
 
-Every trial starts from a freshly reset simulation with the bodies reloaded and the object put back in
-the pose it settled into once, at start-up. PyBullet's `restoreState` alone keeps contact caches and
-pair orderings from earlier trials, which made outcomes depend on trial history; a full reset does not.
+The bodies are loaded once. Every trial starts from that scene restored, with the object put back in
+the pose it settled into at start-up. PyBullet's `restoreState` puts back poses and velocities but not
+Bullet's contact caches, whose points from the last trial warm-start the next one's contacts, so
+outcomes depended on trial history. Stepping twice with the bodies parked far apart empties them first.
+A trial then ends bit for bit as it does as the first trial of a new world (tested), and no URDF is
+reloaded per trial.
 """
 
 from __future__ import annotations
@@ -42,19 +45,36 @@ class BodyState:
     angular_velocity: tuple[float, float, float]
 
 
+class _CachedClient(BulletClient):
+    """A BulletClient that keeps each function wrapper it makes. BulletClient builds a new one on every
+    attribute access (about 1 us), and a trial makes thousands of calls."""
+
+    def __getattr__(self, name: str) -> object:
+        attribute = super().__getattr__(name)
+        if name != "disconnect":  # BulletClient marks itself disconnected when this is looked up
+            setattr(self, name, attribute)
+        return attribute
+
+
+# Where the object and the gripper wait while contact caches empty: far from the plane and each other.
+_PARKED = ((50.0, 0.0, 50.0), (-50.0, 0.0, 50.0))
+_FLUSH_STEPS = 2  # one parked step left a cached contact in a measured case; two leave none
+
+
 class World:
-    """Owns one PyBullet client; `reset(tcp)` rebuilds the scene with the gripper's TCP at `tcp`."""
+    """Owns one PyBullet client; `reset(tcp)` restores the scene with the gripper's TCP at `tcp`."""
 
     def __init__(self, physics: PhysicsSettings, obj: GraspObject, gripper: Gripper) -> None:
         self.physics = physics
         self.object = obj
         self.gripper = gripper
-        self.client = BulletClient(connection_mode=pb.GUI if physics.gui else pb.DIRECT)
+        self.client = _CachedClient(connection_mode=pb.GUI if physics.gui else pb.DIRECT)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.plane = -1
         self.steps = 0  # simulation steps taken by trials, for benchmarks
         self._rest = self._settle()
         self.object_centre_local = self._centre_in_object_frame()
+        self._scene = self._build_scene()
 
     def _build_ground(self) -> None:
         c = self.client
@@ -74,18 +94,18 @@ class World:
         body = self.object.load(self.client, Pose.from_xyz_rpy((0.0, 0.0, 0.0), self.object.rest_rpy))
         lowest = self.client.getAABB(body)[0][2]
         frame = self.object.frame(self.client)
-        self.client.resetBasePositionAndOrientation(
-            body, *self._com_pose_for(Pose((0.0, 0.0, frame.position[2] - lowest + 0.002), frame.orientation))
-        )
+        self.object.place(self.client, Pose((0.0, 0.0, frame.position[2] - lowest + 0.002), frame.orientation))
         for _ in range(max(1, round(self.physics.settle_duration / self.physics.time_step))):
             self.client.stepSimulation()
         linear, angular = self.client.getBaseVelocity(body)
         return BodyState(self.object.frame(self.client), tuple(linear), tuple(angular))
 
-    def _com_pose_for(self, frame: Pose) -> tuple:
-        info = self.client.getDynamicsInfo(self.object.body, -1)
-        com = frame * Pose(tuple(info[3]), tuple(info[4]))
-        return com.position, com.orientation
+    def _build_scene(self) -> int:
+        """Plane, object and gripper, loaded once with nothing touching; returns the saved state."""
+        self._build_ground()
+        self.object.load(self.client, Pose(_PARKED[0]))
+        self.gripper.load(self.client, Pose(_PARKED[1]))
+        return self.client.saveState()
 
     def _centre_in_object_frame(self) -> tuple[float, float, float]:
         """The centre of the object's bounding box, in its own frame: where grasps aim."""
@@ -103,11 +123,16 @@ class World:
         return (self._rest.pose * Pose(self.object_centre_local)).position
 
     def reset(self, tcp: Pose) -> None:
-        """A fresh simulation: plane, the object as it settled, the gripper open with its TCP at `tcp`."""
-        self._build_ground()
-        self.object.load(self.client, self._rest.pose)
-        self.client.resetBaseVelocity(self.object.body, self._rest.linear_velocity, self._rest.angular_velocity)
-        self.gripper.load(self.client, tcp)
+        """The scene as built, the object as it settled, the gripper open with its TCP at `tcp`."""
+        c = self.client
+        self.gripper.release()
+        for body, position in zip((self.object.body, self.gripper.body), _PARKED):
+            c.resetBasePositionAndOrientation(body, position, (0.0, 0.0, 0.0, 1.0))
+        for _ in range(_FLUSH_STEPS):
+            c.stepSimulation()
+        c.restoreState(self._scene)
+        self.object.place(c, self._rest.pose, self._rest.linear_velocity, self._rest.angular_velocity)
+        self.gripper.place(tcp)
 
     def step(self) -> None:
         self.steps += 1
