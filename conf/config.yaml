@@ -18,7 +18,7 @@ stage: all            # all | collect | train | evaluate | audit | report
 
 collect:
   num_grasps: 250     # the report's dataset size per combination
-  workers: 1          # worker processes, or auto (one per core); the dataset is the same for any count
+  workers: auto       # worker processes, or auto (one per core); the dataset is the same for any count
   progress: true
   resume: false       # true: continue the latest matching interrupted collection; or a run directory
   perturbations: 0    # K > 0: K extra trials per grasp with its pose nudged -> robustness column
@@ -35,7 +35,7 @@ train:
   cv_folds: 3         # GridSearchCV folds tuning each training part (and the final model)
   scoring: neg_log_loss  # the tuning score: neg_log_loss, neg_brier_score, roc_auc, average_precision, accuracy, ...
   balance: true       # down-sample the majority label of each training part (seeded); held-out parts keep their mix
-  n_jobs: 1           # processes for the grid search
+  n_jobs: auto        # processes for the grid search, or auto (one per core); the model is the same for any count
   target: success     # success (the trial's label) | robust (robustness >= robust_threshold)
   robust_threshold: 0.8
 

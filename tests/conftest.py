@@ -11,7 +11,8 @@ from omegaconf import DictConfig
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
 
-# Small but real: few grasps, a short hold, a one-point grid with few trees.
+# Small but real: few grasps, a short hold, a one-point grid with few trees, one process (the tests of
+# parallel work ask for workers themselves).
 SMALL = [
     "gripper=two",
     "object=cube",
@@ -22,6 +23,8 @@ SMALL = [
     "train.splits=2",
     "train.cv_folds=2",
     "classifier.grid=[{n_estimators:[10]}]",
+    "collect.workers=1",
+    "train.n_jobs=1",
 ]
 
 

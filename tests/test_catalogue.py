@@ -26,13 +26,14 @@ import yaml
 from sklearn.ensemble import RandomForestClassifier
 
 from conftest import ROOT, SMALL, tracking_overrides
+from graspexp.config import cores
 from graspexp.classifiers import random_forest
 from graspexp.errors import ConfigError
 from graspexp.models import TRUSTED_TYPES, load_model
 from graspexp.pipeline import run
 from graspexp.simulator import POSE_COLUMNS
 
-CORES = str(os.cpu_count())
+CORES = str(cores())
 
 # (overrides, words the message must contain). `{name}` is a file from the `files` fixture.
 CATALOGUE: list[tuple[list[str], list[str]]] = [
@@ -54,7 +55,8 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["train.test_size=1.5"], ["train.test_size", "1.5", "> 0 and < 1"]),
     (["train.test_size=0"], ["train.test_size", "=0", "> 0"]),
     (["train.cv_folds=1"], ["train.cv_folds", "=1", ">= 2"]),
-    (["train.n_jobs=0"], ["train.n_jobs", "=0", ">= 1"]),
+    (["train.n_jobs=0"], ["train.n_jobs", "=0", "'auto'", CORES]),
+    (["train.n_jobs=many"], ["train.n_jobs", "'many'", "'auto'"]),
     (["train.balance=sometimes"], ["train.balance", "'sometimes'", "true or false"]),
     (["train.target=robustness"], ["train.target", "'robustness'", "success, robust"]),
     (["+train.folds=5"], ["train.folds", "5", "cv_folds"]),

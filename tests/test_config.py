@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 from conftest import compose_config, options
-from graspexp.config import plain
+from graspexp.config import cores, plain
+from graspexp.inputs import train_settings
 from graspexp.errors import ConfigError
 from graspexp.geometry import Pose
 from graspexp.pipeline import scene_spec
@@ -87,3 +90,10 @@ def test_unknown_classifier_parameter_is_named() -> None:
 def test_unknown_protocol_key_is_named() -> None:
     with pytest.raises(ConfigError, match="protocol.hold_seconds"):
         scene_spec(compose_config(["+protocol.hold_seconds=2"]))
+
+
+def test_auto_process_counts_are_the_cores_this_process_may_use() -> None:
+    cfg = compose_config([])
+    assert cfg.collect.workers == cfg.train.n_jobs == "auto"  # the defaults use the machine
+    assert train_settings(cfg).n_jobs == cores() == len(os.sched_getaffinity(0))
+    assert train_settings(compose_config(["train.n_jobs=1"])).n_jobs == 1

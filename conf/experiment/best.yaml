@@ -1,6 +1,6 @@
 # @package _global_
 # The best settings found for issue 5, on the four seed combinations, then the report, in one command:
-#   python run.py experiment=best            (add hydra/launcher=joblib for parallel jobs)
+#   python run.py experiment=best            (add hydra/launcher=joblib collect.workers=1 train.n_jobs=1 for parallel jobs)
 # Defaults until measured on a quiet machine: the grasp features with boosted trees, trained on the
 # natural label mix, tuned by log loss, estimated by 5-fold cross-validation repeated 5 times.
 defaults:

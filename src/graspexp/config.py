@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 from typing import Any, TypeVar
 
 from omegaconf import DictConfig, OmegaConf
@@ -17,6 +18,16 @@ def plain(node: Any) -> Any:
     if isinstance(node, DictConfig) or OmegaConf.is_list(node):
         return OmegaConf.to_container(node, resolve=True)
     return node
+
+
+def cores() -> int:
+    """The cores this process may run on: a SLURM job's or a container's share, not the whole machine's."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def process_count(value: int | str) -> int:
+    """A number of processes from config: a count, or `auto` for one per core."""
+    return cores() if value == "auto" else int(value)
 
 
 def dataclass_from(cls: type[T], node: Any, key: str) -> T:

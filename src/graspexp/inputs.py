@@ -10,7 +10,7 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig
 
-from graspexp.config import dataclass_from, plain
+from graspexp.config import dataclass_from, plain, process_count
 from graspexp.errors import ConfigError
 from graspexp.evaluation import EvaluateSettings
 from graspexp.simulator import POSE_COLUMNS
@@ -46,7 +46,9 @@ def check_trainable(dataset: pd.DataFrame, settings: TrainSettings, source: str)
 
 
 def train_settings(cfg: DictConfig) -> TrainSettings:
-    return dataclass_from(TrainSettings, {k: v for k, v in plain(cfg.train).items() if k != "dataset"}, "train")
+    values = {k: v for k, v in plain(cfg.train).items() if k != "dataset"}
+    values["n_jobs"] = process_count(values.get("n_jobs", 1))
+    return dataclass_from(TrainSettings, values, "train")
 
 
 def evaluate_settings(cfg: DictConfig) -> EvaluateSettings:

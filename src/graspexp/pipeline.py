@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,7 +14,7 @@ from omegaconf import DictConfig
 
 from graspexp.audit import AuditLevel, audit_dataset
 from graspexp.collect import ChunkStore, find_resumable, fingerprint, simulate_grasps, write_dataset
-from graspexp.config import dataclass_from, plain
+from graspexp.config import dataclass_from, plain, process_count
 from graspexp.errors import ConfigError
 from graspexp.evaluation import evaluate_model, save_evaluation
 from graspexp.features import input_columns
@@ -65,8 +64,7 @@ class Job:
     @property
     def workers(self) -> int:
         """`collect.workers`: a count, or `auto` for the machine's cores."""
-        value = self.cfg.collect.workers
-        return (os.cpu_count() or 1) if value == "auto" else int(value)
+        return process_count(self.cfg.collect.workers)
 
     def chunk_store(self, name: str, stream: int) -> ChunkStore:
         return ChunkStore(self.run_dir / "chunks" / name, fingerprint(self.spec, f"{name}:{stream}"))

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import operator
-import os
 import re
 import tempfile
 import xml.etree.ElementTree as ET
@@ -27,7 +26,7 @@ import pybullet_data
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
-from graspexp.config import dataclass_from, plain
+from graspexp.config import cores, dataclass_from, plain
 from graspexp.errors import ConfigError
 from graspexp.inputs import check_trainable, evaluate_settings, load_dataset, train_settings
 from graspexp.models import is_model_uri, load_model
@@ -40,7 +39,7 @@ from graspexp.world import PhysicsSettings
 
 # Worker processes each run one simulation flat out, so more of them than cores only time-slices the
 # same cores; `auto` means exactly this many.
-MAX_WORKERS = os.cpu_count() or 1
+MAX_WORKERS = cores()
 
 Bound = float | str | None  # a number, or the dotted key of the value that bounds this one
 
@@ -81,7 +80,8 @@ RULES: dict[str, Rule] = {
     "train.splits": Rule(ge=1),
     "train.test_size": Rule(gt=0, lt=1),
     "train.cv_folds": Rule(ge=2),
-    "train.n_jobs": Rule(ge=1, le=MAX_WORKERS),
+    "train.n_jobs": Rule(int | Literal["auto"], ge=1, le=MAX_WORKERS,
+                         allowed=f"an integer from 1 to {MAX_WORKERS} (this machine's cores) or 'auto'"),
     "train.target": Rule(choices=TARGETS),
     "train.scheme": Rule(choices=SCHEMES),
     "train.outer_folds": Rule(ge=2),
