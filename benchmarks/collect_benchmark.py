@@ -3,7 +3,7 @@
 For each gripper-object combination it prints grasps/s with one worker, the physics-only rate of the same
 simulation steps, the framework's overhead over it, the per-trial rebuild cost, grasps/s with two workers
 next to a CPU-bound loop's speed-up in the same run, and peak memory per worker. `--full` times the real
-`python run.py stage=all` for the combinations at the report's size. See README, "Benchmarks".
+`python run.py -m ... stage=all` over the combinations at the report's size. See README, "Benchmarks".
 
     python benchmarks/collect_benchmark.py --grasps 40 --combos two-cube   # a quick look
     python benchmarks/collect_benchmark.py --repeat 2 --profile 50 --full  # the figures in the README
@@ -522,8 +522,8 @@ LOG_LINE = re.compile(r"^\[(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3})\]\[[^]]*\]\[\w
 
 
 def stage_times(log: Path, started: float, ended: float) -> dict[str, float]:
-    """Seconds from process start to the first stage (imports, config), per stage, and after the last
-    stage's final log line (artifacts, exit), read from the job's run.log timestamps."""
+    """Seconds from `started` (the process start, or the previous job's end) to the job's first stage
+    (imports, config), per stage, and from the job's last log line to `ended`, read from its run.log."""
     marks = []
     for line in log.read_text().splitlines():
         match = LOG_LINE.match(line)
@@ -539,36 +539,41 @@ def stage_times(log: Path, started: float, ended: float) -> dict[str, float]:
     return times
 
 
-def full_runs(combos: list[str], grasps: int, workers: int, tracking: bool, work: Path) -> None:
-    """`python run.py stage=all` per combination, one after another, as a user would run them."""
+def full_run(combos: list[str], grasps: int, workers: str, n_jobs: str, tracking: bool, work: Path) -> None:
+    """The four combinations as a user runs them: one `python run.py -m ...` multirun of `stage=all`,
+    its jobs one after another in one process (start-up paid once), with the shipped defaults unless told."""
     store = work / "full"
-    common = ["stage=all", f"collect.num_grasps={grasps}", f"collect.workers={workers}", "collect.progress=false",
+    grippers = ",".join(dict.fromkeys(c.split("-")[0] for c in combos))
+    objects = ",".join(dict.fromkeys(c.split("-")[1] for c in combos))
+    common = [f"gripper={grippers}", f"object={objects}", "stage=all", f"collect.num_grasps={grasps}",
+              f"collect.workers={workers}", f"train.n_jobs={n_jobs}", "collect.progress=false",
               f"paths.outputs={store}/outputs"]
     common += [f"tracking.uri=sqlite:///{store}/mlflow.db", f"tracking.artifact_root={store}/mlartifacts"] \
         if tracking else ["tracking.enabled=false"]
-    print(f"\n== full runs: python run.py gripper=G object=O {' '.join(common)} hydra.run.dir=...")
-    total = 0.0
-    for combo in combos:
-        gripper, obj = combo.split("-")
-        run_dir = store / combo
-        args = [sys.executable, "run.py", f"gripper={gripper}", f"object={obj}", *common, f"hydra.run.dir={run_dir}"]
-        started, begin = time.time(), time.perf_counter()
-        process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        with PeakMemory(process.pid, include_root=True) as memory:
-            out, err = process.communicate()
-        wall, ended = time.perf_counter() - begin, time.time()
-        total += wall
-        if process.returncode != 0:
-            print(f"  {combo:<11} FAILED (exit {process.returncode}) after {wall:.1f} s:\n{err[-3000:]}")
-            continue
-        metrics = json.loads((run_dir / "metrics.json").read_text())
-        stages = ", ".join(f"{k} {v:.1f}" for k, v in stage_times(run_dir / "run.log", started, ended).items())
-        workers_mb = " ".join(f"{mb:.0f} MB" for mb in memory.workers_mb()) or "none (collect.workers=1)"
-        print(f"  {combo:<11}{wall:>7.1f} s   {stages} s; {metrics['collect/grasps']:.0f} grasps + "
-              f"{metrics['eval/grasps']:.0f} usable fresh ones, success rate "
-              f"{metrics['collect/success_rate']:.3f}, eval balanced accuracy {metrics['eval/balanced_accuracy']:.3f}; "
-              f"peak RSS run.py {memory.root_kb / 1024:.0f} MB, workers {workers_mb}")
-    print(f"  {'total':<11}{total:>7.1f} s   target < {TARGET_FULL:.0f} s for the four combinations")
+    print(f"\n== full run: python run.py -m {' '.join(common)}")
+    args = [sys.executable, "run.py", "-m", *common, f"hydra.sweep.dir={store}/sweep"]
+    started, begin = time.time(), time.perf_counter()
+    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    with PeakMemory(process.pid, include_root=True) as memory:
+        out, err = process.communicate()
+    wall, ended = time.perf_counter() - begin, time.time()
+    if process.returncode != 0:
+        print(f"  FAILED (exit {process.returncode}) after {wall:.1f} s:\n{err[-3000:]}")
+        return
+    job_dirs = sorted((store / "sweep").glob("[0-9]*_*"), key=lambda d: int(d.name.split("_")[0]))
+    previous_end = started
+    for job_dir in job_dirs:
+        times = stage_times(job_dir / "run.log", previous_end, ended)
+        previous_end = ended - times.pop("finish")
+        metrics = json.loads((job_dir / "metrics.json").read_text())
+        stages = ", ".join(f"{k} {v:.1f}" for k, v in times.items())
+        print(f"  {job_dir.name.split('_', 1)[1]:<11}{sum(times.values()):>7.1f} s   {stages} s; "
+              f"{metrics['collect/grasps']:.0f} grasps + {metrics['eval/grasps']:.0f} usable fresh ones, success rate "
+              f"{metrics['collect/success_rate']:.3f}, eval balanced accuracy {metrics['eval/balanced_accuracy']:.3f}")
+    workers_mb = " ".join(f"{mb:.0f}" for mb in memory.workers_mb()) or "none"
+    print(f"  {'total':<11}{wall:>7.1f} s   wall of the whole command (target < {TARGET_FULL:.0f} s for the four "
+          f"combinations), {ended - previous_end:.1f} s of it after the last job; peak RSS run.py "
+          f"{memory.root_kb / 1024:.0f} MB, workers (MB) {workers_mb}")
 
 
 # -- entry point -------------------------------------------------------------------------------------
@@ -580,10 +585,11 @@ def main() -> None:
     parser.add_argument("--cpu-seconds", type=float, default=2.0, help="length of one CPU-bound reference loop")
     parser.add_argument("--profile", type=int, default=0, metavar="N", help="also print a cProfile of N grasps")
     parser.add_argument("--no-table", action="store_true", help="skip the per-combination figures")
-    parser.add_argument("--full", action="store_true", help="time python run.py stage=all for each combination")
-    parser.add_argument("--full-grasps", type=int, default=250, help="collect.num_grasps of the full runs (250)")
-    parser.add_argument("--full-workers", type=int, default=1, help="collect.workers of the full runs (1, the default)")
-    parser.add_argument("--tracking", action="store_true", help="full runs log to a temporary MLflow SQLite store")
+    parser.add_argument("--full", action="store_true", help="time python run.py -m ... stage=all over the combinations")
+    parser.add_argument("--full-grasps", type=int, default=250, help="collect.num_grasps of the full run (250)")
+    parser.add_argument("--full-workers", default="auto", help="collect.workers of the full run (auto, the default)")
+    parser.add_argument("--full-jobs", default="auto", help="train.n_jobs of the full run (auto, the default)")
+    parser.add_argument("--tracking", action="store_true", help="the full run logs to a temporary MLflow SQLite store")
     args = parser.parse_args()
     combos = args.combos.split(",")
     unknown = sorted(set(combos) - set(COMBOS))
@@ -604,7 +610,7 @@ def main() -> None:
             figures = [measure(c, args.grasps, args.repeat, iterations, work, args.profile) for c in combos]
             print_summary(figures)
         if args.full:
-            full_runs(combos, args.full_grasps, args.full_workers, args.tracking, work)
+            full_run(combos, args.full_grasps, args.full_workers, args.full_jobs, args.tracking, work)
     load_now = " ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"\nother processes used {100 * load.others_share():.0f} % of the machine's CPU time during the benchmark "
           f"(load average {load_now} at the end)")
