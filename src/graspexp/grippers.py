@@ -11,6 +11,7 @@ import math
 from collections.abc import Mapping
 from pathlib import Path
 
+import numpy as np
 import pybullet as pb
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
@@ -132,21 +133,22 @@ class Gripper:
         distance = math.dist(start.position, goal.position)
         angle = angle_between(start.orientation, goal.orientation)
         steps = max(1, math.ceil(max(distance / max_speed, angle / max_angular_speed) / time_step))
-        poses = []
-        for i in range(1, steps + 1):
-            s = i / steps
-            position = tuple(a + s * (b - a) for a, b in zip(start.position, goal.position))
-            poses.append(Pose(position, tuple(pb.getQuaternionSlerp(start.orientation, goal.orientation, s))))
-        return poses
+        fractions = np.arange(1, steps + 1) / steps
+        begin = np.asarray(start.position)
+        positions = (begin + fractions[:, None] * (np.asarray(goal.position) - begin)).tolist()
+        slerp = pb.getQuaternionSlerp
+        return [Pose(tuple(p), tuple(slerp(start.orientation, goal.orientation, s)))
+                for p, s in zip(positions, fractions.tolist())]
 
     def set_target(self, tcp: Pose) -> None:
         self._target = tcp
         self._drive_target(tcp)
 
     def _drive_target(self, tcp: Pose) -> None:
-        com = tcp * self._com_in_tcp
+        offset = self._com_in_tcp  # tcp * offset, without building a Pose: this runs every step of a motion
+        position, orientation = pb.multiplyTransforms(tcp.position, tcp.orientation, offset.position, offset.orientation)
         self.client.changeConstraint(
-            self._constraint, com.position, jointChildFrameOrientation=com.orientation, maxForce=self.base_force
+            self._constraint, position, jointChildFrameOrientation=orientation, maxForce=self.base_force
         )
 
 
