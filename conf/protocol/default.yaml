@@ -4,6 +4,7 @@ approach_depth: null    # m past the object centre where the TCP stops (negative
 approach_speed: 0.15    # m/s
 lift_speed: 0.2         # m/s
 angular_speed: 1.0      # rad/s
+ramp_duration: 0.25     # s over which each motion speeds up from rest and slows down to it (0: at once)
 close_duration: 0.6     # s
 lift_height: 0.35       # m, TCP height above the ground after lifting
 hold_duration: 3.0      # s (720 steps at 240 Hz)

@@ -127,13 +127,16 @@ class Gripper:
                 maxVelocity=self.finger_speed,
             )
 
-    def plan_motion(self, goal: Pose, max_speed: float, max_angular_speed: float, time_step: float) -> list[Pose]:
-        """Constraint targets, one per step, from the current target to `goal` at bounded speed (m/s, rad/s)."""
+    def plan_motion(self, goal: Pose, max_speed: float, max_angular_speed: float, time_step: float,
+                    ramp: float = 0.0) -> list[Pose]:
+        """Constraint targets, one per step, from the current target to `goal` at bounded speed (m/s, rad/s).
+        With `ramp` > 0 (s) the speed rises and falls linearly over that time at each end instead of jumping:
+        a hand that starts a lift at full speed jerks the object in its grasp."""
         start = self._target
         distance = math.dist(start.position, goal.position)
         angle = angle_between(start.orientation, goal.orientation)
-        steps = max(1, math.ceil(max(distance / max_speed, angle / max_angular_speed) / time_step))
-        fractions = np.arange(1, steps + 1) / steps
+        cruise = max(distance / max_speed, angle / max_angular_speed)
+        fractions = _trapezoid(cruise, min(ramp, cruise), time_step)
         begin = np.asarray(start.position)
         positions = (begin + fractions[:, None] * (np.asarray(goal.position) - begin)).tolist()
         slerp = pb.getQuaternionSlerp
@@ -152,3 +155,16 @@ class Gripper:
         )
 
 
+
+
+def _trapezoid(cruise: float, ramp: float, time_step: float) -> np.ndarray:
+    """Fractions of a motion, one per step, ending at 1: a move of `cruise` seconds at full speed, with the
+    speed ramping linearly over `ramp` seconds at both ends (the move then takes `cruise + ramp`)."""
+    total = cruise + ramp
+    steps = max(1, math.ceil(total / time_step))
+    if ramp <= 0.0:
+        return np.arange(1, steps + 1) / steps
+    t = np.arange(1, steps + 1) * (total / steps)
+    speed = 1.0 / cruise
+    return np.where(t < ramp, 0.5 * speed * t**2 / ramp,
+                    np.where(t > total - ramp, 1.0 - 0.5 * speed * (total - t) ** 2 / ramp, speed * (t - ramp / 2)))

@@ -32,6 +32,7 @@ class GraspProtocol:
     approach_speed: float = 0.15
     lift_speed: float = 0.2
     angular_speed: float = 1.0
+    ramp_duration: float = 0.25
     close_duration: float = 0.6
     lift_height: float = 0.35
     hold_duration: float = 3.0
@@ -133,7 +134,7 @@ class _Trial:
         """Follow a bounded-speed path to `goal`; a guarded move stops where the hand touches the ground,
         as a robot with a force-torque sensor would, instead of pressing into it. With `lost`, the
         object must stay held, checked every interval: the trial ends with that outcome when it is not."""
-        path = self.gripper.plan_motion(goal, speed, self.protocol.angular_speed, self.dt)
+        path = self.gripper.plan_motion(goal, speed, self.protocol.angular_speed, self.dt, self.protocol.ramp_duration)
         for step, target in enumerate(path, start=1):
             self.gripper.set_target(target)
             self.world.step()

@@ -99,6 +99,7 @@ RULES: dict[str, Rule] = {
     "protocol.approach_speed": Rule(gt=0),
     "protocol.lift_speed": Rule(gt=0),
     "protocol.angular_speed": Rule(gt=0),
+    "protocol.ramp_duration": Rule(ge=0),
     "protocol.close_duration": Rule(ge=STEP),
     "protocol.lift_height": Rule(gt=0),
     "protocol.hold_duration": Rule(ge=STEP),
