@@ -98,6 +98,7 @@ def test_audit_reexecutes_grasps_identically_in_fresh_processes(small_cfg, tmp_p
     assert metrics["audit/grasps"] == 4
     assert metrics["audit/agreement"] == 1.0 and metrics["audit/pose_identical"] == 1.0
     assert 0.0 <= metrics["audit/flip_rate_1mm"] <= 1.0 and "audit/flip_rate_0.01mm" in metrics
+    assert 0.0 <= metrics["audit/unstable_rate_1mm"] <= 1.0  # nudged runs with no label, not flips
     # The audit can fail: with another seed the same ids are other grasps, and final poses differ.
     other = run(small_cfg(*audit, "seed=5", "tracking.enabled=false"), tmp_path / "other")
     assert other["audit/pose_identical"] < 1.0

@@ -1,8 +1,10 @@
 """The label audit: how far a dataset's labels can be trusted.
 
-A sample of a dataset's grasps is executed again in fresh worker processes (agreement with the stored
-label, and whether the final object pose is bit-identical), then under small pose perturbations (how
-often the label flips). The flip rate caps what any classifier can learn from these labels.
+A sample of a dataset's usable grasps (those training learns from) is executed again in fresh worker
+processes (agreement with the stored label, and whether the final object pose is bit-identical), then
+under small pose perturbations (how often the label flips). The flip rate caps what any classifier can
+learn from these labels. A perturbed trial that ends `unstable` has no label, as in training: it is
+counted apart (the unstable rate), not as a flip.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import pandas as pd
 
 from graspexp.collect import ChunkStore, fingerprint, run_chunked
 from graspexp.simulator import AUDIT_KEY, COLLECT_STREAM, Perturbations, SceneSpec, Simulator, result_row
+from graspexp.trial import GraspOutcome
 
 FINAL_POSE = ["final_x", "final_y", "final_z", "final_qx", "final_qy", "final_qz", "final_qw"]
 
@@ -47,14 +50,17 @@ def audit_task(simulator: Simulator, ids: list[int], reference: dict[int, dict[s
         for index, level in enumerate(levels):
             nudged = simulator.perturbed_trials(COLLECT_STREAM, grasp_id, (AUDIT_KEY, index),
                                                 Perturbations(count, level.position_std, level.rotation_std))
-            row[f"flips_{level.name}"] = sum(result.success != row["label"] for result in nudged)
+            judged = [result for result in nudged if result.outcome.value not in GraspOutcome.unusable()]
+            row[f"judged_{level.name}"] = len(judged)
+            row[f"flips_{level.name}"] = sum(result.success != row["label"] for result in judged)
         rows.append(row)
     return rows
 
 
 def audit_dataset(spec: SceneSpec, dataset: pd.DataFrame, grasps: int, levels: list[AuditLevel], count: int,
                   store_folder, workers: int, progress: bool) -> tuple[pd.DataFrame, dict[str, float]]:
-    """Re-execute a seeded sample of `grasps` rows; returns the per-grasp table and the summary metrics."""
+    """Re-execute a seeded sample of `grasps` rows of `dataset` (its usable rows: the stage passes those);
+    returns the per-grasp table and the summary metrics."""
     sample = dataset.sample(n=min(grasps, len(dataset)), random_state=spec.seed).sort_values("grasp_id")
     reference = {int(row["grasp_id"]): {col: row[col] for col in ["success", *FINAL_POSE]}
                  for _, row in sample.iterrows()}
@@ -67,6 +73,7 @@ def audit_dataset(spec: SceneSpec, dataset: pd.DataFrame, grasps: int, levels: l
         "pose_identical": float(table["pose_identical"].mean()),
     }
     for level in levels:
-        metrics[f"flip_rate_{level.name}"] = float(table[f"flips_{level.name}"].sum() / (len(table) * count)) \
-            if count else np.nan
+        judged = table[f"judged_{level.name}"].sum()
+        metrics[f"flip_rate_{level.name}"] = float(table[f"flips_{level.name}"].sum() / judged) if judged else np.nan
+        metrics[f"unstable_rate_{level.name}"] = float(1.0 - judged / (len(table) * count)) if count else np.nan
     return table, metrics

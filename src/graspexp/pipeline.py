@@ -218,7 +218,7 @@ def audit_stage(job: Job) -> None:
     job.tracker.log_artifact(path)
     log.info("audit of %d grasps: agreement %.3f, identical final poses %.3f, %s", found["grasps"],
              found["agreement"], found["pose_identical"],
-             ", ".join(f"{k} {v:.3f}" for k, v in found.items() if k.startswith("flip_rate")))
+             ", ".join(f"{k} {v:.3f}" for k, v in found.items() if k.startswith(("flip_rate", "unstable_rate"))))
 
 
 STAGE_RUNNERS: dict[str, Callable[[Job], None]] = {
