@@ -99,7 +99,7 @@ def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(small_cfg,
                     "tracking.enabled=false")
     out, err = resumed.communicate(timeout=300)
     assert resumed.returncode == 0, err
-    assert "finished chunks taken from" in out
+    assert "finished collect chunks taken from" in out
     pd.testing.assert_frame_equal(dataset(outputs / "runs" / "second"), uninterrupted(tmp_path, small_cfg),
                                   check_exact=True)
 
@@ -115,3 +115,16 @@ def test_a_worker_killed_mid_run_is_replaced_and_its_grasps_retried(small_cfg, t
     assert process.returncode == 0, err
     assert "a worker died; retrying" in out
     pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted(tmp_path, small_cfg), check_exact=True)
+
+
+def test_evaluation_resumes_the_fresh_grasps_of_an_earlier_run(small_cfg, tmp_path: Path, caplog) -> None:
+    # Comparing classifiers on one dataset: the second run adopts both the collection and the fresh grasps.
+    outputs = tmp_path / "outputs"
+    common = ("tracking.enabled=false", f"paths.outputs={outputs}", "collect.resume=true")
+    run(small_cfg(*common), outputs / "runs" / "forest")
+    with caplog.at_level("INFO", logger="graspexp"):
+        run(small_cfg(*common, "classifier=logistic_regression", "classifier.grid=[{}]"), outputs / "runs" / "logistic")
+    assert "finished collect chunks taken from" in caplog.text
+    assert "finished evaluate chunks taken from" in caplog.text and "resuming: 6 of 6 grasps" in caplog.text
+    fresh = [pd.read_parquet(outputs / "runs" / name / "evaluation.parquet") for name in ("forest", "logistic")]
+    pd.testing.assert_series_equal(fresh[0]["outcome"], fresh[1]["outcome"])

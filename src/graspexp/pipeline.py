@@ -118,14 +118,7 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None) -> dict[s
 
 def collect_stage(job: Job) -> None:
     c = job.cfg.collect
-    store = job.chunk_store("collect", COLLECT_STREAM)
-    if c.resume:
-        earlier = Path(str(c.resume)) / "chunks" / "collect" if c.resume is not True else \
-            find_resumable([Path(job.cfg.paths.runs), Path(job.cfg.paths.multirun)], store)
-        if earlier is None:
-            log.warning("resume: no earlier collection with this config under %s", job.cfg.paths.outputs)
-        elif earlier.resolve() != store.folder.resolve():
-            log.info("resume: %d finished chunks taken from %s", store.adopt(earlier), earlier)
+    store = _resumed_store(job, "collect", COLLECT_STREAM)
     df = simulate_grasps(job.spec, list(range(int(c.num_grasps))), COLLECT_STREAM, store, job.workers, bool(c.progress))
     path = write_dataset(df, job.run_dir)
     found = {"grasps": len(df), "success_rate": float(df["success"].mean())}
@@ -138,6 +131,23 @@ def collect_stage(job: Job) -> None:
     job.tracker.log_artifact(path.with_suffix(".csv"), "dataset")
     log.info("collected %d grasps, success rate %.3f -> %s", len(df), found["success_rate"], path)
     job.dataset = df
+
+
+def _resumed_store(job: Job, name: str, stream: int) -> ChunkStore:
+    """This job's chunk store for `name`; with `collect.resume`, holding the finished chunks of an earlier
+    run with the same scene (the latest under outputs/, or the run directory given), so only the missing
+    grasps are simulated. Evaluation's fresh grasps resume the same way: comparing classifiers on one
+    dataset then simulates its fresh grasps once."""
+    store = job.chunk_store(name, stream)
+    resume = job.cfg.collect.resume
+    if resume:
+        earlier = Path(str(resume)) / "chunks" / name if resume is not True else \
+            find_resumable([Path(job.cfg.paths.runs), Path(job.cfg.paths.multirun)], store)
+        if earlier is None:
+            log.warning("resume: no earlier %s chunks with this config under %s", name, job.cfg.paths.outputs)
+        elif earlier.resolve() != store.folder.resolve():
+            log.info("resume: %d finished %s chunks taken from %s", store.adopt(earlier), name, earlier)
+    return store
 
 
 def _job_dataset(job: Job, source: Any, key: str) -> pd.DataFrame:
@@ -187,8 +197,8 @@ def _model_for_evaluation(job: Job) -> Any:
 def evaluate_stage(job: Job) -> None:
     model = _model_for_evaluation(job)
     ids = list(range(int(job.cfg.evaluate.num_grasps)))
-    fresh = simulate_grasps(job.spec, ids, EVALUATE_STREAM, job.chunk_store("evaluate", EVALUATE_STREAM), job.workers,
-                            bool(job.cfg.collect.progress))
+    fresh = simulate_grasps(job.spec, ids, EVALUATE_STREAM, _resumed_store(job, "evaluate", EVALUATE_STREAM),
+                            job.workers, bool(job.cfg.collect.progress))
     fresh = usable_rows(fresh)
     truth = labels_for(fresh, train_settings(job.cfg))
     evaluation = evaluate_model(model, fresh, truth, evaluate_settings(job.cfg), int(job.cfg.seed))
