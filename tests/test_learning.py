@@ -39,7 +39,7 @@ TINY_GRIDS = {
     "mlp": [{"hidden_layer_sizes": [[16]], "alpha": [0.1]}],
     "knn": [{"n_neighbors": [5]}],
 }
-FEATURE_COUNTS = {"pose": 6, "rotation": 9, "grasp": 16}
+FEATURE_COUNTS = {"pose": 6, "rotation": 9, "grasp": 16, "symmetric": 24}  # symmetric: of the cube
 FAST = TrainSettings(outer_folds=3, repeats=2, cv_folds=2)
 METRICS = {"accuracy", "balanced_accuracy", "precision", "recall", "f1", "roc_auc", "average_precision", "brier"}
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -59,8 +59,13 @@ def grasps(tmp_path_factory: pytest.TempPathFactory) -> tuple[pd.DataFrame, pd.D
     return dataset, fresh
 
 
+def feature_set(features: str):
+    """A feature set as the shipped config builds it for the cube (the grasps fixture's object)."""
+    return FEATURES.build(compose_config([f"features={features}", "object=cube"]).features)
+
+
 def tunable(classifier: str, features: str, seed: int = 0):
-    cfg = compose_config([f"classifier={classifier}", f"features={features}"])
+    cfg = compose_config([f"classifier={classifier}", f"features={features}", "object=cube"])
     return CLASSIFIERS.build({**plain(cfg.classifier), "grid": TINY_GRIDS[classifier]},
                              features=FEATURES.build(cfg.features), seed=seed)
 
@@ -85,7 +90,7 @@ def test_every_classifier_and_feature_set_trains_saves_and_evaluates(classifier:
 
     # The saved model loads through the trusted-types check and predicts exactly as before.
     loaded = load_model(save_model(result.model, tmp_path / "model.skops"))
-    assert sorted(set(input_columns(loaded[0]))) == sorted(set(input_columns(FEATURES.build({"type": features}))))
+    assert sorted(set(input_columns(loaded[0]))) == sorted(set(input_columns(feature_set(features))))
     np.testing.assert_array_equal(loaded.predict_proba(fresh), result.model.predict_proba(fresh))
 
     evaluation = evaluate_model(loaded, fresh, fresh["success"], EvaluateSettings(importance_repeats=2), seed=0)
@@ -129,14 +134,40 @@ def quaternions(rpy: list[tuple[float, float, float]]) -> pd.DataFrame:
     return frame.assign(rel_x=0.01, rel_y=-0.02, rel_z=0.03)
 
 
-@pytest.mark.parametrize("features", ["rotation", "grasp"])
+@pytest.mark.parametrize("classifier", options("classifier"))
+def test_the_first_candidate_of_every_shipped_grid_fits_and_saves(classifier: str, grasps, tmp_path: Path) -> None:
+    # The grids as composed (OmegaConf lists inside): a value left as one in a model broke skops (mlp).
+    dataset, fresh = grasps
+    cfg = compose_config([f"classifier={classifier}", "features=grasp"])
+    built = CLASSIFIERS.build(cfg.classifier, features=feature_set("grasp"), seed=0)
+    first = {key: values[0] for key, values in built.grid[0].items()}
+    model = built.pipeline.set_params(**first).fit(dataset, dataset["success"])
+    loaded = load_model(save_model(model, tmp_path / "model.skops"))
+    np.testing.assert_array_equal(loaded.predict_proba(fresh), model.predict_proba(fresh))
+
+
+def test_symmetric_features_fold_a_quarter_turn_of_the_cube_but_not_an_eighth() -> None:
+    frame = quaternions([(0.3, 2.6, 0.5)])
+    turned = {}
+    for name, angle in (("quarter", math.pi / 2), ("eighth", math.pi / 4)):
+        position, orientation = pb.multiplyTransforms((0, 0, 0), pb.getQuaternionFromEuler((0, 0, angle)),
+                                                      (0.01, -0.02, 0.03), frame.loc[0, QUATERNION_COLUMNS].tolist())
+        turned[name] = pd.DataFrame([[*position, *orientation]], columns=["rel_x", "rel_y", "rel_z", *QUATERNION_COLUMNS])
+    transformer = feature_set("symmetric")
+    folded = {name: transformer.fit_transform(f)[0, 16:] for name, f in {"none": frame, **turned}.items()}
+    np.testing.assert_allclose(folded["quarter"], folded["none"], atol=1e-5)  # pybullet maths in single precision
+    assert np.abs(folded["eighth"] - folded["none"]).max() > 0.1
+    assert feature_set("symmetric").fit_transform(frame).shape == (1, 24)
+
+
+@pytest.mark.parametrize("features", ["rotation", "grasp", "symmetric"])
 def test_rich_features_have_no_wrap_around(features: str) -> None:
     # Roll +pi and -pi are one rotation; so are q and -q.
     frame = quaternions([(math.pi, 0.4, -1.0), (-math.pi, 0.4, -1.0)])
     flipped = frame.copy()
     flipped[QUATERNION_COLUMNS] *= -1.0
     frames = [frame, flipped]
-    transformer = FEATURES.build({"type": features})
+    transformer = feature_set(features)
     out = [transformer.fit_transform(f) for f in frames]
     np.testing.assert_allclose(out[0][0], out[0][1], atol=1e-12)
     np.testing.assert_allclose(out[0], out[1], atol=1e-12)

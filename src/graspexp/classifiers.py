@@ -21,6 +21,7 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
+from graspexp.config import plain
 from graspexp.errors import ConfigError
 from graspexp.features import select_columns
 from graspexp.registry import CLASSIFIERS
@@ -62,6 +63,8 @@ def _classifier(name: str, estimator: type[BaseEstimator], scale: bool,
     why; `random_state` is always one of them where the estimator has it, drawn from `seed`."""
 
     def build(params: Mapping[str, Any], grid: Any, features: Features, seed: int) -> TunableClassifier:
+        # Plain values: an OmegaConf list left in a model (mlp's hidden_layer_sizes) cannot be saved by skops.
+        params, grid = plain(params), plain(grid)
         own = {"random_state": (seed, "from seed")} if "random_state" in estimator().get_params() else {}
         own.update(fixed or {})
         for key, (_, why) in own.items():
