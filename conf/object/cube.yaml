@@ -7,3 +7,4 @@ mass: 0.1            # kg
 lateral_friction: 1.5
 rest_rpy: [0.0, 0.0, 0.0]
 approach_depth: -0.01   # m past the centre where a grasp stops; 1 cm short of the centre: the pads still cover the cube's upper half
+symmetry: 4        # the same every 90 degrees about its vertical (features=symmetric folds grasp angles by it)

@@ -8,7 +8,10 @@ angles jump from +pi to -pi (wrap-around) and at pitch +-pi/2 two of them turn a
 (gimbal lock), so nearly equal grasps can look far apart. `rotation` and `grasp` read the TCP quaternion
 instead and describe the orientation by the first two columns of its rotation matrix: continuous and
 unique for every rotation, and the same for q and -q (Zhou et al., "On the continuity of rotation
-representations in neural networks", CVPR 2019).
+representations in neural networks", CVPR 2019). `symmetric` adds what an object with n-fold symmetry
+about its vertical axis makes of a grasp: the cube looks the same every 90 degrees, so a grasp's success
+depends on its closing direction's azimuth modulo 90 degrees, which trees find hard to carve out of
+sines and cosines of the plain angle.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ POSITION_NAMES = ["rel_x", "rel_y", "rel_z"]
 ROTATION_NAMES = ["x_axis_x", "x_axis_y", "x_axis_z", "y_axis_x", "y_axis_y", "y_axis_z"]
 GEOMETRY_NAMES = ["approach_x", "approach_y", "approach_z", "approach_angle", "tcp_distance", "approach_offset",
                   "approach_depth"]
+FOLDED_VECTORS = ["tcp", "x_axis", "y_axis", "approach"]
 
 
 def rotation_matrices(quaternions: np.ndarray) -> np.ndarray:
@@ -67,10 +71,14 @@ class GraspFeatures(TransformerMixin, BaseEstimator):
     """TCP position (m) and orientation (the first two rotation-matrix columns) from the TCP_COLUMNS;
     with `geometry`, also the approach direction, its angle to the object's vertical (rad), the TCP's
     distance to the object-frame origin (m), and that origin's offset from the approach line and depth
-    along it (m), which a tree cannot easily compute from the coordinates."""
+    along it (m), which a tree cannot easily compute from the coordinates. With `symmetry` n > 1, also,
+    for the TCP position, its x and y axes and the approach direction, the horizontal part folded by the
+    object's n-fold symmetry: r cos(n a), r sin(n a) for the part's length r and azimuth a, the same for
+    grasps n-th of a turn apart, and continuous (0 for a vertical vector, whose azimuth means nothing)."""
 
-    def __init__(self, geometry: bool = True) -> None:
+    def __init__(self, geometry: bool = True, symmetry: int = 1) -> None:
         self.geometry = geometry
+        self.symmetry = symmetry
 
     def fit(self, X: Any, y: Any = None) -> GraspFeatures:
         self.n_features_in_ = np.asarray(X).shape[1]
@@ -88,10 +96,18 @@ class GraspFeatures(TransformerMixin, BaseEstimator):
             offset = np.linalg.norm(-position - depth[:, None] * approach, axis=1)
             parts += [approach, approach_angles(approach)[0][:, None], np.linalg.norm(position, axis=1)[:, None],
                       offset[:, None], depth[:, None]]
+        if self.symmetry > 1:
+            for vector in (position, rotation[:, :, 0], rotation[:, :, 1], rotation[:, :, 2]):
+                length, azimuth = np.hypot(vector[:, 0], vector[:, 1]), np.arctan2(vector[:, 1], vector[:, 0])
+                parts += [(length * np.cos(self.symmetry * azimuth))[:, None],
+                          (length * np.sin(self.symmetry * azimuth))[:, None]]
         return np.hstack(parts)
 
     def get_feature_names_out(self, input_features: Any = None) -> np.ndarray:
-        return np.array(POSITION_NAMES + ROTATION_NAMES + (GEOMETRY_NAMES if self.geometry else []), dtype=object)
+        names = POSITION_NAMES + ROTATION_NAMES + (GEOMETRY_NAMES if self.geometry else [])
+        if self.symmetry > 1:
+            names += [f"{vector}_folded_{part}" for vector in FOLDED_VECTORS for part in ("cos", "sin")]
+        return np.array(names, dtype=object)
 
 
 def select_columns(columns: Sequence[str], transformer: Any = "passthrough") -> ColumnTransformer:
@@ -121,3 +137,9 @@ def rotation() -> ColumnTransformer:
 def grasp() -> ColumnTransformer:
     """`rotation` plus the approach direction, its angle to the vertical and the TCP's offsets from the object."""
     return select_columns(TCP_COLUMNS, GraspFeatures(geometry=True))
+
+
+@FEATURES.register("symmetric")
+def symmetric(symmetry: int) -> ColumnTransformer:
+    """`grasp` plus the grasp's directions folded by the object's `symmetry`-fold symmetry about its vertical."""
+    return select_columns(TCP_COLUMNS, GraspFeatures(geometry=True, symmetry=symmetry))

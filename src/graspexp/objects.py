@@ -19,7 +19,8 @@ class GraspObject:
     `rest_rpy` (rad) is the orientation it is dropped in, so it settles on the face a person would expect
     (the duck stands on its bottom only with roll pi/2). Mass in kg; friction coefficients are unitless.
     `approach_depth` (m) is where a grasp's TCP stops, past the object's centre (negative: short of it):
-    it depends on the object's size, and the protocol can override it.
+    it depends on the object's size, and the protocol can override it. `symmetry`: the object looks the
+    same after 1/n of a turn about its frame's z axis (at rest, the vertical); features=symmetric uses it.
     """
 
     def __init__(
@@ -32,6 +33,7 @@ class GraspObject:
         rolling_friction: float = 0.0,
         rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0),
         approach_depth: float = -0.01,
+        symmetry: int = 1,
         name: str = "",
     ) -> None:
         self.urdf = resolve_asset(urdf, "object.urdf", search=[Path(pybullet_data.getDataPath())])
@@ -45,6 +47,7 @@ class GraspObject:
         )
         self.rest_rpy = tuple(rest_rpy)
         self.approach_depth = float(approach_depth)
+        self.symmetry = int(symmetry)
         self.body = -1
 
     def load(self, client: BulletClient, frame: Pose) -> int:

@@ -124,6 +124,7 @@ RULES: dict[str, Rule] = {
     "gripper.lateral_friction": Rule(ge=0),
     "gripper.spinning_friction": Rule(ge=0),
     "object.scale": Rule(gt=0),
+    "object.symmetry": Rule(int, ge=1),
     "object.mass": Rule(gt=0),
     "object.lateral_friction": Rule(ge=0),
     "object.spinning_friction": Rule(ge=0),
