@@ -61,10 +61,12 @@ def test_every_shipped_grid_passes_validation(classifier: str, tmp_path) -> None
     validate(compose_config([f"classifier={classifier}"]), tmp_path, ("collect", "train", "evaluate"))
 
 
-def test_the_best_preset_composes_the_richer_features_with_boosted_trees() -> None:
-    cfg = compose_config(["experiment=best"])
-    assert cfg.features.type == "grasp" and cfg.classifier.type == "hist_gradient_boosting"
-    assert cfg.train.scheme == "repeated_kfold" and cfg.report.after_sweep
+def test_the_best_preset_composes_the_symmetric_features_with_boosted_trees(tmp_path) -> None:
+    cfg = compose_config(["experiment=best", "object=cube"])
+    assert cfg.features.type == "symmetric" and cfg.features.symmetry == 4
+    assert cfg.classifier.type == "hist_gradient_boosting" and cfg.collect.num_grasps == 2000
+    assert cfg.train.scheme == "splits" and not cfg.train.balance and cfg.report.after_sweep
+    validate(cfg, tmp_path, ("collect", "train", "evaluate"))  # its grid passes scikit-learn's checks
 
 
 @pytest.mark.parametrize("group", ["protocol", "sim"])

@@ -1,10 +1,12 @@
 # @package _global_
 # The best settings found for issue 5, on the four seed combinations, then the report, in one command:
 #   python run.py experiment=best            (add hydra/launcher=joblib collect.workers=1 train.n_jobs=1 for parallel jobs)
-# Defaults until measured on a quiet machine: the grasp features with boosted trees, trained on the
-# natural label mix, tuned by log loss, estimated by 5-fold cross-validation repeated 5 times.
+# Measured (README, "Measured results"): 2000 grasps per combination, 400 fresh ones; the symmetric
+# features (the cube's quarter-turn symmetry folded out) with boosted trees sized for 2000 rows, trained on
+# the natural label mix (balancing threw away three quarters of two-cube's failures), tuned by log loss,
+# estimated on the report's three stratified splits (nested: 5-fold repeated k-fold costs 5x more here).
 defaults:
-  - override /features: grasp
+  - override /features: symmetric
   - override /classifier: hist_gradient_boosting
 
 hydra:
@@ -14,10 +16,20 @@ hydra:
       gripper: two,three
       object: cube,duck
 
+collect:
+  num_grasps: 2000
+evaluate:
+  num_grasps: 400
+
+classifier:
+  params:
+    max_iter: 300
+    early_stopping: false
+  grid:
+    - {learning_rate: [0.05, 0.1], max_leaf_nodes: [15, 31], min_samples_leaf: [10, 20], l2_regularization: [0.0, 1.0]}
+
 train:
-  scheme: repeated_kfold
-  outer_folds: 5
-  repeats: 5
+  scheme: splits
   scoring: neg_log_loss
   balance: false
 
