@@ -27,7 +27,8 @@ class PhysicsSettings:
     """Solver settings. `global_cfm` softens contacts slightly, which keeps grasps from chattering;
     `deterministic_overlapping_pairs` sorts contact pairs so results do not depend on memory layout;
     `friction_anchors` pins each sticking contact where it first touched, so a held object does not creep
-    out of the fingers by solver drift (three-finger flips under a 0.01 mm nudge: 3.0 % -> 2.0 %)."""
+    out of the fingers by solver drift; off by default, since with it the PR2 holds nearly every cube grasp
+    (success 22 % -> 95 %), which leaves little to learn."""
 
     time_step: float = 1.0 / 240.0
     solver_iterations: int = 50
