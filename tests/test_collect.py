@@ -10,8 +10,10 @@ from pathlib import Path
 
 import mlflow
 import pandas as pd
+import pytest
 
 from conftest import ROOT, tracking_overrides
+from graspexp.errors import ConfigError
 from graspexp.pipeline import run
 
 COLLECT = ["stage=collect", "gripper=two", "object=cube", "collect.num_grasps=60", "collect.progress=false",
@@ -128,3 +130,12 @@ def test_evaluation_resumes_the_fresh_grasps_of_an_earlier_run(small_cfg, tmp_pa
     assert "finished evaluate chunks taken from" in caplog.text and "resuming: 6 of 6 grasps" in caplog.text
     fresh = [pd.read_parquet(outputs / "runs" / name / "evaluation.parquet") for name in ("forest", "logistic")]
     pd.testing.assert_series_equal(fresh[0]["outcome"], fresh[1]["outcome"])
+
+
+def test_resuming_from_a_run_of_another_config_is_refused(small_cfg, tmp_path: Path) -> None:
+    run(small_cfg(*COLLECT, "tracking.enabled=false", "collect.num_grasps=10"), tmp_path / "first")
+    other = small_cfg(*COLLECT, "tracking.enabled=false", "protocol.hold_duration=0.4",
+                      f"collect.resume={tmp_path / 'first'}")
+    with pytest.raises(ConfigError, match=r"(?s)collect.resume=.*first.*with this config.*another config"):
+        run(other, tmp_path / "second")
+    assert not list((tmp_path / "second" / "chunks" / "collect").glob("chunk_*.parquet"))

@@ -85,6 +85,10 @@ class ChunkStore:
 
     def adopt(self, other: Path) -> int:
         """Copy finished chunks from an earlier run's folder with the same fingerprint; returns how many."""
+        manifest = other / "manifest.json"
+        if manifest.exists() and json.loads(manifest.read_text()).get("fingerprint") != self.fingerprint:
+            raise ConfigError("collect.resume", str(other.parent.parent), "the run directory of an earlier "
+                              "collection with this config", "its chunks were collected with another config")
         copied = 0
         for path in sorted(other.glob("chunk_*.parquet")):
             target = self.folder / path.name
