@@ -564,7 +564,7 @@ def full_run(combos: list[str], grasps: int, workers: str, n_jobs: str, tracking
     previous_end = started
     for job_dir in job_dirs:
         times = stage_times(job_dir / "run.log", previous_end, ended)
-        previous_end = ended - times.pop("finish")
+        previous_end = ended - times.pop("finish", 0.0)
         metrics = json.loads((job_dir / "metrics.json").read_text())
         stages = ", ".join(f"{k} {v:.1f}" for k, v in times.items())
         print(f"  {job_dir.name.split('_', 1)[1]:<11}{sum(times.values()):>7.1f} s   {stages} s; "
@@ -595,6 +595,10 @@ def main() -> None:
     unknown = sorted(set(combos) - set(COMBOS))
     if unknown:
         parser.error(f"unknown combos {unknown}; choose from {COMBOS}")
+    grippers, objects = {c.split("-")[0] for c in combos}, {c.split("-")[1] for c in combos}
+    if args.full and len(set(combos)) != len(grippers) * len(objects):
+        parser.error("--full runs a multirun over grippers x objects: give every pair of the combos' grippers "
+                     "and objects")
 
     load = Load()
     print_machine()

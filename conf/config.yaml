@@ -20,7 +20,8 @@ collect:
   num_grasps: 250     # the report's dataset size per combination
   workers: auto       # worker processes, or auto (one per core); the dataset is the same for any count
   progress: true
-  resume: false       # true: continue the latest matching interrupted collection; or a run directory
+  resume: false       # true: take the finished chunks (collected and fresh grasps) of the latest run with this
+                      # scene under outputs/; or a run directory
   perturbations: 0    # K > 0: K extra trials per grasp with its pose nudged -> robustness column
   perturb_position_std: 0.005   # m per axis
   perturb_rotation_std: 0.05    # rad

@@ -12,6 +12,7 @@ from graspexp.geometry import quaternion_facing
 from graspexp.pipeline import scene_spec
 from graspexp.samplers import GraspCandidate
 from graspexp.simulator import Simulator
+from graspexp.grippers import _trapezoid
 from graspexp.trial import GraspOutcome, run_trial
 
 
@@ -60,3 +61,18 @@ def test_trial_outcome_and_final_pose_do_not_depend_on_history(two_cube: Simulat
         assert a.grasp_in_object == b.grasp_in_object == first.grasp_in_object
     assert len({r.outcome for r in in_order}) > 1  # the trials differ, so a leak between them would show
 
+
+
+@pytest.mark.parametrize("cruise, ramp", [(1.0, 0.0), (1.0, 0.25), (0.1, 0.25), (0.004, 0.25)])
+def test_motion_profiles_end_at_the_goal_without_exceeding_the_top_speed(cruise: float, ramp: float) -> None:
+    dt = 1.0 / 240.0
+    fractions = _trapezoid(cruise, ramp, dt)
+    steps = np.diff(np.concatenate([[0.0], fractions]))
+    assert fractions[-1] == 1.0 and (steps > 0).all()  # forward every step, exactly to the goal
+    assert steps.max() <= dt / cruise * (1 + 1e-9)  # never faster than full speed (1 / cruise per second)
+    if ramp == 0.0:
+        np.testing.assert_array_equal(fractions, np.arange(1, len(fractions) + 1) / len(fractions))
+    else:  # from rest and to rest, never accelerating harder than full speed reached over `ramp`
+        assert steps[0] < steps.max() and steps[-1] < steps.max()
+        accelerations = np.diff(np.concatenate([[0.0], steps, [0.0]])) / dt**2  # fraction per s^2
+        assert np.abs(accelerations).max() <= 1.0 / (cruise * ramp) * (1 + 1e-6)

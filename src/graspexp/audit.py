@@ -51,6 +51,7 @@ def audit_task(simulator: Simulator, ids: list[int], reference: dict[int, dict[s
             nudged = simulator.perturbed_trials(COLLECT_STREAM, grasp_id, (AUDIT_KEY, index),
                                                 Perturbations(count, level.position_std, level.rotation_std))
             judged = [result for result in nudged if result.outcome.value not in GraspOutcome.unusable()]
+            row[f"runs_{level.name}"] = len(nudged)
             row[f"judged_{level.name}"] = len(judged)
             row[f"flips_{level.name}"] = sum(result.success != row["label"] for result in judged)
         rows.append(row)
@@ -75,5 +76,6 @@ def audit_dataset(spec: SceneSpec, dataset: pd.DataFrame, grasps: int, levels: l
     for level in levels:
         judged = table[f"judged_{level.name}"].sum()
         metrics[f"flip_rate_{level.name}"] = float(table[f"flips_{level.name}"].sum() / judged) if judged else np.nan
-        metrics[f"unstable_rate_{level.name}"] = float(1.0 - judged / (len(table) * count)) if count else np.nan
+        runs = table[f"runs_{level.name}"].sum()  # rows of a worker that died twice have none
+        metrics[f"unstable_rate_{level.name}"] = float(1.0 - judged / runs) if runs else np.nan
     return table, metrics

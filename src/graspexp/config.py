@@ -21,7 +21,8 @@ def plain(node: Any) -> Any:
 
 
 def cores() -> int:
-    """The cores this process may run on: a SLURM job's or a container's share, not the whole machine's."""
+    """The cores this process may run on (its CPU affinity: a SLURM job's or a cpuset's share, not the
+    whole machine's; a CPU quota such as docker --cpus is not seen)."""
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 

@@ -136,7 +136,7 @@ class Gripper:
         distance = math.dist(start.position, goal.position)
         angle = angle_between(start.orientation, goal.orientation)
         cruise = max(distance / max_speed, angle / max_angular_speed)
-        fractions = _trapezoid(cruise, min(ramp, cruise), time_step)
+        fractions = _trapezoid(cruise, ramp, time_step)
         begin = np.asarray(start.position)
         positions = (begin + fractions[:, None] * (np.asarray(goal.position) - begin)).tolist()
         slerp = pb.getQuaternionSlerp
@@ -159,12 +159,17 @@ class Gripper:
 
 def _trapezoid(cruise: float, ramp: float, time_step: float) -> np.ndarray:
     """Fractions of a motion, one per step, ending at 1: a move of `cruise` seconds at full speed, with the
-    speed ramping linearly over `ramp` seconds at both ends (the move then takes `cruise + ramp`)."""
-    total = cruise + ramp
+    speed ramping linearly from and to rest over `ramp` seconds at each end (the move then takes
+    `cruise + ramp`). A move too short to reach full speed accelerates the same way for half of it and
+    slows down for the other half (a triangle of 2 sqrt(cruise * ramp) seconds)."""
+    triangle = 0.0 < cruise < ramp
+    total = 2.0 * math.sqrt(cruise * ramp) if triangle else cruise + ramp
     steps = max(1, math.ceil(total / time_step))
-    if ramp <= 0.0:
+    if ramp <= 0.0 or cruise <= 0.0:
         return np.arange(1, steps + 1) / steps
     t = np.arange(1, steps + 1) * (total / steps)
+    if triangle:
+        return np.where(t < total / 2, 2.0 * (t / total) ** 2, 1.0 - 2.0 * ((total - t) / total) ** 2)
     speed = 1.0 / cruise
     return np.where(t < ramp, 0.5 * speed * t**2 / ramp,
                     np.where(t > total - ramp, 1.0 - 0.5 * speed * (total - t) ** 2 / ramp, speed * (t - ramp / 2)))

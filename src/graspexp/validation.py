@@ -125,6 +125,7 @@ RULES: dict[str, Rule] = {
     "gripper.spinning_friction": Rule(ge=0),
     "object.scale": Rule(gt=0),
     "object.symmetry": Rule(int, ge=1),
+    "features.symmetry": Rule(int, ge=1),
     "object.mass": Rule(gt=0),
     "object.lateral_friction": Rule(ge=0),
     "object.spinning_friction": Rule(ge=0),
