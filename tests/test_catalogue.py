@@ -92,6 +92,8 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["gripper.tcp_xyz=[0,0]"], ["gripper.tcp_xyz", "[0, 0]", "a list of 3 numbers"]),
     (["gripper.finger_joints.left_gripper_joint=0.5"], ["gripper.finger_joints", "0.5", "a list of 2 numbers"]),
     (["gripper.finger_force=0"], ["gripper.finger_force", "=0", "> 0"]),
+    (["features=symmetric", "features.symmetry=0"], ["features.symmetry", "=0", ">= 1"]),
+    (["object.symmetry=0"], ["object.symmetry", "=0", ">= 1"]),
     (["object.scale=0"], ["object.scale", "=0", "> 0"]),
     (["object.mass=-1"], ["object.mass", "-1", "> 0"]),
     (["object.scale=big"], ["object.scale", "'big'", "a number"]),
