@@ -63,6 +63,17 @@ def test_trial_outcome_and_final_pose_do_not_depend_on_history(two_cube: Simulat
 
 
 
+def test_a_grasp_that_loses_the_object_while_lifting_stops_lifting(two_cube: Simulator) -> None:
+    # Checked every 0.1 s during the lift, an object out of the hand ends the trial there, not at the top.
+    protocol = two_cube.spec.protocol
+    heights = {}
+    for grasp_id in range(8):
+        result = run_trial(two_cube.world, two_cube.candidate(0, grasp_id), protocol)
+        heights.setdefault(result.outcome, []).append(two_cube.world.gripper.tcp_pose().position[2])
+    assert min(heights[GraspOutcome.SLIPPED]) < protocol.lift_height - 0.1  # stopped on the way up
+    assert min(heights[GraspOutcome.SUCCESS]) == pytest.approx(protocol.lift_height, abs=0.01)
+
+
 @pytest.mark.parametrize("cruise, ramp", [(1.0, 0.0), (1.0, 0.25), (0.1, 0.25), (0.004, 0.25)])
 def test_motion_profiles_end_at_the_goal_without_exceeding_the_top_speed(cruise: float, ramp: float) -> None:
     dt = 1.0 / 240.0
