@@ -155,8 +155,6 @@ class Gripper:
         )
 
 
-
-
 def _trapezoid(cruise: float, ramp: float, time_step: float) -> np.ndarray:
     """Fractions of a motion, one per step, ending at 1: a move of `cruise` seconds at full speed, with the
     speed ramping linearly from and to rest over `ramp` seconds at each end (the move then takes

@@ -63,7 +63,7 @@ class Job:
 
     @property
     def workers(self) -> int:
-        """`collect.workers`: a count, or `auto` for the machine's cores."""
+        """`collect.workers`: a count, or `auto` for the cores this process may use."""
         return process_count(self.cfg.collect.workers)
 
     def chunk_store(self, name: str, stream: int) -> ChunkStore:
