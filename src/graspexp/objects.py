@@ -50,6 +50,7 @@ class GraspObject:
         self.approach_depth = float(approach_depth)
         self.symmetry = int(symmetry)
         self.body = -1
+        self._com_in_frame = self._frame_in_com = Pose((0.0, 0.0, 0.0))
 
     def load(self, client: BulletClient, frame: Pose) -> int:
         """Load with its URDF frame at `frame`; returns the body id."""
@@ -57,6 +58,9 @@ class GraspObject:
             str(self.urdf), frame.position, frame.orientation, globalScaling=self.scale
         )
         client.changeDynamics(self.body, -1, mass=self.mass, **self.friction)
+        info = client.getDynamicsInfo(self.body, -1)
+        self._com_in_frame = Pose(tuple(info[3]), tuple(info[4]))  # read once: frame() runs at every check
+        self._frame_in_com = self._com_in_frame.inverse()
         return self.body
 
     def place(
@@ -67,13 +71,10 @@ class GraspObject:
         angular_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0),
     ) -> None:
         """Move the object's URDF frame to `frame`, with this velocity (PyBullet places the centre of mass)."""
-        info = client.getDynamicsInfo(self.body, -1)
-        com = frame * Pose(tuple(info[3]), tuple(info[4]))
+        com = frame * self._com_in_frame
         client.resetBasePositionAndOrientation(self.body, com.position, com.orientation)
         client.resetBaseVelocity(self.body, linear_velocity, angular_velocity)
 
     def frame(self, client: BulletClient) -> Pose:
         """The object's URDF frame now (PyBullet reports the centre of mass frame; this undoes that)."""
-        com = Pose(*client.getBasePositionAndOrientation(self.body))
-        info = client.getDynamicsInfo(self.body, -1)
-        return com * Pose(tuple(info[3]), tuple(info[4])).inverse()
+        return Pose(*client.getBasePositionAndOrientation(self.body)) * self._frame_in_com
