@@ -12,11 +12,13 @@ ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
 
 # Small but real: few grasps, a short hold, a one-point grid with few trees, one process (the tests of
-# parallel work ask for workers themselves).
+# parallel work ask for workers themselves). Side approaches down to 75 degrees from the vertical give
+# the PR2 failures as well as successes among 16 grasps (8 and 8).
 SMALL = [
     "gripper=two",
     "object=cube",
     "collect.num_grasps=16",
+    "sampler.polar_max_deg=75",
     "collect.progress=false",
     "evaluate.num_grasps=6",
     "protocol.hold_duration=0.5",

@@ -78,7 +78,7 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["sampler.type=cone"], ["sampler.type", "'cone'", "hemisphere"]),
     (["sampler.polar_min_deg=-10"], ["sampler.polar_min_deg", "-10", ">= 0"]),
     (["sampler.polar_max_deg=120"], ["sampler.polar_max_deg", "120", "<= 90"]),
-    (["sampler.polar_min_deg=70"], ["sampler.polar_min_deg", "70", "<= sampler.polar_max_deg (60"]),
+    (["sampler.polar_min_deg=80"], ["sampler.polar_min_deg", "80", "<= sampler.polar_max_deg (75"]),
     (["sampler.distance=0"], ["sampler.distance", "=0", "> 0"]),
     (["sampler.orientation_noise=-0.1"], ["sampler.orientation_noise", "-0.1", ">= 0"]),
     (["gripper.type=four_finger"], ["gripper.type", "'four_finger'", "urdf_gripper"]),

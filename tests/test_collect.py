@@ -12,7 +12,7 @@ import mlflow
 import pandas as pd
 import pytest
 
-from conftest import ROOT, tracking_overrides
+from conftest import ROOT, compose_config, tracking_overrides
 from graspexp.errors import ConfigError
 from graspexp.pipeline import run
 
@@ -36,8 +36,9 @@ def dataset(run_dir: Path) -> pd.DataFrame:
     return pd.read_parquet(run_dir / "dataset.parquet")
 
 
-def uninterrupted(tmp_path: Path, small_cfg) -> pd.DataFrame:
-    run(small_cfg(*COLLECT, "tracking.enabled=false"), tmp_path / "whole")
+def uninterrupted(tmp_path: Path) -> pd.DataFrame:
+    """The dataset of the processes' own config, collected in one go by this process."""
+    run(compose_config([*COLLECT, "tracking.enabled=false", "collect.workers=1"]), tmp_path / "whole")
     return dataset(tmp_path / "whole")
 
 
@@ -82,7 +83,7 @@ def test_sigkill_then_rerun_completes_with_the_same_rows(small_cfg, tmp_path: Pa
     out, err = again.communicate(timeout=300)
     assert again.returncode == 0, err
     assert "resuming" in out
-    pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted(tmp_path, small_cfg), check_exact=True)
+    pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted(tmp_path), check_exact=True)
 
 
 def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(small_cfg, tmp_path: Path) -> None:
@@ -102,7 +103,7 @@ def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(small_cfg,
     out, err = resumed.communicate(timeout=300)
     assert resumed.returncode == 0, err
     assert "finished collect chunks taken from" in out
-    pd.testing.assert_frame_equal(dataset(outputs / "runs" / "second"), uninterrupted(tmp_path, small_cfg),
+    pd.testing.assert_frame_equal(dataset(outputs / "runs" / "second"), uninterrupted(tmp_path),
                                   check_exact=True)
 
 
@@ -116,7 +117,7 @@ def test_a_worker_killed_mid_run_is_replaced_and_its_grasps_retried(small_cfg, t
     out, err = process.communicate(timeout=300)
     assert process.returncode == 0, err
     assert "a worker died; retrying" in out
-    pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted(tmp_path, small_cfg), check_exact=True)
+    pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted(tmp_path), check_exact=True)
 
 
 def test_evaluation_resumes_the_fresh_grasps_of_an_earlier_run(small_cfg, tmp_path: Path, caplog) -> None:

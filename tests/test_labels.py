@@ -25,7 +25,8 @@ def top_down(roll: float) -> GraspCandidate:
 
 @pytest.fixture(scope="module")
 def shaken() -> Simulator:
-    cfg = compose_config(["gripper=two", "object=cube", "protocol=shake", "protocol.hold_duration=0.5"])
+    # A 2 kg cube: the PR2's pads, friction-anchored, hold the 100 g one through any shake.
+    cfg = compose_config(["gripper=two", "object=cube", "object.mass=2.0", "protocol=shake", "protocol.hold_duration=0.5"])
     with Simulator(scene_spec(cfg)) as sim:
         yield sim
 

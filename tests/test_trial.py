@@ -46,10 +46,23 @@ def test_closing_short_of_the_object_is_no_contact(two_cube: Simulator) -> None:
     assert result.object_lift == pytest.approx(0.0, abs=1e-3)
 
 
+def test_friction_anchors_stop_a_held_cube_creeping_out_of_the_pads(two_cube: Simulator) -> None:
+    # Pads across the cube at an angle: without anchors Bullet's friction drifts and the cube creeps
+    # millimetres in a one-second hold; anchored (the default), it stays where the pads took it.
+    across = top_down(roll=0.3)
+    anchored = run_trial(two_cube.world, across, two_cube.spec.protocol)
+    loose_spec = replace(two_cube.spec, physics=replace(two_cube.spec.physics, friction_anchors=False))
+    with Simulator(loose_spec) as loose:
+        creeping = run_trial(loose.world, across, loose_spec.protocol)
+    assert anchored.success and creeping.success
+    assert anchored.hold_displacement < 0.002
+    assert creeping.hold_displacement > 0.004
+
+
 def test_trial_outcome_and_final_pose_do_not_depend_on_history(two_cube: Simulator) -> None:
     # Trials share one world, restored between them; each must end bit for bit as it does as the first
     # trial of a new world, whichever trials ran before it and in whichever order.
-    candidates = [two_cube.candidate(0, grasp_id) for grasp_id in range(6)]
+    candidates = [two_cube.candidate(0, grasp_id) for grasp_id in range(8)]  # successes, slips, no contact
     protocol = two_cube.spec.protocol
     in_order = [run_trial(two_cube.world, c, protocol) for c in candidates]
     reversed_order = [run_trial(two_cube.world, c, protocol) for c in reversed(candidates)][::-1]

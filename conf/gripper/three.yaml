@@ -16,4 +16,4 @@ finger_force: 1.0                    # N m, motor limit per joint: at 1.5 a 0.01
                                      # labels and 3 % of duck labels (tips sank into its hull); at 1.0 1.3 % and 0 %
 finger_speed: 1.5                    # rad/s
 base_force: 100.0                    # N
-lateral_friction: 1.5
+lateral_friction: 1.0                # Bullet multiplies the two bodies' coefficients: 1.0 x 1.0, rubber on plastic

@@ -11,4 +11,4 @@ finger_joints:                       # joint: [open, closed] (rad)
 finger_force: 10.0                   # N m, motor limit
 finger_speed: 1.0                    # rad/s
 base_force: 100.0                    # N, limit of the constraint that carries the hand
-lateral_friction: 1.5
+lateral_friction: 1.0                # Bullet multiplies the two bodies' coefficients: 1.0 x 1.0, rubber on plastic
