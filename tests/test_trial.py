@@ -47,16 +47,15 @@ def test_closing_short_of_the_object_is_no_contact(two_cube: Simulator) -> None:
 
 
 def test_friction_anchors_stop_a_held_cube_creeping_out_of_the_pads(two_cube: Simulator) -> None:
-    # Pads across the cube at an angle: without anchors Bullet's friction drifts and the cube creeps
-    # millimetres in a one-second hold; anchored (the default), it stays where the pads took it.
-    across = top_down(roll=0.3)
+    # Pads across the cube at an angle: without anchors Bullet's friction drifts and the cube creeps out
+    # of the pads and falls within a one-second hold; anchored (the default), it stays where they took it.
+    across = top_down(roll=0.52)
     anchored = run_trial(two_cube.world, across, two_cube.spec.protocol)
     loose_spec = replace(two_cube.spec, physics=replace(two_cube.spec.physics, friction_anchors=False))
     with Simulator(loose_spec) as loose:
         creeping = run_trial(loose.world, across, loose_spec.protocol)
-    assert anchored.success and creeping.success
-    assert anchored.hold_displacement < 0.002
-    assert creeping.hold_displacement > 0.004
+    assert anchored.success and anchored.hold_displacement < 0.002
+    assert creeping.outcome is GraspOutcome.DROPPED
 
 
 def test_trial_outcome_and_final_pose_do_not_depend_on_history(two_cube: Simulator) -> None:

@@ -23,6 +23,7 @@ evaluate:
 
 classifier:
   params:
+    class_weight: balanced   # failures weigh as much as successes: most grasps now succeed
     max_iter: 300
     early_stopping: false
   grid:

@@ -17,3 +17,4 @@ finger_force: 1.0                    # N m, motor limit per joint: at 1.5 a 0.01
 finger_speed: 1.5                    # rad/s
 base_force: 100.0                    # N
 lateral_friction: 1.0                # Bullet multiplies the two bodies' coefficients: 1.0 x 1.0, rubber on plastic
+spinning_friction: 0.1                # x the object's 0.1 = 0.01 m of torsional friction: a soft pad resists turning about its normal

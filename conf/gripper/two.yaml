@@ -12,3 +12,4 @@ finger_force: 10.0                   # N m, motor limit
 finger_speed: 1.0                    # rad/s
 base_force: 100.0                    # N, limit of the constraint that carries the hand
 lateral_friction: 1.0                # Bullet multiplies the two bodies' coefficients: 1.0 x 1.0, rubber on plastic
+spinning_friction: 0.1                # x the object's 0.1 = 0.01 m of torsional friction: a soft pad resists turning about its normal
