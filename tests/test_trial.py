@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
+import pybullet as pb
 import pytest
 
 from conftest import compose_config
-from graspexp.geometry import quaternion_facing
+from graspexp.geometry import Pose, angle_between, quaternion_facing
 from graspexp.pipeline import scene_spec
 from graspexp.samplers import GraspCandidate
 from graspexp.simulator import Simulator
@@ -99,3 +101,32 @@ def test_motion_profiles_end_at_the_goal_without_exceeding_the_top_speed(cruise:
         assert steps[0] < steps.max() and steps[-1] < steps.max()
         accelerations = np.diff(np.concatenate([[0.0], steps, [0.0]])) / dt**2  # fraction per s^2
         assert np.abs(accelerations).max() <= 1.0 / (cruise * ramp) * (1 + 1e-6)
+
+
+def same_rotation(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+    """Equal quaternions up to sign, to 1e-6 per component."""
+    return min(np.abs(np.subtract(a, b)).max(), np.abs(np.add(a, b)).max()) < 1e-6
+
+
+def test_a_planned_motion_carries_the_tcp_along_a_line_turning_the_short_way(two_cube: Simulator) -> None:
+    # The constraint targets are the hand's base frame, planned in numpy for every step at once; the TCP
+    # they imply must follow the straight line and PyBullet's own slerp to the goal (to the precision,
+    # about 1e-7, at which PyBullet reports the hand's base, from which the TCP offset is read here).
+    gripper = two_cube.gripper
+    start = Pose.from_xyz_rpy((0.0, 0.0, 0.3), (3.0, 0.2, -0.5))
+    two_cube.world.reset(start)
+    base = Pose(*two_cube.world.client.getBasePositionAndOrientation(gripper.body))
+    tcp_in_base = base.inverse() * gripper.tcp_pose()
+    goal = Pose.from_xyz_rpy((0.05, -0.02, 0.1), (-3.0, 0.0, 0.5))  # rolls past pi: the short way is back
+    motion = gripper.plan_motion(goal, 0.15, 1.0, 1.0 / 240.0, 0.25)
+    fractions = _trapezoid(max(math.dist(start.position, goal.position) / 0.15,
+                               angle_between(start.orientation, goal.orientation) / 1.0), 0.25, 1.0 / 240.0)
+    assert len(motion.com_positions) == len(fractions)
+    for position, orientation, s in zip(motion.com_positions, motion.com_orientations, fractions):
+        tcp = Pose(tuple(position), tuple(orientation)) * tcp_in_base
+        line = np.asarray(start.position) + s * (np.asarray(goal.position) - np.asarray(start.position))
+        np.testing.assert_allclose(tcp.position, line, atol=1e-6)
+        expected = pb.getQuaternionSlerp(start.orientation, goal.orientation, s)
+        assert same_rotation(tcp.orientation, expected)
+    assert same_rotation(tcp.orientation, goal.orientation)
+    assert motion.goal == goal

@@ -6,6 +6,7 @@ math helpers, which need no physics client.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,6 +68,36 @@ def matrix_to_quaternion(m: np.ndarray) -> tuple[float, float, float, float]:
         q = (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s
     q = np.asarray(q, dtype=float)
     return tuple((q / np.linalg.norm(q)).tolist())
+
+
+def slerp(a: tuple[float, ...], b: tuple[float, ...], fractions: np.ndarray) -> np.ndarray:
+    """Orientations (n, 4) the shortest way from a to b, one per fraction in [0, 1]."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    dot = float(np.dot(a, b))
+    if dot < 0.0:  # q and -q are the same rotation: turn the short way
+        b, dot = -b, -dot
+    t = np.asarray(fractions, dtype=float)[:, None]
+    if dot > 1.0 - 1e-9:  # (nearly) the same orientation: the weights below would divide by ~0
+        q = (1.0 - t) * a + t * b
+    else:
+        theta = math.acos(dot)
+        q = (np.sin((1.0 - t) * theta) * a + np.sin(t * theta) * b) / math.sin(theta)
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def compose_many(positions: np.ndarray, orientations: np.ndarray, local: Pose) -> tuple[np.ndarray, np.ndarray]:
+    """`Pose(p, q) * local` for n frames at once (positions (n, 3), orientations (n, 4) as x, y, z, w)."""
+    u, w = orientations[:, :3], orientations[:, 3:]
+    v = np.asarray(local.position, dtype=float)
+    twice = 2.0 * np.cross(u, v)
+    moved = positions + v + w * twice + np.cross(u, twice)  # v rotated by q, then translated
+    bx, by, bz, bw = local.orientation
+    x, y, z, qw = orientations.T
+    combined = np.column_stack([qw * bx + x * bw + y * bz - z * by,
+                                qw * by - x * bz + y * bw + z * bx,
+                                qw * bz + x * by - y * bx + z * bw,
+                                qw * bw - x * bx - y * by - z * bz])
+    return moved, combined
 
 
 def angle_between(a: tuple[float, ...], b: tuple[float, ...]) -> float:

@@ -8,7 +8,8 @@ direction, so a pose means the same thing for every gripper.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +19,18 @@ from pybullet_utils.bullet_client import BulletClient
 
 from graspexp.assets import resolve_asset
 from graspexp.errors import ConfigError
-from graspexp.geometry import Pose, angle_between
+from graspexp.geometry import Pose, angle_between, compose_many, slerp
 from graspexp.registry import GRIPPERS
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A planned motion: per step, where the constraint puts the hand's base (its centre of mass frame:
+    position and x, y, z, w orientation), and the TCP pose it ends at."""
+
+    com_positions: list[list[float]]
+    com_orientations: list[list[float]]
+    goal: Pose
 
 
 @GRIPPERS.register("urdf_gripper")
@@ -128,20 +139,30 @@ class Gripper:
             )
 
     def plan_motion(self, goal: Pose, max_speed: float, max_angular_speed: float, time_step: float,
-                    ramp: float = 0.0) -> list[Pose]:
-        """Constraint targets, one per step, from the current target to `goal` at bounded speed (m/s, rad/s).
-        With `ramp` > 0 (s) the speed rises and falls linearly over that time at each end instead of jumping:
-        a hand that starts a lift at full speed jerks the object in its grasp."""
+                    ramp: float = 0.0) -> Motion:
+        """A bounded-speed motion (m/s, rad/s) from the current target to `goal`, one constraint target per
+        step. With `ramp` > 0 (s) the speed rises and falls linearly over that time at each end instead of
+        jumping: a hand that starts a lift at full speed jerks the object in its grasp. Planned in numpy at
+        once: following it then costs one PyBullet call per step."""
         start = self._target
         distance = math.dist(start.position, goal.position)
         angle = angle_between(start.orientation, goal.orientation)
         cruise = max(distance / max_speed, angle / max_angular_speed)
         fractions = _trapezoid(cruise, ramp, time_step)
         begin = np.asarray(start.position)
-        positions = (begin + fractions[:, None] * (np.asarray(goal.position) - begin)).tolist()
-        slerp = pb.getQuaternionSlerp
-        return [Pose(tuple(p), tuple(slerp(start.orientation, goal.orientation, s)))
-                for p, s in zip(positions, fractions.tolist())]
+        positions = begin + fractions[:, None] * (np.asarray(goal.position) - begin)
+        com_positions, com_orientations = compose_many(positions, slerp(start.orientation, goal.orientation, fractions),
+                                                       self._com_in_tcp)
+        return Motion(com_positions.tolist(), com_orientations.tolist(), goal)
+
+    def follow(self, motion: Motion) -> Iterator[int]:
+        """Drive the base along `motion`, yielding the step number after each target is set (the caller
+        steps the world). Once followed to its end, the target is the motion's goal."""
+        change, constraint, force = self.client.changeConstraint, self._constraint, self.base_force
+        for step, (position, orientation) in enumerate(zip(motion.com_positions, motion.com_orientations), start=1):
+            change(constraint, position, jointChildFrameOrientation=orientation, maxForce=force)
+            yield step
+        self._target = motion.goal
 
     def set_target(self, tcp: Pose) -> None:
         self._target = tcp

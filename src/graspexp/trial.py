@@ -134,9 +134,8 @@ class _Trial:
         """Follow a bounded-speed path to `goal`; a guarded move stops where the hand touches the ground,
         as a robot with a force-torque sensor would, instead of pressing into it. With `lost`, the
         object must stay held, checked every interval: the trial ends with that outcome when it is not."""
-        path = self.gripper.plan_motion(goal, speed, self.protocol.angular_speed, self.dt, self.protocol.ramp_duration)
-        for step, target in enumerate(path, start=1):
-            self.gripper.set_target(target)
+        motion = self.gripper.plan_motion(goal, speed, self.protocol.angular_speed, self.dt, self.protocol.ramp_duration)
+        for step in self.gripper.follow(motion):
             self.world.step()
             if guarded and self.client.getContactPoints(self.gripper.body, self.world.plane):
                 self.gripper.set_target(self.gripper.tcp_pose())
