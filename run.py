@@ -9,14 +9,15 @@ import sys
 import threading
 from pathlib import Path
 
-import hydra
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from typing import TYPE_CHECKING
 
 from graspexp.errors import ConfigError
 
-# The heavy imports (the pipeline, MLflow) live inside the functions: collection workers are spawned
-# processes, and each one re-imports this script before its first trial.
+if TYPE_CHECKING:
+    from omegaconf import DictConfig
+
+# Every import beyond the standard library (Hydra, the pipeline, MLflow) happens in the parent only:
+# collection workers are spawned processes, and each one re-imports this script before its first trial.
 
 log = logging.getLogger("graspexp")
 
@@ -45,8 +46,9 @@ def _lost_server(error: Exception) -> str | None:
     return " ".join(str(chain[-1]).split()) or type(chain[-1]).__name__
 
 
-@hydra.main(version_base="1.3", config_path="conf", config_name="config")
 def main(cfg: DictConfig) -> float | None:
+    from hydra.core.hydra_config import HydraConfig
+
     from graspexp.pipeline import run
     from graspexp.sweep import record_failure, sweep_job
 
@@ -87,4 +89,6 @@ def main(cfg: DictConfig) -> float | None:
 
 
 if __name__ == "__main__":
-    main()
+    import hydra
+
+    hydra.main(version_base="1.3", config_path="conf", config_name="config")(main)()

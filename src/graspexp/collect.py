@@ -12,35 +12,26 @@ import dataclasses
 import hashlib
 import json
 import logging
-import signal
-from collections.abc import Callable, Iterator
+import multiprocessing as mp
+from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from functools import partial
 from pathlib import Path
 from typing import Any
 
-import multiprocessing as mp
 import pandas as pd
-from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from graspexp.errors import ConfigError
 from graspexp.files import atomic_write
 from graspexp.simulator import SceneSpec, Simulator
 from graspexp.trial import GraspOutcome
+from graspexp.worker import Task, collect_task, init_worker, run_chunk
 
 log = logging.getLogger("graspexp")
 
 CHUNK_SIZE = 10
-
-Task = Callable[[Simulator, list[int]], list[dict[str, Any]]]
-_worker: Simulator | None = None
-
-
-def collect_task(simulator: Simulator, ids: list[int], stream: int) -> list[dict[str, Any]]:
-    return list(simulator.run(ids, stream))
-
 
 def fingerprint(spec: SceneSpec, task: str) -> str:
     """Identifies what a chunk folder holds: the scene, the seed and the task; any change makes a new one."""
@@ -145,35 +136,19 @@ def _in_process(spec: SceneSpec, task: Task, chunks: list[list[int]]) -> Iterato
             yield task(simulator, chunk)
 
 
-def _init_worker(spec: SceneSpec) -> None:
-    """One simulator per worker process, built once and reused for every chunk it is given.
-
-    Each worker is one simulation thread (numpy/BLAS pools would only oversubscribe the cores), and
-    leaves Ctrl-C to the parent, which stops the pool and keeps what has finished.
-    """
-    global _worker
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    threadpool_limits(1)
-    _worker = Simulator(spec)
-
-
-def _run_in_worker(task: Task, ids: list[int]) -> list[dict[str, Any]]:
-    return task(_worker, ids)
-
-
 def _in_pool(spec: SceneSpec, task: Task, chunks: list[list[int]], workers: int) -> Iterator[list[dict[str, Any]]]:
     """Chunks through a process pool, at most `workers` in flight so a dying worker takes few with it."""
     pending = list(reversed(chunks))
     strikes: dict[int, int] = {}
     while pending:
-        pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_init_worker,
+        pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=init_worker,
                                    initargs=(spec,))
         running: dict[Future, list[int]] = {}
         try:
             while pending or running:
                 while pending and len(running) < workers:
                     chunk = pending.pop()
-                    running[pool.submit(_run_in_worker, task, chunk)] = chunk
+                    running[pool.submit(run_chunk, task, chunk)] = chunk
                 finished, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in finished:
                     chunk = running.pop(future)
