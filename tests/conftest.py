@@ -12,13 +12,15 @@ ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
 
 # Small but real: few grasps, a short hold, a one-point grid with few trees, one process (the tests of
-# parallel work ask for workers themselves). Side approaches down to 75 degrees from the vertical give
-# the PR2 failures as well as successes among 16 grasps (8 and 8).
+# parallel work ask for workers themselves). Side approaches down to 75 degrees from the vertical and 0.3 rad
+# of orientation noise make failures common enough that a handful of grasps holds both labels for every
+# gripper and object (the seed settings give the PR2 3 failures in its first 32 duck grasps).
 SMALL = [
     "gripper=two",
     "object=cube",
     "collect.num_grasps=16",
     "sampler.polar_max_deg=75",
+    "sampler.orientation_noise=0.3",
     "collect.progress=false",
     "evaluate.num_grasps=6",
     "protocol.hold_duration=0.5",

@@ -91,13 +91,18 @@ def compose_many(positions: np.ndarray, orientations: np.ndarray, local: Pose) -
     v = np.asarray(local.position, dtype=float)
     twice = 2.0 * np.cross(u, v)
     moved = positions + v + w * twice + np.cross(u, twice)  # v rotated by q, then translated
-    bx, by, bz, bw = local.orientation
-    x, y, z, qw = orientations.T
-    combined = np.column_stack([qw * bx + x * bw + y * bz - z * by,
-                                qw * by - x * bz + y * bw + z * bx,
-                                qw * bz + x * by - y * bx + z * bw,
-                                qw * bw - x * bx - y * by - z * bz])
-    return moved, combined
+    return moved, quaternion_product(orientations, np.asarray(local.orientation, dtype=float))
+
+
+def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a then b, as x, y, z, w, in double precision (PyBullet's own math is single precision, and
+    goes through a rotation matrix: it does not even give back q for q times the identity)."""
+    ax, ay, az, aw = np.moveaxis(np.asarray(a, dtype=float), -1, 0)
+    bx, by, bz, bw = np.moveaxis(np.asarray(b, dtype=float), -1, 0)
+    return np.stack([aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw,
+                     aw * bw - ax * bx - ay * by - az * bz], axis=-1)
 
 
 def angle_between(a: tuple[float, ...], b: tuple[float, ...]) -> float:

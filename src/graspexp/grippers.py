@@ -169,10 +169,9 @@ class Gripper:
         self._drive_target(tcp)
 
     def _drive_target(self, tcp: Pose) -> None:
-        offset = self._com_in_tcp  # tcp * offset, without building a Pose: this runs every step of a motion
-        position, orientation = pb.multiplyTransforms(tcp.position, tcp.orientation, offset.position, offset.orientation)
+        com = tcp * self._com_in_tcp  # one target: a guarded stop, a shake step (motions use follow())
         self.client.changeConstraint(
-            self._constraint, position, jointChildFrameOrientation=orientation, maxForce=self.base_force
+            self._constraint, com.position, jointChildFrameOrientation=com.orientation, maxForce=self.base_force
         )
 
 

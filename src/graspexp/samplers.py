@@ -8,7 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pybullet as pb
 
-from graspexp.geometry import quaternion_facing
+from graspexp.geometry import quaternion_facing, quaternion_product
 from graspexp.registry import SAMPLERS
 
 
@@ -31,9 +31,10 @@ def perturb(candidate: GraspCandidate, rng: np.random.Generator, position_std: f
     axis = rng.normal(size=3)
     axis /= np.linalg.norm(axis)
     angle = rng.normal(0.0, rotation_std)
-    turn = pb.getQuaternionFromAxisAngle(axis.tolist(), float(angle))
-    orientation = pb.multiplyTransforms((0, 0, 0), turn, (0, 0, 0), candidate.orientation)[1]
-    return replace(candidate, orientation=tuple(orientation), offset=tuple((np.asarray(candidate.offset) + offset).tolist()))
+    turn = np.append(axis * math.sin(angle / 2.0), math.cos(angle / 2.0))
+    orientation = quaternion_product(turn, candidate.orientation)  # exact for a zero nudge: no nudge at all
+    return replace(candidate, orientation=tuple(orientation.tolist()),
+                   offset=tuple((np.asarray(candidate.offset) + offset).tolist()))
 
 
 @SAMPLERS.register("hemisphere")
