@@ -8,7 +8,6 @@ import signal
 import sys
 import threading
 from pathlib import Path
-
 from typing import TYPE_CHECKING
 
 from graspexp.errors import ConfigError
@@ -16,8 +15,8 @@ from graspexp.errors import ConfigError
 if TYPE_CHECKING:
     from omegaconf import DictConfig
 
-# Every import beyond the standard library (Hydra, the pipeline, MLflow) happens in the parent only:
-# collection workers are spawned processes, and each one re-imports this script before its first trial.
+# Hydra, the pipeline and MLflow are imported inside the functions, so in the parent only: collection
+# workers are spawned processes, and each one re-imports this script before its first trial.
 
 log = logging.getLogger("graspexp")
 
