@@ -605,10 +605,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="graspexp-bench-") as tmp:
         work = Path(tmp)
         if not args.no_table:
-            engine = import_cost("import graspexp.collect")
+            engine = import_cost("import graspexp.worker")
             under_run_py = import_cost("import runpy\nrunpy.run_path('run.py', run_name='__mp_main__')\n"
-                                       "import graspexp.collect")
-            print(f"worker imports: the engine (graspexp.collect) {engine[0]:.2f} s, {engine[1]:.0f} MB; a worker "
+                                       "import graspexp.worker")
+            print(f"worker imports: the engine (graspexp.worker) {engine[0]:.2f} s, {engine[1]:.0f} MB; a worker "
                   f"of run.py also re-imports run.py as __mp_main__: {under_run_py[0]:.2f} s, {under_run_py[1]:.0f} MB")
             iterations = cpu_iterations(args.cpu_seconds)
             figures = [measure(c, args.grasps, args.repeat, iterations, work, args.profile) for c in combos]
