@@ -70,7 +70,7 @@ def test_two_workers_give_the_same_dataset_as_one(small_cfg, tmp_path: Path) -> 
     pd.testing.assert_frame_equal(dataset(tmp_path / "two"), dataset(tmp_path / "one"), check_exact=True)
 
 
-def test_sigkill_then_rerun_completes_with_the_same_rows(small_cfg, tmp_path: Path) -> None:
+def test_sigkill_then_rerun_completes_with_the_same_rows(tmp_path: Path) -> None:
     run_dir = tmp_path / "killed"
     process = start(run_dir, "tracking.enabled=false")
     wait_for_chunks(run_dir, 2)
@@ -86,7 +86,7 @@ def test_sigkill_then_rerun_completes_with_the_same_rows(small_cfg, tmp_path: Pa
     pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted(tmp_path), check_exact=True)
 
 
-def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(small_cfg, tmp_path: Path) -> None:
+def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(tmp_path: Path) -> None:
     outputs = tmp_path / "outputs"
     process = start(outputs / "runs" / "first", f"paths.outputs={outputs}", *tracking_overrides(tmp_path))
     wait_for_chunks(outputs / "runs" / "first", 2)
@@ -107,7 +107,7 @@ def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(small_cfg,
                                   check_exact=True)
 
 
-def test_a_worker_killed_mid_run_is_replaced_and_its_grasps_retried(small_cfg, tmp_path: Path) -> None:
+def test_a_worker_killed_mid_run_is_replaced_and_its_grasps_retried(tmp_path: Path) -> None:
     run_dir = tmp_path / "workers"
     process = start(run_dir, "tracking.enabled=false", "collect.workers=2")
     wait_for_chunks(run_dir, 1)

@@ -63,7 +63,7 @@ def test_friction_anchors_stop_a_held_cube_creeping_out_of_the_pads(two_cube: Si
 def test_trial_outcome_and_final_pose_do_not_depend_on_history(two_cube: Simulator) -> None:
     # Trials share one world, restored between them; each must end bit for bit as it does as the first
     # trial of a new world, whichever trials ran before it and in whichever order.
-    candidates = [two_cube.candidate(0, grasp_id) for grasp_id in range(8)]  # successes, slips, no contact
+    candidates = [two_cube.candidate(0, grasp_id) for grasp_id in range(8)]
     protocol = two_cube.spec.protocol
     in_order = [run_trial(two_cube.world, c, protocol) for c in candidates]
     reversed_order = [run_trial(two_cube.world, c, protocol) for c in reversed(candidates)][::-1]
@@ -73,7 +73,8 @@ def test_trial_outcome_and_final_pose_do_not_depend_on_history(two_cube: Simulat
         assert a.outcome == b.outcome == first.outcome
         assert a.object_pose == b.object_pose == first.object_pose  # bit for bit, not approximately
         assert a.grasp_in_object == b.grasp_in_object == first.grasp_in_object
-    assert len({r.outcome for r in in_order}) > 1  # the trials differ, so a leak between them would show
+    outcomes = {r.outcome for r in in_order}  # successes and failures, so a leak between trials would show
+    assert GraspOutcome.SUCCESS in outcomes and len(outcomes) > 1
 
 
 
@@ -129,4 +130,13 @@ def test_a_planned_motion_carries_the_tcp_along_a_line_turning_the_short_way(two
         expected = pb.getQuaternionSlerp(start.orientation, goal.orientation, s)
         assert same_rotation(tcp.orientation, expected)
     assert same_rotation(tcp.orientation, goal.orientation)
-    assert motion.goal == goal
+
+    # The gripper's target follows the motion however it ends: cut short (a slip raises out of the loop),
+    # or followed to the goal. The next motion starts from there.
+    for step in gripper.follow(motion):
+        if step == 10:
+            break
+    np.testing.assert_allclose(gripper.target.position, motion.tcp_positions[9], atol=0)
+    assert 0.0 < math.dist(gripper.target.position, start.position) < math.dist(goal.position, start.position)
+    assert list(gripper.follow(motion)) == list(range(1, len(fractions) + 1))
+    assert gripper.target == goal

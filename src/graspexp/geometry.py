@@ -1,7 +1,8 @@
 """Rigid transforms as small value types.
 
-Positions are in metres, quaternions are PyBullet's (x, y, z, w). Composition uses PyBullet's pure
-math helpers, which need no physics client.
+Positions are in metres, quaternions are PyBullet's (x, y, z, w). Single poses compose with PyBullet's
+math helpers (single precision, no physics client needed); a motion's per-step targets and a grasp's
+nudge use the numpy functions here, in double precision.
 """
 
 from __future__ import annotations
@@ -86,7 +87,7 @@ def slerp(a: tuple[float, ...], b: tuple[float, ...], fractions: np.ndarray) -> 
 
 
 def compose_many(positions: np.ndarray, orientations: np.ndarray, local: Pose) -> tuple[np.ndarray, np.ndarray]:
-    """`Pose(p, q) * local` for n frames at once (positions (n, 3), orientations (n, 4) as x, y, z, w)."""
+    """`Pose(p, q) * local` for n frames at once (positions (n, 3), unit orientations (n, 4) as x, y, z, w)."""
     u, w = orientations[:, :3], orientations[:, 3:]
     v = np.asarray(local.position, dtype=float)
     twice = 2.0 * np.cross(u, v)
@@ -95,8 +96,9 @@ def compose_many(positions: np.ndarray, orientations: np.ndarray, local: Pose) -
 
 
 def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a then b, as x, y, z, w, in double precision (PyBullet's own math is single precision, and
-    goes through a rotation matrix: it does not even give back q for q times the identity)."""
+    """The Hamilton product a b of unit quaternions (x, y, z, w; broadcast over leading axes): the rotation
+    multiplyTransforms composes, in double precision. PyBullet's own math is single precision and goes
+    through a rotation matrix: it does not even give back q for the identity times q."""
     ax, ay, az, aw = np.moveaxis(np.asarray(a, dtype=float), -1, 0)
     bx, by, bz, bw = np.moveaxis(np.asarray(b, dtype=float), -1, 0)
     return np.stack([aw * bx + ax * bw + ay * bz - az * by,

@@ -25,12 +25,20 @@ from graspexp.registry import GRIPPERS
 
 @dataclass(frozen=True)
 class Motion:
-    """A planned motion: per step, where the constraint puts the hand's base (its centre of mass frame:
-    position and x, y, z, w orientation), and the TCP pose it ends at."""
+    """A planned motion: per step, the TCP target and where the constraint puts the hand's base for it
+    (its centre of mass frame), positions and x, y, z, w orientations; and the TCP pose it ends at."""
 
+    tcp_positions: np.ndarray
+    tcp_orientations: np.ndarray
     com_positions: list[list[float]]
     com_orientations: list[list[float]]
     goal: Pose
+
+    def tcp_at(self, step: int) -> Pose:
+        """The TCP target of `step` (1 to the motion's length; the last is the goal itself)."""
+        if step == len(self.com_positions):
+            return self.goal
+        return Pose(tuple(self.tcp_positions[step - 1].tolist()), tuple(self.tcp_orientations[step - 1].tolist()))
 
 
 @GRIPPERS.register("urdf_gripper")
@@ -52,7 +60,7 @@ class Gripper:
         finger_speed: float,
         base_force: float,
         lateral_friction: float = 1.0,
-        spinning_friction: float = 0.001,
+        spinning_friction: float = 0.1,
         name: str = "",
     ) -> None:
         self.urdf = resolve_asset(urdf, "gripper.urdf", search=[Path(pybullet_data.getDataPath())])
@@ -70,6 +78,8 @@ class Gripper:
         self._tcp_in_com = self.tcp_in_link
         self._com_in_tcp = self.tcp_in_link.inverse()  # cached: the constraint target needs it every step
         self._target = Pose((0.0, 0.0, 0.0))
+        self._following: Motion | None = None  # the motion being followed, and how far
+        self._driven = 0
 
     # -- loading -------------------------------------------------------------------------------
     def load(self, client: BulletClient, tcp: Pose) -> int:
@@ -103,8 +113,7 @@ class Gripper:
         self._constraint = c.createConstraint(
             self.body, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], com.position, childFrameOrientation=com.orientation
         )
-        self._target = tcp
-        self._drive_target(tcp)
+        self.set_target(tcp)
         self.command_fingers(closed=False)
 
     def release(self) -> None:
@@ -124,6 +133,10 @@ class Gripper:
 
     @property
     def target(self) -> Pose:
+        """Where the constraint is taking the TCP: the last target set, or the last step of a motion driven
+        (so it is right however a motion ended: at its goal, stopped on the ground or cut short by a slip)."""
+        if self._following is not None:
+            return self._following.tcp_at(self._driven)
         return self._target
 
     # -- commands ------------------------------------------------------------------------------
@@ -144,32 +157,31 @@ class Gripper:
         step. With `ramp` > 0 (s) the speed rises and falls linearly over that time at each end instead of
         jumping: a hand that starts a lift at full speed jerks the object in its grasp. Planned in numpy at
         once: following it then costs one PyBullet call per step."""
-        start = self._target
+        start = self.target
         distance = math.dist(start.position, goal.position)
         angle = angle_between(start.orientation, goal.orientation)
         cruise = max(distance / max_speed, angle / max_angular_speed)
         fractions = _trapezoid(cruise, ramp, time_step)
         begin = np.asarray(start.position)
         positions = begin + fractions[:, None] * (np.asarray(goal.position) - begin)
-        com_positions, com_orientations = compose_many(positions, slerp(start.orientation, goal.orientation, fractions),
-                                                       self._com_in_tcp)
-        return Motion(com_positions.tolist(), com_orientations.tolist(), goal)
+        orientations = slerp(start.orientation, goal.orientation, fractions)
+        com_positions, com_orientations = compose_many(positions, orientations, self._com_in_tcp)
+        return Motion(positions, orientations, com_positions.tolist(), com_orientations.tolist(), goal)
 
     def follow(self, motion: Motion) -> Iterator[int]:
         """Drive the base along `motion`, yielding the step number after each target is set (the caller
-        steps the world). Once followed to its end, the target is the motion's goal."""
+        steps the world). `target` follows along: the motion's goal once it is followed to the end."""
         change, constraint, force = self.client.changeConstraint, self._constraint, self.base_force
+        self._following, self._driven = motion, 0
         for step, (position, orientation) in enumerate(zip(motion.com_positions, motion.com_orientations), start=1):
             change(constraint, position, jointChildFrameOrientation=orientation, maxForce=force)
+            self._driven = step
             yield step
-        self._target = motion.goal
 
     def set_target(self, tcp: Pose) -> None:
-        self._target = tcp
-        self._drive_target(tcp)
-
-    def _drive_target(self, tcp: Pose) -> None:
-        com = tcp * self._com_in_tcp  # one target: a guarded stop, a shake step (motions use follow())
+        """Drive the TCP to one pose: the start, a guarded stop, a shake step (motions use follow())."""
+        self._target, self._following = tcp, None
+        com = tcp * self._com_in_tcp
         self.client.changeConstraint(
             self._constraint, com.position, jointChildFrameOrientation=com.orientation, maxForce=self.base_force
         )

@@ -30,7 +30,7 @@ class GraspObject:
         scale: float = 1.0,
         mass: float = 0.1,
         lateral_friction: float = 1.0,
-        spinning_friction: float = 0.001,
+        spinning_friction: float = 0.1,
         rolling_friction: float = 0.0,
         rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0),
         approach_depth: float = -0.01,
