@@ -2,9 +2,9 @@
 # The best settings found for issue 5, on the four seed combinations, then the report, in one command:
 #   python run.py experiment=best            (add hydra/launcher=joblib collect.workers=1 train.n_jobs=1 for parallel jobs)
 # Measured (README, "Measured results"): 2000 grasps per combination, 400 fresh ones; the symmetric
-# features (the cube's quarter-turn symmetry folded out) with boosted trees sized for 2000 rows, trained on
-# the natural label mix (balancing threw away three quarters of two-cube's failures), tuned by log loss,
-# estimated on the report's three stratified splits (nested: 5-fold repeated k-fold costs 5x more here).
+# features (the cube's quarter-turn symmetry folded out) with boosted trees sized for 2000 rows, both labels
+# weighed equally (most grasps succeed: down-sampling the successes would throw data away), tuned by log
+# loss, estimated on the report's three stratified splits (nested: 5-fold repeated k-fold costs 5x more here).
 defaults:
   - override /features: symmetric
   - override /classifier: hist_gradient_boosting
