@@ -49,7 +49,7 @@ def main(cfg: DictConfig) -> float | None:
     from hydra.core.hydra_config import HydraConfig
 
     from graspexp.pipeline import run
-    from graspexp.sweep import record_failure, sweep_job
+    from graspexp.sweep import record_failure, record_interrupt, sweep_job
 
     hydra_cfg = HydraConfig.get()
     if threading.current_thread() is threading.main_thread():
@@ -58,7 +58,9 @@ def main(cfg: DictConfig) -> float | None:
     try:
         metrics = run(cfg, Path(hydra_cfg.runtime.output_dir), job)
     except KeyboardInterrupt:
-        # Finished chunks are on disk and the MLflow run is KILLED; say how to pick up from here.
+        # Finished chunks are on disk and the MLflow run is KILLED (and its sweep's); say how to pick up.
+        if job is not None:
+            record_interrupt(cfg, job)
         print(f"interrupted: finished grasps are kept in {hydra_cfg.runtime.output_dir}/chunks; resume with the "
               "same command plus collect.resume=true", file=sys.stderr)
         sys.exit(130)

@@ -6,8 +6,10 @@ Every sweep is a real `python run.py -m ...` in a subprocess, on real PyBullet a
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import mlflow
@@ -156,6 +158,25 @@ def test_failed_jobs_are_marked_failed_while_a_hyperparameter_sweep_goes_on(tmp_
     assert set(splits) == {("two", "cube", "classifier.params.n_estimators=5"),
                            ("two", "cube", "classifier.params.n_estimators=10")}
     assert markdown.count("FAILED") == 2 and str(missing) in markdown
+
+
+def test_ctrl_c_in_a_sweep_marks_the_job_and_the_sweep_killed(tmp_path: Path) -> None:
+    # Hydra's end-of-sweep hook never runs after an interrupt, so the job closes its parent run itself.
+    command = [sys.executable, "run.py", "-m", "gripper=two", "object=cube,duck", "stage=collect",
+               "collect.num_grasps=60", "collect.progress=false", "protocol.hold_duration=0.5",
+               *tracking_overrides(tmp_path), f"hydra.sweep.dir={tmp_path / 'sweep'}"]
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    chunks = tmp_path / "sweep" / "0_two-cube" / "chunks" / "collect"
+    deadline = time.monotonic() + 120
+    while len(list(chunks.glob("chunk_*.parquet"))) < 2:
+        assert time.monotonic() < deadline and process.poll() is None, "the first job wrote no chunks"
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and "collect.resume=true" in err and "Traceback" not in err
+    parent, children = sweep_runs(tmp_path)
+    assert parent.info.status == "KILLED"
+    assert [child.info.status for child in children] == ["KILLED"]  # the second job never started
 
 
 def test_submitit_local_launcher_runs_the_jobs_as_child_runs(tmp_path: Path) -> None:

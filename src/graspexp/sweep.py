@@ -4,7 +4,8 @@
 launches the sweep, before any job: it creates the store, the experiment and the parent run there once, so
 parallel jobs never race to create a fresh SQLite store, and writes the parent's id into the sweep
 directory, where every job finds it whatever the launcher and host. When the sweep ends it writes the
-report if asked (`report.after_sweep`) and closes the parent: FINISHED, or FAILED if a job failed.
+report if asked (`report.after_sweep`) and closes the parent: FINISHED, or FAILED if a job failed
+(KILLED, by `record_interrupt`, when Ctrl-C or SIGTERM ends the sweep).
 A failed job never stops the sweep: run.py logs it and `record_failure` makes sure it shows as a FAILED child.
 """
 
@@ -71,6 +72,16 @@ def record_failure(cfg: DictConfig, job: SweepJob, error: BaseException) -> None
         tracker.client.set_terminated(run.info.run_id, "FAILED")
     except Exception:  # noqa: BLE001 - the job has failed already; its log says why
         log.warning("sweep job %d: could not record its failure in MLflow", job.number, exc_info=True)
+
+
+def record_interrupt(cfg: DictConfig, job: SweepJob) -> None:
+    """Mark the sweep's parent run KILLED: an interrupt ends the sweep before Hydra's end-of-sweep hook."""
+    if job.parent_run_id is None or cfg.tracking.enabled is not True:
+        return
+    try:
+        Tracker.from_config(cfg.tracking).client.set_terminated(job.parent_run_id, "KILLED")
+    except Exception:  # noqa: BLE001 - the sweep is ending anyway; its log says why
+        log.warning("sweep job %d: could not mark the parent run killed in MLflow", job.number, exc_info=True)
 
 
 class MlflowSweep(Callback):
