@@ -18,7 +18,6 @@ import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
 from graspexp.assets import resolve_asset
-from graspexp.errors import ConfigError
 from graspexp.geometry import Pose, angle_between, compose_many, slerp
 from graspexp.registry import GRIPPERS
 
@@ -88,10 +87,7 @@ class Gripper:
         link = tcp * self.tcp_in_link.inverse()
         self.body = client.loadURDF(str(self.urdf), link.position, link.orientation)
         joints = {client.getJointInfo(self.body, j)[1].decode(): j for j in range(client.getNumJoints(self.body))}
-        missing = sorted(set(self.finger_joints) - set(joints))
-        if missing:
-            raise ConfigError("gripper.finger_joints", missing, f"joints of {self.urdf.name}: {sorted(joints)}")
-        self._joint_ids = [joints[name] for name in self.finger_joints]
+        self._joint_ids = [joints[name] for name in self.finger_joints]  # validation checked them against the URDF
         for link_index in range(-1, client.getNumJoints(self.body)):
             client.changeDynamics(self.body, link_index, **self.friction)
         info = client.getDynamicsInfo(self.body, -1)
