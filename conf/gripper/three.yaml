@@ -12,7 +12,7 @@ finger_joints:                       # joint: [open, closed] (rad)
   finger_1_distal_joint: [0.0, 0.8]
   finger_2_proximal_joint: [-0.35, 0.8]
   finger_2_distal_joint: [0.0, 0.8]
-finger_force: 1.0                    # N m, motor limit per joint: at 1.5 a 0.01 mm nudge flipped 2 % of cube
+finger_force: 1.0                    # N m, motor limit per joint: (unanchored) at 1.5 a 0.01 mm nudge flipped 2 % of cube
                                      # labels and 3 % of duck labels (tips sank into its hull); at 1.0 1.3 % and 0 %
 finger_speed: 1.5                    # rad/s
 base_force: 100.0                    # N
