@@ -168,10 +168,9 @@ class Gripper:
         """Drive the base along `motion`, yielding the step number after each target is set (the caller
         steps the world). `target` follows along: the motion's goal once it is followed to the end."""
         change, constraint, force = self.client.changeConstraint, self._constraint, self.base_force
-        self._following, self._driven = motion, 0
         for step, (position, orientation) in enumerate(zip(motion.com_positions, motion.com_orientations), start=1):
             change(constraint, position, jointChildFrameOrientation=orientation, maxForce=force)
-            self._driven = step
+            self._following, self._driven = motion, step
             yield step
 
     def set_target(self, tcp: Pose) -> None:
