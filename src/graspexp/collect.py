@@ -39,23 +39,28 @@ def fingerprint(spec: SceneSpec, task: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def _manifest_fingerprint(folder: Path) -> str | None:
+    """The fingerprint a chunk folder's manifest records; None without a manifest."""
+    manifest = folder / "manifest.json"
+    return json.loads(manifest.read_text()).get("fingerprint") if manifest.exists() else None
+
+
 class ChunkStore:
     """Finished chunks of one collection: `chunk_<first id>.parquet` files beside a manifest."""
 
     def __init__(self, folder: Path, fingerprint: str) -> None:
         self.folder = folder
         self.fingerprint = fingerprint
-        manifest = folder / "manifest.json"
         try:
             folder.mkdir(parents=True, exist_ok=True)
-            if manifest.exists():
-                found = json.loads(manifest.read_text()).get("fingerprint")
-                if found != fingerprint:
-                    raise ConfigError("hydra.run.dir", str(folder.parent.parent),
-                                      "a fresh run directory, or one whose chunks came from this same config",
-                                      "these chunks were collected with another config; choose another directory")
-            else:
-                atomic_write(manifest, lambda tmp: tmp.write_text(json.dumps({"fingerprint": fingerprint})))
+            found = _manifest_fingerprint(folder)
+            if found is None:
+                record = json.dumps({"fingerprint": fingerprint})
+                atomic_write(folder / "manifest.json", lambda tmp: tmp.write_text(record))
+            elif found != fingerprint:
+                raise ConfigError("hydra.run.dir", str(folder.parent.parent),
+                                  "a fresh run directory, or one whose chunks came from this same config",
+                                  "these chunks were collected with another config; choose another directory")
         except OSError as error:
             raise ConfigError("run directory", str(folder), f"a writable directory ({error.strerror})") from error
 
@@ -76,8 +81,7 @@ class ChunkStore:
 
     def adopt(self, other: Path) -> int:
         """Copy finished chunks from an earlier run's folder with the same fingerprint; returns how many."""
-        manifest = other / "manifest.json"
-        if manifest.exists() and json.loads(manifest.read_text()).get("fingerprint") != self.fingerprint:
+        if _manifest_fingerprint(other) not in (None, self.fingerprint):
             raise ConfigError("collect.resume", str(other.parent.parent), "the run directory of an earlier "
                               "collection with this config", "its chunks were collected with another config")
         copied = 0
@@ -94,8 +98,8 @@ def find_resumable(roots: list[Path], store: ChunkStore) -> Path | None:
     matches = []
     for root in roots:
         for manifest in root.glob(f"**/chunks/{store.folder.name}/manifest.json"):
-            same = json.loads(manifest.read_text()).get("fingerprint") == store.fingerprint
-            if same and manifest.parent.resolve() != store.folder.resolve():
+            if _manifest_fingerprint(manifest.parent) == store.fingerprint and \
+                    manifest.parent.resolve() != store.folder.resolve():
                 matches.append(manifest.parent)
     return max(matches, key=lambda path: path.stat().st_mtime, default=None)
 
