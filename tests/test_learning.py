@@ -19,10 +19,11 @@ from graspexp.evaluation import EvaluateSettings, evaluate_model, save_evaluatio
 from graspexp.features import (
     MODEL_INPUT_COLUMNS,
     QUATERNION_COLUMNS,
+    approach_angles,
     approach_directions,
     input_columns,
-    rotation_matrices,
 )
+from graspexp.geometry import Pose, rotate, rotation_matrices
 from graspexp.metrics import planning_metrics, top_k_success
 from graspexp.models import load_model, save_model
 from graspexp.pipeline import run, scene_spec
@@ -160,6 +161,23 @@ def test_symmetric_features_fold_a_quarter_turn_of_the_cube_but_not_an_eighth() 
     assert feature_set("symmetric").fit_transform(frame).shape == (1, 24)
 
 
+def test_angles_to_the_vertical_are_the_world_s_for_an_object_whose_frame_has_y_up() -> None:
+    """The duck's own frame has y up (it rests with roll pi/2): a grasp from straight above is 0 degrees
+    from the vertical and one from the side 90, in its features and in the approach map alike."""
+    rest = tuple(compose_config(["object=duck"]).object.rest_rpy)
+    at_rest = Pose.from_xyz_rpy((0.0, 0.0, 0.0), rest)
+    # TCP z (the approach) straight down, then horizontal, in the world; in the duck's frame for the dataset
+    in_object = [(at_rest.inverse() * Pose.from_xyz_rpy((0.0, 0.0, 0.0), rpy)).rpy for rpy in ((math.pi, 0.0, 0.0),
+                                                                                             (0.0, math.pi / 2, 0.0))]
+    frame = quaternions(in_object)
+    features = FEATURES.build(compose_config(["features=grasp", "object=duck"]).features)
+    names = list(features.fit(frame).get_feature_names_out())
+    np.testing.assert_allclose(features.transform(frame)[:, names.index("approach_angle")], [0.0, math.pi / 2], atol=1e-6)
+    polar, _ = approach_angles(rotate(approach_directions(frame), rest))  # what the approach map draws
+    np.testing.assert_allclose(polar, [0.0, math.pi / 2], atol=1e-6)
+    assert abs(approach_angles(approach_directions(frame))[0][0] - math.pi / 2) < 1e-6  # the duck's frame z is horizontal
+
+
 @pytest.mark.parametrize("features", ["rotation", "grasp", "symmetric"])
 def test_rich_features_have_no_wrap_around(features: str) -> None:
     # Roll +pi and -pi are one rotation; so are q and -q.
@@ -219,7 +237,7 @@ def test_evaluation_files_are_pngs_and_a_table(grasps, tmp_path: Path) -> None:
     dataset, fresh = grasps
     model = train_classifier(dataset, tunable("hist_gradient_boosting", "grasp"), FAST, seed=0).model
     evaluation = evaluate_model(model, fresh, fresh["success"], EvaluateSettings(importance_repeats=2), seed=0)
-    paths = save_evaluation(evaluation, "two-cube: fresh grasps", tmp_path)
+    paths = save_evaluation(evaluation, (0.0, 0.0, 0.0), "two-cube: fresh grasps", tmp_path)
     names = {path.name for path in paths}
     assert names == {"feature_importance.csv", "confusion_matrix_eval.png", "approach_map_eval.png",
                      "feature_importance_eval.png", "roc_curve_eval.png", "calibration_eval.png"}
@@ -234,7 +252,7 @@ def test_evaluation_files_are_pngs_and_a_table(grasps, tmp_path: Path) -> None:
     assert math.isnan(single.metrics["roc_auc"]) and single.metrics["majority_baseline"] == 1.0
     assert single.importance["importance_mean"].isna().all()
     (tmp_path / "one").mkdir()
-    names = {path.name for path in save_evaluation(single, "one label", tmp_path / "one")}
+    names = {path.name for path in save_evaluation(single, (0.0, 0.0, 0.0), "one label", tmp_path / "one")}
     assert "roc_curve_eval.png" not in names and "approach_map_eval.png" in names
 
 

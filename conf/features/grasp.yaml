@@ -1,4 +1,5 @@
-# rotation's nine, plus the approach direction (3), its angle to the object's vertical (rad), the TCP's
+# rotation's nine, plus the approach direction (3), its angle to the vertical at rest (rad), the TCP's
 # distance to the object-frame origin (m), and that origin's offset from the approach line and depth along
 # it (m). 16 features.
 type: grasp
+rest_rpy: ${object.rest_rpy}   # the orientation the object rests in: its angle to the vertical is the world's

@@ -97,13 +97,13 @@ def evaluate_model(model: Any, fresh: pd.DataFrame, truth: pd.Series, settings: 
     return Evaluation(scored, metrics, feature_importance(model, fresh, label, settings.importance_repeats, seed))
 
 
-def save_evaluation(evaluation: Evaluation, title: str, folder: Path) -> list[Path]:
+def save_evaluation(evaluation: Evaluation, rest_rpy: tuple[float, ...], title: str, folder: Path) -> list[Path]:
     """The evaluate stage's files: the importance table and the figures (ROC curve and calibration only
-    when both labels occur)."""
+    when both labels occur; the approach map for the object resting in `rest_rpy`)."""
     scored, importance = evaluation.scored, evaluation.importance
     paths = [atomic_write(folder / "feature_importance.csv", lambda tmp: importance.to_csv(tmp, index=False)),
              save_confusion_matrix(scored["label"], scored["predicted"], title, folder / "confusion_matrix_eval.png"),
-             save_approach_map(scored, title, folder / "approach_map_eval.png"),
+             save_approach_map(scored, rest_rpy, title, folder / "approach_map_eval.png"),
              save_importance(importance, title, folder / "feature_importance_eval.png")]
     if scored["label"].nunique() == 2:
         paths += [save_roc_curve(scored, title, folder / "roc_curve_eval.png"),

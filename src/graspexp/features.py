@@ -24,6 +24,7 @@ import pandas as pd
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.compose import ColumnTransformer
 
+from graspexp.geometry import rotate, rotation_matrices
 from graspexp.registry import FEATURES
 from graspexp.simulator import POSE_COLUMNS
 
@@ -36,17 +37,6 @@ ROTATION_NAMES = ["x_axis_x", "x_axis_y", "x_axis_z", "y_axis_x", "y_axis_y", "y
 GEOMETRY_NAMES = ["approach_x", "approach_y", "approach_z", "approach_angle", "tcp_distance", "approach_offset",
                   "approach_depth"]
 FOLDED_VECTORS = ["tcp", "x_axis", "y_axis", "approach"]
-
-
-def rotation_matrices(quaternions: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) rotation matrices of (n, 4) quaternions (x, y, z, w), normalised first; q and -q give the same."""
-    q = np.asarray(quaternions, dtype=float)
-    x, y, z, w = (q / np.linalg.norm(q, axis=1, keepdims=True)).T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-    ], axis=1)
 
 
 def approach_directions(frame: pd.DataFrame) -> np.ndarray:
@@ -62,23 +52,27 @@ def approach_directions(frame: pd.DataFrame) -> np.ndarray:
 
 
 def approach_angles(directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Polar angle (rad, 0 = straight down) and azimuth (rad, of the side the gripper comes from)."""
+    """Polar angle (rad, 0 = straight down) and azimuth (rad, of the side the gripper comes from) of
+    directions in the world's axes (z up): object-frame ones turned by the object's rest orientation."""
     d = np.asarray(directions, dtype=float)
     return np.arccos(np.clip(-d[:, 2], -1.0, 1.0)), np.arctan2(-d[:, 1], -d[:, 0])
 
 
 class GraspFeatures(TransformerMixin, BaseEstimator):
     """TCP position (m) and orientation (the first two rotation-matrix columns) from the TCP_COLUMNS;
-    with `geometry`, also the approach direction, its angle to the object's vertical (rad), the TCP's
+    with `geometry`, also the approach direction, its angle to the vertical (rad), the TCP's
     distance to the object-frame origin (m), and that origin's offset from the approach line and depth
     along it (m), which a tree cannot easily compute from the coordinates. With `symmetry` n > 1, also,
     for the TCP position, its x and y axes and the approach direction, the horizontal part folded by the
     object's n-fold symmetry: r cos(n a), r sin(n a) for the part's length r and azimuth a, the same for
-    grasps n-th of a turn apart, and continuous (0 for a vertical vector, whose azimuth means nothing)."""
+    grasps n-th of a turn apart, and continuous (0 for a vertical vector, whose azimuth means nothing).
+    The vertical is the world's at rest: `rest_rpy` is the orientation the object rests in (the duck's
+    own frame has y up, so its frame's z axis is horizontal)."""
 
-    def __init__(self, geometry: bool = True, symmetry: int = 1) -> None:
+    def __init__(self, geometry: bool = True, symmetry: int = 1, rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
         self.geometry = geometry
         self.symmetry = symmetry
+        self.rest_rpy = rest_rpy
 
     def fit(self, X: Any, y: Any = None) -> GraspFeatures:
         self.n_features_in_ = np.asarray(X).shape[1]
@@ -94,11 +88,12 @@ class GraspFeatures(TransformerMixin, BaseEstimator):
             approach = rotation[:, :, 2]
             depth = np.einsum("ij,ij->i", -position, approach)  # how far along the approach the origin lies
             offset = np.linalg.norm(-position - depth[:, None] * approach, axis=1)
-            parts += [approach, approach_angles(approach)[0][:, None], np.linalg.norm(position, axis=1)[:, None],
-                      offset[:, None], depth[:, None]]
+            parts += [approach, approach_angles(rotate(approach, self.rest_rpy))[0][:, None],
+                      np.linalg.norm(position, axis=1)[:, None], offset[:, None], depth[:, None]]
         if self.symmetry > 1:
             for vector in (position, rotation[:, :, 0], rotation[:, :, 1], rotation[:, :, 2]):
-                length, azimuth = np.hypot(vector[:, 0], vector[:, 1]), np.arctan2(vector[:, 1], vector[:, 0])
+                upright = rotate(vector, self.rest_rpy)
+                length, azimuth = np.hypot(upright[:, 0], upright[:, 1]), np.arctan2(upright[:, 1], upright[:, 0])
                 parts += [(length * np.cos(self.symmetry * azimuth))[:, None],
                           (length * np.sin(self.symmetry * azimuth))[:, None]]
         return np.hstack(parts)
@@ -134,12 +129,20 @@ def rotation() -> ColumnTransformer:
 
 
 @FEATURES.register("grasp")
-def grasp() -> ColumnTransformer:
-    """`rotation` plus the approach direction, its angle to the vertical and the TCP's offsets from the object."""
-    return select_columns(TCP_COLUMNS, GraspFeatures(geometry=True))
+def grasp(rest_rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> ColumnTransformer:
+    """`rotation` plus the approach direction, its angle to the vertical (of an object resting in
+    `rest_rpy`) and the TCP's offsets from the object."""
+    return select_columns(TCP_COLUMNS, GraspFeatures(geometry=True, rest_rpy=_angles(rest_rpy)))
 
 
 @FEATURES.register("symmetric")
-def symmetric(symmetry: int) -> ColumnTransformer:
+def symmetric(symmetry: int, rest_rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> ColumnTransformer:
     """`grasp` plus the grasp's directions folded by the object's `symmetry`-fold symmetry about its vertical."""
-    return select_columns(TCP_COLUMNS, GraspFeatures(geometry=True, symmetry=symmetry))
+    return select_columns(TCP_COLUMNS, GraspFeatures(geometry=True, symmetry=symmetry, rest_rpy=_angles(rest_rpy)))
+
+
+def _angles(rpy: Sequence[float]) -> tuple[float, float, float]:
+    """Plain floats: a config's list would be saved inside the model (and sklearn's clone needs the value
+    the estimator was given, so the estimator cannot convert it itself)."""
+    roll, pitch, yaw = map(float, rpy)
+    return roll, pitch, yaw

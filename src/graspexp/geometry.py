@@ -107,6 +107,23 @@ def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * bw - ax * bx - ay * by - az * bz], axis=-1)
 
 
+def rotation_matrices(quaternions: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) rotation matrices of (n, 4) quaternions (x, y, z, w), normalised first; q and -q give the same."""
+    q = np.asarray(quaternions, dtype=float)
+    x, y, z, w = (q / np.linalg.norm(q, axis=1, keepdims=True)).T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=1)
+
+
+def rotate(vectors: np.ndarray, rpy: tuple[float, ...]) -> np.ndarray:
+    """(n, 3) vectors turned by roll, pitch, yaw (rad). Vectors in an object's frame, turned by the
+    orientation it rests in, are in the world's axes: z is up (the duck's own frame has y up)."""
+    return np.asarray(vectors, dtype=float) @ rotation_matrices(np.array([Pose.from_xyz_rpy((0, 0, 0), rpy).orientation]))[0].T
+
+
 def angle_between(a: tuple[float, ...], b: tuple[float, ...]) -> float:
     """Rotation angle (rad) that takes orientation a to orientation b."""
     dot = abs(float(np.dot(a, b)))

@@ -20,8 +20,8 @@ class GraspObject:
     (the duck stands on its bottom only with roll pi/2). Mass in kg; friction coefficients are unitless.
     `approach_depth` (m) is where a grasp's TCP stops, past the object's centre (negative: short of it):
     it depends on the object's size, and the protocol can override it. `symmetry`: the object looks the
-    same after 1/n of a turn about its frame's z axis (for the cube, the vertical at rest); features=symmetric
-    folds grasp angles by it, and the simulation does not read it.
+    same after 1/n of a turn about the vertical it rests with; features=symmetric folds grasp angles by it,
+    and the simulation does not read it.
     """
 
     def __init__(

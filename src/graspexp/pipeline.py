@@ -22,7 +22,7 @@ from graspexp.inputs import check_trainable, evaluate_settings, load_dataset, tr
 from graspexp.files import atomic_write
 from graspexp.models import load_model, model_features, save_model
 from graspexp.plots import save_approach_map, save_confusion_matrix
-from graspexp.registry import CLASSIFIERS, FEATURES
+from graspexp.registry import CLASSIFIERS, FEATURES, OBJECTS
 from graspexp.report import report_stage
 from graspexp.simulator import COLLECT_STREAM, EVALUATE_STREAM, Perturbations, SceneSpec
 from graspexp.tracking import Tracker
@@ -65,6 +65,11 @@ class Job:
     def workers(self) -> int:
         """`collect.workers`: a count, or `auto` for the cores this process may use."""
         return process_count(self.cfg.collect.workers)
+
+    @property
+    def rest_rpy(self) -> tuple[float, float, float]:
+        """The orientation the object rests in: approach maps measure directions from its vertical."""
+        return OBJECTS.build(self.spec.object).rest_rpy
 
     def chunk_store(self, name: str, stream: int) -> ChunkStore:
         return ChunkStore(self.run_dir / "chunks" / name, fingerprint(self.spec, f"{name}:{stream}"))
@@ -177,7 +182,7 @@ def train_stage(job: Job) -> None:
     model_path = save_model(result.model, job.run_dir / "model.skops")
     best = json.dumps(result.best_params, indent=2, default=str)
     atomic_write(job.run_dir / "best_params.json", lambda tmp: tmp.write_text(best))
-    approach = save_approach_map(result.held_out, title, job.run_dir / "approach_map_train.png")
+    approach = save_approach_map(result.held_out, job.rest_rpy, title, job.run_dir / "approach_map_train.png")
     for artifact in (plot, model_path, job.run_dir / "best_params.json", approach):
         job.tracker.log_artifact(artifact)
     job.tracker.log_model(result.model, dataset[model_features(result.model)].head(20))
@@ -204,7 +209,7 @@ def evaluate_stage(job: Job) -> None:
     evaluation = evaluate_model(model, fresh, truth, evaluate_settings(job.cfg), int(job.cfg.seed))
     path = write_dataset(evaluation.scored, job.run_dir, "evaluation")
     job.log_metrics("eval", evaluation.metrics)
-    for artifact in (path, *save_evaluation(evaluation, f"{run_name(job.cfg)}: fresh grasps", job.run_dir)):
+    for artifact in (path, *save_evaluation(evaluation, job.rest_rpy, f"{run_name(job.cfg)}: fresh grasps", job.run_dir)):
         job.tracker.log_artifact(artifact)
     found = evaluation.metrics
     log.info("eval accuracy %.3f (majority baseline %.3f), balanced %.3f, ROC AUC %.3f; top %d success %.3f "

@@ -21,6 +21,7 @@ from sklearn.metrics import ConfusionMatrixDisplay, RocCurveDisplay, confusion_m
 
 from graspexp.features import approach_angles, approach_directions  # noqa: E402
 from graspexp.files import atomic_write  # noqa: E402
+from graspexp.geometry import rotate  # noqa: E402
 
 CALIBRATION_BINS = 5  # quantile bins: about 20 of the default 100 fresh grasps each
 POLAR_STEP_DEG = 15.0  # rings of the approach map
@@ -70,11 +71,12 @@ def save_calibration(scored: pd.DataFrame, title: str, path: Path) -> Path:
     return _save(fig, path)
 
 
-def save_approach_map(scored: pd.DataFrame, title: str, path: Path) -> Path:
-    """Where success lies over the hemisphere of approach directions (object frame; radius: polar
-    angle from straight down in degrees, angle: the side the gripper comes from): the simulated success
-    rate and the mean predicted probability per cell, the grasps as dots. Empty cells stay blank."""
-    polar, azimuth = approach_angles(approach_directions(scored))
+def save_approach_map(scored: pd.DataFrame, rest_rpy: tuple[float, ...], title: str, path: Path) -> Path:
+    """Where success lies over the hemisphere of approach directions (radius: polar angle from straight
+    down in degrees, angle: the side the gripper comes from, both for the object resting in `rest_rpy`):
+    the simulated success rate and the mean predicted probability per cell, the grasps as dots. Empty
+    cells stay blank."""
+    polar, azimuth = approach_angles(rotate(approach_directions(scored), rest_rpy))
     polar = np.degrees(polar)
     r_edges = np.arange(0.0, max(POLAR_STEP_DEG, float(polar.max(initial=0.0))) + POLAR_STEP_DEG, POLAR_STEP_DEG)
     theta_edges = np.linspace(-np.pi, np.pi, AZIMUTH_SECTORS + 1)
