@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -10,6 +11,7 @@ import pandas as pd
 import pytest
 
 from conftest import compose_config
+from graspexp.audit import nudged_roc_auc
 from graspexp.geometry import quaternion_facing
 from graspexp.pipeline import run, scene_spec
 from graspexp.samplers import GraspCandidate
@@ -100,9 +102,19 @@ def test_audit_reexecutes_grasps_identically_in_fresh_processes(small_cfg, tmp_p
     assert metrics["audit/agreement"] == 1.0 and metrics["audit/pose_identical"] == 1.0
     assert 0.0 <= metrics["audit/flip_rate_1mm"] <= 1.0 and "audit/flip_rate_0.01mm" in metrics
     assert 0.0 <= metrics["audit/unstable_rate_1mm"] <= 1.0  # nudged runs with no label, not flips
+    assert "audit/nudged_roc_auc_1mm" in metrics and "audit/nudged_roc_auc_0.01mm" in metrics
     # The audit can fail: with another seed the same ids are other grasps, and final poses differ.
     other = run(small_cfg(*audit, "seed=5", "tracking.enabled=false"), tmp_path / "other")
     assert other["audit/pose_identical"] < 1.0
+
+
+def test_nudged_roc_auc_scores_each_grasp_by_its_nudged_success_share() -> None:
+    # Shares: 1 and 1/3 for the successes, 1/3 for the judged failure (1 of 3 nudges succeeded); the
+    # failure with no judged run is left out. Pairs: (1 > 1/3) counts 1, the tie 1/3 = 1/3 a half.
+    table = pd.DataFrame({"label": [True, True, False, False], "judged_1mm": [3, 3, 3, 0],
+                          "flips_1mm": [0, 2, 1, 0]})
+    assert nudged_roc_auc(table, "1mm") == pytest.approx(0.75)
+    assert math.isnan(nudged_roc_auc(table[table["label"]], "1mm"))
 
 
 def test_audit_refuses_a_dataset_of_another_combination(small_cfg, tmp_path: Path) -> None:

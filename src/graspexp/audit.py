@@ -3,7 +3,10 @@
 A sample of a dataset's usable grasps (those training learns from) is executed again in fresh worker
 processes (agreement with the stored label, and whether the final object pose is bit-identical), then
 under small pose perturbations (how often the label flips). The flip rate caps what any classifier can
-learn from these labels. A perturbed trial that ends `unstable` has no label, as in training: it is
+learn from these labels; `nudged_roc_auc` says by how much: the ROC AUC of each grasp's nudged success
+share as its score. At 0.01 mm that is what a classifier that knew every grasp's odds under pure chaos
+would reach, so the ceiling the labels put on any; at 1 mm, what one that resolves poses no finer than a
+millimetre would. A perturbed trial that ends `unstable` has no label, as in training: it is
 counted apart (the unstable rate), not as a flip.
 """
 
@@ -15,6 +18,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from sklearn.metrics import roc_auc_score
 
 from graspexp.collect import ChunkStore, fingerprint, run_chunked
 from graspexp.simulator import AUDIT_KEY, COLLECT_STREAM, Perturbations, SceneSpec, Simulator, result_row
@@ -78,4 +82,15 @@ def audit_dataset(spec: SceneSpec, dataset: pd.DataFrame, grasps: int, levels: l
         metrics[f"flip_rate_{level.name}"] = float(table[f"flips_{level.name}"].sum() / judged) if judged else np.nan
         runs = table[f"runs_{level.name}"].sum()  # rows of a worker that died twice have none
         metrics[f"unstable_rate_{level.name}"] = float(1.0 - judged / runs) if runs else np.nan
+        metrics[f"nudged_roc_auc_{level.name}"] = nudged_roc_auc(table, level.name)
     return table, metrics
+
+
+def nudged_roc_auc(table: pd.DataFrame, level: str) -> float:
+    """ROC AUC of the share of a grasp's judged nudged runs that succeed, scored against its label
+    (NaN without both labels); grasps with no judged run are left out."""
+    rows = table[table[f"judged_{level}"] > 0]
+    if rows["label"].nunique() < 2:
+        return np.nan
+    flips, judged = rows[f"flips_{level}"], rows[f"judged_{level}"]
+    return float(roc_auc_score(rows["label"], np.where(rows["label"], judged - flips, flips) / judged))
