@@ -57,9 +57,14 @@ def sweep_job(hydra_cfg: DictConfig) -> SweepJob | None:
     return SweepJob(int(hydra_cfg.job.num), tuple(hydra_cfg.overrides.task), parent)
 
 
+def _tracked(cfg: DictConfig, job: SweepJob) -> bool:
+    """The job belongs to a sweep with an MLflow parent run to record it under."""
+    return job.parent_run_id is not None and cfg.tracking.enabled is True
+
+
 def record_failure(cfg: DictConfig, job: SweepJob, error: BaseException) -> None:
     """A FAILED child run for a job that failed before its own run opened (its config did not validate)."""
-    if job.parent_run_id is None or cfg.tracking.enabled is not True:
+    if not _tracked(cfg, job):
         return
     try:
         tracker = Tracker.from_config(cfg.tracking)
@@ -76,7 +81,7 @@ def record_failure(cfg: DictConfig, job: SweepJob, error: BaseException) -> None
 
 def record_interrupt(cfg: DictConfig, job: SweepJob) -> None:
     """Mark the sweep's parent run KILLED: an interrupt ends the sweep before Hydra's end-of-sweep hook."""
-    if job.parent_run_id is None or cfg.tracking.enabled is not True:
+    if not _tracked(cfg, job):
         return
     try:
         Tracker.from_config(cfg.tracking).client.set_terminated(job.parent_run_id, "KILLED")
