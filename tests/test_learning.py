@@ -4,6 +4,7 @@ set trains, saves, loads and evaluates; the held-out figures cannot flatter; the
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -204,6 +205,27 @@ def test_rotation_matrices_and_approach_directions_agree_with_pybullet() -> None
     np.testing.assert_allclose(approach_directions(frame), expected[:, :, 2], atol=1e-12)
 
 
+def test_a_tuned_decision_threshold_moves_the_labels_not_the_probabilities(grasps, tmp_path: Path) -> None:
+    dataset, fresh = grasps
+    plain = train_classifier(dataset, tunable("logistic_regression", "grasp"), FAST, seed=0)
+    tuned = train_classifier(dataset, tunable("logistic_regression", "grasp"), replace(FAST, decision_threshold="tuned"),
+                             seed=0)
+    assert plain.metrics["decision_threshold"] == 0.5
+    cut = tuned.metrics["decision_threshold"]
+    assert 0.0 < cut < 1.0 and cut != 0.5
+    assert plain.best_params == tuned.best_params
+    np.testing.assert_allclose(tuned.model.predict_proba(fresh), plain.model.predict_proba(fresh))
+    probability = tuned.model.predict_proba(fresh)[:, 1]
+    np.testing.assert_array_equal(tuned.model.predict(fresh), probability >= cut)
+    assert (tuned.held_out["predicted"] != plain.held_out["predicted"]).any()  # the held-out labels use the cut too
+    # It saves with skops' default trust, reads the same columns and evaluates like any model.
+    loaded = load_model(save_model(tuned.model, tmp_path / "model.skops"))
+    np.testing.assert_array_equal(loaded.predict(fresh), tuned.model.predict(fresh))
+    evaluation = evaluate_model(loaded, fresh, fresh["success"], EvaluateSettings(importance_repeats=2), seed=0)
+    assert (evaluation.scored["predicted"] == (evaluation.scored["predicted_probability"] >= cut)).all()
+    assert len(evaluation.importance) == FEATURE_COUNTS["grasp"]
+
+
 def test_held_out_parts_keep_the_natural_label_mix_when_training_parts_are_balanced(grasps) -> None:
     dataset = grasps[0]
     settings = TrainSettings(outer_folds=3, repeats=1, cv_folds=2, balance=True)
@@ -278,6 +300,7 @@ def test_a_richer_feature_set_runs_end_to_end_and_logs_its_figures(small_cfg, tm
     ("features.type=euler", ["features.type", "euler", "grasp", "pose", "rotation"]),
     ("train.scheme=loo", ["train.scheme", "loo", "repeated_kfold", "splits"]),
     ("train.scoring=auc", ["train.scoring", "auc", "neg_log_loss"]),
+    ("train.decision_threshold=0.3", ["train.decision_threshold", "0.3", "default", "tuned"]),
     ("train.outer_folds=1", ["train.outer_folds", ">= 2"]),
     ("evaluate.top_k=0", ["evaluate.top_k", ">= 1"]),
     ("evaluate.top_fraction=1.5", ["evaluate.top_fraction", "<= 1"]),

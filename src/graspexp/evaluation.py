@@ -18,6 +18,7 @@ from threadpoolctl import threadpool_limits
 
 from graspexp.files import atomic_write
 from graspexp.metrics import binary_metrics, majority_baseline, planning_metrics
+from graspexp.models import model_pipeline
 from graspexp.plots import (
     save_approach_map,
     save_calibration,
@@ -71,7 +72,8 @@ def feature_importance(model: Any, rows: pd.DataFrame, label: Any, repeats: int,
     """Drop in ROC AUC when one feature the classifier sees is shuffled, mean and std over `repeats`
     seeded shuffles; NaN when `rows` hold one label only (no ranking to spoil). The features are the
     feature set's outputs, not the raw columns, so a derived feature is judged as the classifier uses it."""
-    features, classifier = model[0], model[1:]
+    pipeline = model_pipeline(model)  # the cut a tuned threshold adds does not move the ROC AUC
+    features, classifier = pipeline[0], pipeline[1:]
     names = [str(name) for name in features.get_feature_names_out()]
     label = np.asarray(label, dtype=bool)
     if len(np.unique(label)) < 2:

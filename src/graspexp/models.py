@@ -16,6 +16,7 @@ import skops.io as sio
 from mlflow.exceptions import MlflowException
 from mlflow.models import Model
 from sklearn.compose import ColumnTransformer
+from sklearn.model_selection import FixedThresholdClassifier
 from sklearn.pipeline import Pipeline
 
 from graspexp.errors import ConfigError
@@ -42,11 +43,11 @@ def is_model_uri(source: str | Path) -> bool:
     return str(source).startswith(MODEL_URI_SCHEMES)
 
 
-def save_model(model: Pipeline, path: Path) -> Path:
+def save_model(model: Pipeline | FixedThresholdClassifier, path: Path) -> Path:
     return atomic_write(path, lambda tmp: sio.dump(model, tmp))
 
 
-def load_model(source: str | Path) -> Pipeline:
+def load_model(source: str | Path) -> Pipeline | FixedThresholdClassifier:
     """A model from a .skops file or an MLflow model URI, made only of trusted types and reading only
     the grasp features graspexp records (MODEL_INPUT_COLUMNS), so it can score fresh grasps."""
     if not is_model_uri(source):
@@ -68,7 +69,7 @@ def _download(uri: str, folder: Path) -> Path:
     return local / flavor["pickled_model"]
 
 
-def _load_file(path: Path, source: str) -> Pipeline:
+def _load_file(path: Path, source: str) -> Pipeline | FixedThresholdClassifier:
     if not path.is_file():
         raise ConfigError(KEY, source, "an existing .skops model file or an MLflow models:/ or runs:/ URI")
     try:
@@ -83,11 +84,17 @@ def _load_file(path: Path, source: str) -> Pipeline:
     return model
 
 
+def model_pipeline(model: object) -> object:
+    """The fitted pipeline behind a model: the model itself, or what a tuned decision threshold wraps."""
+    return model.estimator_ if isinstance(model, FixedThresholdClassifier) and hasattr(model, "estimator_") else model
+
+
 def model_features(model: object) -> list[str] | None:
     """The dataset columns a fitted graspexp model reads (its leading column selector's), else None."""
-    if not isinstance(model, Pipeline) or not hasattr(model, "predict_proba"):
+    pipeline = model_pipeline(model)
+    if not isinstance(pipeline, Pipeline) or not hasattr(pipeline, "predict_proba"):
         return None
-    select = model.steps[0][1]
+    select = pipeline.steps[0][1]
     if not isinstance(select, ColumnTransformer) or not hasattr(select, "transformers_"):
         return None
     picked = [columns for _, transformer, columns in select.transformers_ if transformer != "drop"]

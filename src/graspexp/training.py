@@ -7,6 +7,11 @@ fresh grasps will show. One estimate per pass: with `scheme=repeated_kfold` a pa
 stratified k-fold, its held-out predictions pooled over all rows (each row held out once, as Forman and
 Scholz recommend for F1 and ROC AUC on small data); with `scheme=splits` (the report's) one stratified
 train/test split. Reported: mean and std over the passes.
+
+A classifier calls a grasp a success when its probability is at least 0.5. When most grasps succeed, that
+cut labels nearly everything a success and the balanced accuracy suffers although the ranking is good;
+`decision_threshold=tuned` moves the cut to where the balanced accuracy of the inner folds is highest (found on
+the training part only, as the tuning is), and leaves the probabilities as they are.
 """
 
 from __future__ import annotations
@@ -18,7 +23,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from sklearn.base import clone
-from sklearn.model_selection import GridSearchCV, RepeatedStratifiedKFold, StratifiedKFold, StratifiedShuffleSplit
+from sklearn.model_selection import (
+    FixedThresholdClassifier,
+    GridSearchCV,
+    RepeatedStratifiedKFold,
+    StratifiedKFold,
+    StratifiedShuffleSplit,
+    TunedThresholdClassifierCV,
+)
 from sklearn.pipeline import Pipeline
 
 from graspexp.classifiers import TunableClassifier
@@ -30,6 +42,7 @@ SCHEMES = ("repeated_kfold", "splits")
 # GridSearchCV scorers that judge the success probability, which planning ranks by, or the label.
 SCORINGS = ("neg_log_loss", "neg_brier_score", "roc_auc", "average_precision", "accuracy", "balanced_accuracy")
 TARGETS = ("success", "robust")
+DECISION_THRESHOLDS = ("default", "tuned")  # the classifier's own 0.5, or the cut that maximises balanced accuracy
 
 
 @dataclass(frozen=True)
@@ -37,7 +50,9 @@ class TrainSettings:
     """`scheme`: `repeated_kfold` (`outer_folds` stratified folds, `repeats` times) or `splits`
     (`splits` stratified train/test splits of `test_size`, the report's). `cv_folds` inner folds tune
     each training part by `scoring`. `balance`: down-sample the majority label of training parts.
-    `target`: `success` (the trial's label) or `robust` (robustness score >= `robust_threshold`)."""
+    `target`: `success` (the trial's label) or `robust` (robustness score >= `robust_threshold`).
+    `decision_threshold`: `default` (success at probability >= 0.5) or `tuned` (the cut that maximises the
+    inner folds' balanced accuracy)."""
 
     scheme: str = "repeated_kfold"
     outer_folds: int = 5
@@ -50,14 +65,16 @@ class TrainSettings:
     n_jobs: int = 1
     target: str = "success"
     robust_threshold: float = 0.8
+    decision_threshold: str = "default"
 
 
 @dataclass
 class TrainResult:
-    """The final model, the held-out figures, the tuned parameters, and every held-out prediction
-    (the rows with `label`, `predicted` and `predicted_probability`; a row once per pass)."""
+    """The final model (the pipeline, or with `decision_threshold=tuned` the pipeline behind its tuned cut), the
+    held-out figures, the tuned parameters, and every held-out prediction (the rows with `label`,
+    `predicted` and `predicted_probability`; a row once per pass)."""
 
-    model: Pipeline
+    model: Pipeline | FixedThresholdClassifier
     metrics: dict[str, float]
     best_params: dict[str, Any]
     held_out: pd.DataFrame
@@ -101,14 +118,29 @@ def _passes(settings: TrainSettings, seed: int) -> tuple[Any, int]:
     return folds, settings.outer_folds
 
 
-def _fit(tunable: TunableClassifier, data: pd.DataFrame, settings: TrainSettings, seed: int) -> GridSearchCV:
-    """Tune on `data` alone (balanced first if asked) and refit the best candidate on all of it."""
+@dataclass
+class _Fitted:
+    """A training part's tuned model: `model` predicts (the search's best, or it behind its tuned cut)."""
+
+    search: GridSearchCV
+    model: Pipeline | FixedThresholdClassifier
+
+
+def _fit(tunable: TunableClassifier, data: pd.DataFrame, settings: TrainSettings, seed: int) -> _Fitted:
+    """Tune on `data` alone (balanced first if asked) and refit the best candidate on all of it; with
+    `decision_threshold=tuned`, then find its cut on the same inner folds."""
     if settings.balance:
         data = balance_classes(data, labels_for(data, settings), seed)
+    y = labels_for(data, settings).to_numpy(dtype=bool)
     cv = StratifiedKFold(n_splits=settings.cv_folds, shuffle=True, random_state=seed)
     search = GridSearchCV(clone(tunable.pipeline), tunable.grid, cv=cv, scoring=settings.scoring,
-                          n_jobs=settings.n_jobs, error_score="raise")
-    return search.fit(data, labels_for(data, settings).to_numpy(dtype=bool))
+                          n_jobs=settings.n_jobs, error_score="raise").fit(data, y)
+    if settings.decision_threshold == "default":
+        return _Fitted(search, search.best_estimator_)
+    cut = TunedThresholdClassifierCV(clone(search.best_estimator_), scoring="balanced_accuracy", cv=cv,
+                                     n_jobs=settings.n_jobs).fit(data, y).best_threshold_
+    # A plain wrapper around the refitted best: it saves with skops' default trusted types.
+    return _Fitted(search, FixedThresholdClassifier(clone(search.best_estimator_), threshold=float(cut)).fit(data, y))
 
 
 @single_threaded
@@ -119,8 +151,8 @@ def train_classifier(df: pd.DataFrame, tunable: TunableClassifier, settings: Tra
     splitter, per_pass = _passes(settings, seed)
     held_out: list[pd.DataFrame] = []
     for number, (train_idx, test_idx) in enumerate(splitter.split(data, y)):
-        search = _fit(tunable, data.iloc[train_idx], settings, seed)
-        held_out.append(score_rows(search, data.iloc[test_idx], y[test_idx]).assign(held_out_pass=number // per_pass))
+        part = _fit(tunable, data.iloc[train_idx], settings, seed)
+        held_out.append(score_rows(part.model, data.iloc[test_idx], y[test_idx]).assign(held_out_pass=number // per_pass))
     predictions = pd.concat(held_out, ignore_index=True)
     per_pass_metrics = [scored_metrics(rows) for _, rows in predictions.groupby("held_out_pass")]
     metrics: dict[str, float] = {}
@@ -131,6 +163,11 @@ def train_classifier(df: pd.DataFrame, tunable: TunableClassifier, settings: Tra
     final = _fit(tunable, data, settings, seed)
     fitted = 2 * int(pd.Series(y).value_counts().min()) if settings.balance else len(data)
     metrics.update(rows=float(len(data)), rows_fitted=float(fitted), passes=float(len(per_pass_metrics)),
-                   cv_best_score=float(final.best_score_))
-    best = {k.removeprefix("classifier__"): v for k, v in final.best_params_.items()}
-    return TrainResult(final.best_estimator_, metrics, best, predictions)
+                   cv_best_score=float(final.search.best_score_), decision_threshold=decision_threshold(final.model))
+    best = {k.removeprefix("classifier__"): v for k, v in final.search.best_params_.items()}
+    return TrainResult(final.model, metrics, best, predictions)
+
+
+def decision_threshold(model: object) -> float:
+    """The success probability from which a model calls a grasp a success."""
+    return float(model.threshold) if isinstance(model, FixedThresholdClassifier) else 0.5

@@ -33,7 +33,7 @@ from graspexp.models import is_model_uri, load_model
 from graspexp.evaluation import EvaluateSettings
 from graspexp.registry import CLASSIFIERS, FEATURES, GRIPPERS, OBJECTS, SAMPLERS, Registry
 from graspexp.simulator import POSE_COLUMNS
-from graspexp.training import SCHEMES, SCORINGS, TARGETS, TrainSettings
+from graspexp.training import DECISION_THRESHOLDS, SCHEMES, SCORINGS, TARGETS, TrainSettings
 from graspexp.trial import GraspProtocol
 from graspexp.world import PhysicsSettings
 
@@ -87,6 +87,7 @@ RULES: dict[str, Rule] = {
     "train.outer_folds": Rule(ge=2),
     "train.repeats": Rule(ge=1),
     "train.scoring": Rule(choices=SCORINGS),
+    "train.decision_threshold": Rule(choices=DECISION_THRESHOLDS),
     "evaluate.top_k": Rule(ge=1),
     "evaluate.top_fraction": Rule(gt=0, le=1),
     "evaluate.importance_repeats": Rule(ge=1),
@@ -147,7 +148,7 @@ def validate(cfg: DictConfig, run_dir: Path, stages: Sequence[str]) -> None:
         rule = RULES.get(key, Rule())
         kind = rule.kind or declared.get(key)
         if kind is not None and not _conforms(value, kind):
-            raise ConfigError(key, value, rule.allowed or _describe(kind))
+            raise ConfigError(key, value, rule.allowed or _choices(rule) or _describe(kind))
     for key, rule in RULES.items():
         if key in flat:
             _check_rule(key, flat[key], rule, flat, rule.kind or declared.get(key))
@@ -227,9 +228,13 @@ def _describe(kind: Any) -> str:
     return names.get(kind, getattr(kind, "__name__", str(kind)))
 
 
+def _choices(rule: Rule) -> str:
+    return f"one of {', '.join(map(str, rule.choices))}" if rule.choices else ""
+
+
 def _check_rule(key: str, value: Any, rule: Rule, flat: Mapping[str, Any], kind: Any) -> None:
     if rule.choices and value not in rule.choices:
-        raise ConfigError(key, value, rule.allowed or f"one of {', '.join(map(str, rule.choices))}")
+        raise ConfigError(key, value, rule.allowed or _choices(rule))
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return  # a non-number that passed the type check, such as workers=auto
     bounds = [(name, getattr(rule, name)) for name in _COMPARE if getattr(rule, name) is not None]
