@@ -8,10 +8,10 @@ stratified k-fold, its held-out predictions pooled over all rows (each row held 
 Scholz recommend for F1 and ROC AUC on small data); with `scheme=splits` (the report's) one stratified
 train/test split. Reported: mean and std over the passes.
 
-A classifier calls a grasp a success when its probability is at least 0.5. When most grasps succeed, that
+A classifier calls a grasp a success when its probability is above 0.5. When most grasps succeed, that
 cut labels nearly everything a success and the balanced accuracy suffers although the ranking is good;
-`decision_threshold=tuned` moves the cut to where the balanced accuracy of the inner folds is highest (found on
-the training part only, as the tuning is), and leaves the probabilities as they are.
+`decision_threshold=tuned` moves the cut to where the balanced accuracy of the inner folds is highest
+(found on the training part only, as the tuning is), and leaves the probabilities as they are.
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ class TrainSettings:
     (`splits` stratified train/test splits of `test_size`, the report's). `cv_folds` inner folds tune
     each training part by `scoring`. `balance`: down-sample the majority label of training parts.
     `target`: `success` (the trial's label) or `robust` (robustness score >= `robust_threshold`).
-    `decision_threshold`: `default` (success at probability >= 0.5) or `tuned` (the cut that maximises the
+    `decision_threshold`: `default` (success above probability 0.5) or `tuned` (the cut that maximises the
     inner folds' balanced accuracy)."""
 
     scheme: str = "repeated_kfold"
@@ -70,9 +70,9 @@ class TrainSettings:
 
 @dataclass
 class TrainResult:
-    """The final model (the pipeline, or with `decision_threshold=tuned` the pipeline behind its tuned cut), the
-    held-out figures, the tuned parameters, and every held-out prediction (the rows with `label`,
-    `predicted` and `predicted_probability`; a row once per pass)."""
+    """The final model (the pipeline, or with `decision_threshold=tuned` the pipeline behind its tuned
+    cut), the held-out figures, the tuned parameters, and every held-out prediction (the rows with
+    `label`, `predicted` and `predicted_probability`; a row once per pass)."""
 
     model: Pipeline | FixedThresholdClassifier
     metrics: dict[str, float]
