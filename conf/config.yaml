@@ -39,7 +39,7 @@ train:
   n_jobs: auto        # processes for the grid search, or auto (one per core); the model is the same for any count
   target: success     # success (the trial's label) | robust (robustness >= robust_threshold)
   robust_threshold: 0.8
-  decision_threshold: default  # default (success above probability 0.5) | tuned (the cut with the best balanced accuracy on the inner folds)
+  decision_threshold: default  # default (the classifier's own labels) | tuned (the cut with the best balanced accuracy on the inner folds)
 
 evaluate:
   num_grasps: 100     # fresh grasps, from a seed stream collection never uses

@@ -24,7 +24,7 @@ from graspexp.features import (
     approach_directions,
     input_columns,
 )
-from graspexp.geometry import Pose, rotate, rotation_matrices
+from graspexp.geometry import Pose, rotation_matrices
 from graspexp.metrics import planning_metrics, top_k_success
 from graspexp.models import load_model, save_model
 from graspexp.pipeline import run, scene_spec
@@ -173,10 +173,12 @@ def test_angles_to_the_vertical_are_the_world_s_for_an_object_whose_frame_has_y_
     frame = quaternions(in_object)
     features = FEATURES.build(compose_config(["features=grasp", "object=duck"]).features)
     names = list(features.fit(frame).get_feature_names_out())
-    np.testing.assert_allclose(features.transform(frame)[:, names.index("approach_angle")], [0.0, math.pi / 2], atol=1e-6)
-    polar, _ = approach_angles(rotate(approach_directions(frame), rest))  # what the approach map draws
+    angles = features.transform(frame)[:, names.index("approach_angle")]
+    np.testing.assert_allclose(angles, [0.0, math.pi / 2], atol=1e-6)
+    polar, _ = approach_angles(approach_directions(frame), rest)  # what the approach map draws
     np.testing.assert_allclose(polar, [0.0, math.pi / 2], atol=1e-6)
-    assert abs(approach_angles(approach_directions(frame))[0][0] - math.pi / 2) < 1e-6  # the duck's frame z is horizontal
+    frame_z_polar = approach_angles(approach_directions(frame))[0][0]
+    assert abs(frame_z_polar - math.pi / 2) < 1e-6  # measured from the duck's frame z, straight down is sideways
 
 
 @pytest.mark.parametrize("features", ["rotation", "grasp", "symmetric"])
@@ -208,9 +210,9 @@ def test_rotation_matrices_and_approach_directions_agree_with_pybullet() -> None
 def test_a_tuned_decision_threshold_moves_the_labels_not_the_probabilities(grasps, tmp_path: Path) -> None:
     dataset, fresh = grasps
     plain = train_classifier(dataset, tunable("logistic_regression", "grasp"), FAST, seed=0)
-    tuned = train_classifier(dataset, tunable("logistic_regression", "grasp"), replace(FAST, decision_threshold="tuned"),
-                             seed=0)
-    assert plain.metrics["decision_threshold"] == 0.5
+    tuned_settings = replace(FAST, decision_threshold="tuned")
+    tuned = train_classifier(dataset, tunable("logistic_regression", "grasp"), tuned_settings, seed=0)
+    assert "decision_threshold" not in plain.metrics
     cut = tuned.metrics["decision_threshold"]
     assert 0.0 < cut < 1.0 and cut != 0.5
     assert plain.best_params == tuned.best_params

@@ -4,9 +4,10 @@ A sample of a dataset's usable grasps (those training learns from) is executed a
 processes (agreement with the stored label, and whether the final object pose is bit-identical), then
 under small pose perturbations (how often the label flips). The flip rate caps what any classifier can
 learn from these labels; `nudged_roc_auc` says by how much: the ROC AUC of each grasp's nudged success
-share as its score. At 0.01 mm that is what a classifier that knew every grasp's odds under pure chaos
-would reach, so the ceiling the labels put on any; at 1 mm, what one that resolves poses no finer than a
-millimetre would. A perturbed trial that ends `unstable` has no label, as in training: it is
+share as its score. At 0.01 mm that estimates what a classifier that knew every grasp's odds under pure
+chaos would reach, the ceiling the labels put on any; at 1 mm, what one that resolves poses no finer than
+a millimetre would. With few nudges per grasp the share is coarse (thirds, for 3) and the estimate errs
+low. A perturbed trial that ends `unstable` has no label, as in training: it is
 counted apart (the unstable rate), not as a flip.
 """
 

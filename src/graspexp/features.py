@@ -51,10 +51,11 @@ def approach_directions(frame: pd.DataFrame) -> np.ndarray:
                      np.cos(pitch) * np.cos(roll)], axis=1)
 
 
-def approach_angles(directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def approach_angles(directions: np.ndarray,
+                    rest_rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
     """Polar angle (rad, 0 = straight down) and azimuth (rad, of the side the gripper comes from) of
-    directions in the world's axes (z up): object-frame ones turned by the object's rest orientation."""
-    d = np.asarray(directions, dtype=float)
+    object-frame directions, measured in the world's axes for the object resting in `rest_rpy`."""
+    d = rotate(directions, rest_rpy)
     return np.arccos(np.clip(-d[:, 2], -1.0, 1.0)), np.arctan2(-d[:, 1], -d[:, 0])
 
 
@@ -69,7 +70,8 @@ class GraspFeatures(TransformerMixin, BaseEstimator):
     The vertical is the world's at rest: `rest_rpy` is the orientation the object rests in (the duck's
     own frame has y up, so its frame's z axis is horizontal)."""
 
-    def __init__(self, geometry: bool = True, symmetry: int = 1, rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+    def __init__(self, geometry: bool = True, symmetry: int = 1,
+                 rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
         self.geometry = geometry
         self.symmetry = symmetry
         self.rest_rpy = rest_rpy
@@ -83,16 +85,17 @@ class GraspFeatures(TransformerMixin, BaseEstimator):
         if values.ndim != 2 or values.shape[1] != len(TCP_COLUMNS):
             raise ValueError(f"GraspFeatures takes the columns {TCP_COLUMNS}, got an array of shape {values.shape}")
         position, rotation = values[:, :3], rotation_matrices(values[:, 3:])
+        rest = getattr(self, "rest_rpy", (0.0, 0.0, 0.0))  # a model saved before rest_rpy measured from frame z
         parts = [position, rotation[:, :, 0], rotation[:, :, 1]]
         if self.geometry:
             approach = rotation[:, :, 2]
             depth = np.einsum("ij,ij->i", -position, approach)  # how far along the approach the origin lies
             offset = np.linalg.norm(-position - depth[:, None] * approach, axis=1)
-            parts += [approach, approach_angles(rotate(approach, self.rest_rpy))[0][:, None],
-                      np.linalg.norm(position, axis=1)[:, None], offset[:, None], depth[:, None]]
+            parts += [approach, approach_angles(approach, rest)[0][:, None], np.linalg.norm(position, axis=1)[:, None],
+                      offset[:, None], depth[:, None]]
         if self.symmetry > 1:
             for vector in (position, rotation[:, :, 0], rotation[:, :, 1], rotation[:, :, 2]):
-                upright = rotate(vector, self.rest_rpy)
+                upright = rotate(vector, rest)
                 length, azimuth = np.hypot(upright[:, 0], upright[:, 1]), np.arctan2(upright[:, 1], upright[:, 0])
                 parts += [(length * np.cos(self.symmetry * azimuth))[:, None],
                           (length * np.sin(self.symmetry * azimuth))[:, None]]
@@ -129,16 +132,17 @@ def rotation() -> ColumnTransformer:
 
 
 @FEATURES.register("grasp")
-def grasp(rest_rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> ColumnTransformer:
+def grasp(rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> ColumnTransformer:
     """`rotation` plus the approach direction, its angle to the vertical (of an object resting in
     `rest_rpy`) and the TCP's offsets from the object."""
     return select_columns(TCP_COLUMNS, GraspFeatures(geometry=True, rest_rpy=_angles(rest_rpy)))
 
 
 @FEATURES.register("symmetric")
-def symmetric(symmetry: int, rest_rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> ColumnTransformer:
+def symmetric(symmetry: int, rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> ColumnTransformer:
     """`grasp` plus the grasp's directions folded by the object's `symmetry`-fold symmetry about its vertical."""
-    return select_columns(TCP_COLUMNS, GraspFeatures(geometry=True, symmetry=symmetry, rest_rpy=_angles(rest_rpy)))
+    features = GraspFeatures(geometry=True, symmetry=symmetry, rest_rpy=_angles(rest_rpy))
+    return select_columns(TCP_COLUMNS, features)
 
 
 def _angles(rpy: Sequence[float]) -> tuple[float, float, float]:

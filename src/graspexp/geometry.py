@@ -121,7 +121,8 @@ def rotation_matrices(quaternions: np.ndarray) -> np.ndarray:
 def rotate(vectors: np.ndarray, rpy: tuple[float, ...]) -> np.ndarray:
     """(n, 3) vectors turned by roll, pitch, yaw (rad). Vectors in an object's frame, turned by the
     orientation it rests in, are in the world's axes: z is up (the duck's own frame has y up)."""
-    return np.asarray(vectors, dtype=float) @ rotation_matrices(np.array([Pose.from_xyz_rpy((0, 0, 0), rpy).orientation]))[0].T
+    turn = rotation_matrices(np.array([Pose.from_xyz_rpy((0.0, 0.0, 0.0), rpy).orientation]))[0]
+    return np.asarray(vectors, dtype=float) @ turn.T
 
 
 def angle_between(a: tuple[float, ...], b: tuple[float, ...]) -> float:

@@ -104,7 +104,8 @@ def model_features(model: object) -> list[str] | None:
 def _check_features(model: object, source: str) -> None:
     features = model_features(model)
     if features is None:
-        raise ConfigError(KEY, source, "a fitted graspexp model: a scikit-learn pipeline that selects its columns",
+        raise ConfigError(KEY, source, "a fitted graspexp model: a scikit-learn pipeline that selects its columns "
+                          "(or one behind a tuned decision threshold)",
                           "train one with stage=train")
     other = [column for column in features if column not in MODEL_INPUT_COLUMNS]
     if other:

@@ -209,7 +209,8 @@ def evaluate_stage(job: Job) -> None:
     evaluation = evaluate_model(model, fresh, truth, evaluate_settings(job.cfg), int(job.cfg.seed))
     path = write_dataset(evaluation.scored, job.run_dir, "evaluation")
     job.log_metrics("eval", evaluation.metrics)
-    for artifact in (path, *save_evaluation(evaluation, job.rest_rpy, f"{run_name(job.cfg)}: fresh grasps", job.run_dir)):
+    files = save_evaluation(evaluation, job.rest_rpy, f"{run_name(job.cfg)}: fresh grasps", job.run_dir)
+    for artifact in (path, *files):
         job.tracker.log_artifact(artifact)
     found = evaluation.metrics
     log.info("eval accuracy %.3f (majority baseline %.3f), balanced %.3f, ROC AUC %.3f; top %d success %.3f "

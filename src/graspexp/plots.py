@@ -21,7 +21,6 @@ from sklearn.metrics import ConfusionMatrixDisplay, RocCurveDisplay, confusion_m
 
 from graspexp.features import approach_angles, approach_directions  # noqa: E402
 from graspexp.files import atomic_write  # noqa: E402
-from graspexp.geometry import rotate  # noqa: E402
 
 CALIBRATION_BINS = 5  # quantile bins: about 20 of the default 100 fresh grasps each
 POLAR_STEP_DEG = 15.0  # rings of the approach map
@@ -76,7 +75,7 @@ def save_approach_map(scored: pd.DataFrame, rest_rpy: tuple[float, ...], title: 
     down in degrees, angle: the side the gripper comes from, both for the object resting in `rest_rpy`):
     the simulated success rate and the mean predicted probability per cell, the grasps as dots. Empty
     cells stay blank."""
-    polar, azimuth = approach_angles(rotate(approach_directions(scored), rest_rpy))
+    polar, azimuth = approach_angles(approach_directions(scored), rest_rpy)
     polar = np.degrees(polar)
     r_edges = np.arange(0.0, max(POLAR_STEP_DEG, float(polar.max(initial=0.0))) + POLAR_STEP_DEG, POLAR_STEP_DEG)
     theta_edges = np.linspace(-np.pi, np.pi, AZIMUTH_SECTORS + 1)

@@ -21,6 +21,7 @@ import skops.io as sio
 from mlflow.entities import Run
 from mlflow.environment_variables import MLFLOW_TRACKING_URI
 from mlflow.models import infer_signature
+from sklearn.model_selection import FixedThresholdClassifier
 from sklearn.pipeline import Pipeline
 
 from graspexp.errors import ConfigError
@@ -153,7 +154,7 @@ class Tracker:
             if not token:
                 return runs
 
-    def log_model(self, model: Pipeline, example: pd.DataFrame) -> str | None:
+    def log_model(self, model: Pipeline | FixedThresholdClassifier, example: pd.DataFrame) -> str | None:
         """Log through mlflow.sklearn (skops format) with a signature; returns the model URI."""
         if not self.enabled:
             return None

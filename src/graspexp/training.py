@@ -51,8 +51,8 @@ class TrainSettings:
     (`splits` stratified train/test splits of `test_size`, the report's). `cv_folds` inner folds tune
     each training part by `scoring`. `balance`: down-sample the majority label of training parts.
     `target`: `success` (the trial's label) or `robust` (robustness score >= `robust_threshold`).
-    `decision_threshold`: `default` (success above probability 0.5) or `tuned` (the cut that maximises the
-    inner folds' balanced accuracy)."""
+    `decision_threshold`: `default` (the classifier's own labels: probability above 0.5, or for svm the
+    sign of its decision function) or `tuned` (the cut that maximises the inner folds' balanced accuracy)."""
 
     scheme: str = "repeated_kfold"
     outer_folds: int = 5
@@ -70,9 +70,9 @@ class TrainSettings:
 
 @dataclass
 class TrainResult:
-    """The final model (the pipeline, or with `decision_threshold=tuned` the pipeline behind its tuned
-    cut), the held-out figures, the tuned parameters, and every held-out prediction (the rows with
-    `label`, `predicted` and `predicted_probability`; a row once per pass)."""
+    """The final model (the pipeline, or with `decision_threshold=tuned` a FixedThresholdClassifier
+    wrapping it at the tuned cut), the held-out figures, the tuned parameters, and every held-out
+    prediction (the rows with `label`, `predicted` and `predicted_probability`; a row once per pass)."""
 
     model: Pipeline | FixedThresholdClassifier
     metrics: dict[str, float]
@@ -152,7 +152,8 @@ def train_classifier(df: pd.DataFrame, tunable: TunableClassifier, settings: Tra
     held_out: list[pd.DataFrame] = []
     for number, (train_idx, test_idx) in enumerate(splitter.split(data, y)):
         part = _fit(tunable, data.iloc[train_idx], settings, seed)
-        held_out.append(score_rows(part.model, data.iloc[test_idx], y[test_idx]).assign(held_out_pass=number // per_pass))
+        scored = score_rows(part.model, data.iloc[test_idx], y[test_idx])
+        held_out.append(scored.assign(held_out_pass=number // per_pass))
     predictions = pd.concat(held_out, ignore_index=True)
     per_pass_metrics = [scored_metrics(rows) for _, rows in predictions.groupby("held_out_pass")]
     metrics: dict[str, float] = {}
@@ -163,11 +164,8 @@ def train_classifier(df: pd.DataFrame, tunable: TunableClassifier, settings: Tra
     final = _fit(tunable, data, settings, seed)
     fitted = 2 * int(pd.Series(y).value_counts().min()) if settings.balance else len(data)
     metrics.update(rows=float(len(data)), rows_fitted=float(fitted), passes=float(len(per_pass_metrics)),
-                   cv_best_score=float(final.search.best_score_), decision_threshold=decision_threshold(final.model))
+                   cv_best_score=float(final.search.best_score_))
+    if isinstance(final.model, FixedThresholdClassifier):
+        metrics["decision_threshold"] = float(final.model.threshold)
     best = {k.removeprefix("classifier__"): v for k, v in final.search.best_params_.items()}
     return TrainResult(final.model, metrics, best, predictions)
-
-
-def decision_threshold(model: object) -> float:
-    """The success probability from which a model calls a grasp a success."""
-    return float(model.threshold) if isinstance(model, FixedThresholdClassifier) else 0.5
