@@ -6,6 +6,7 @@ import json
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -66,9 +67,10 @@ class Job:
         """`collect.workers`: a count, or `auto` for the cores this process may use."""
         return process_count(self.cfg.collect.workers)
 
-    @property
+    @cached_property
     def rest_rpy(self) -> tuple[float, float, float]:
-        """The orientation the object rests in: approach maps measure directions from its vertical."""
+        """The orientation the object rests in: approach maps measure directions from its vertical (read
+        once per job: building the object resolves its URDF)."""
         return OBJECTS.build(self.spec.object).rest_rpy
 
     def chunk_store(self, name: str, stream: int) -> ChunkStore:
