@@ -13,9 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from graspexp.geometry import Pose
 from graspexp.registry import GRIPPERS, OBJECTS, SAMPLERS
 from graspexp.samplers import GraspCandidate, perturb
-from graspexp.trial import GraspOutcome, GraspProtocol, TrialResult, run_trial
+from graspexp.trial import GraspOutcome, GraspProtocol, TrialResult, expected_grasp, run_trial
 from graspexp.world import PhysicsSettings, World
 
 COLLECT_STREAM = 0
@@ -24,6 +25,7 @@ ROBUSTNESS_KEY = 1  # rng sub-keys after the grasp id: which kind of perturbatio
 AUDIT_KEY = 2
 
 POSE_COLUMNS = ["rel_x", "rel_y", "rel_z", "roll", "pitch", "yaw"]
+QUATERNION_COLUMNS = ["qx", "qy", "qz", "qw"]
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,12 @@ class Simulator:
     def trial(self, candidate: GraspCandidate) -> TrialResult:
         return run_trial(self.world, candidate, self.spec.protocol)
 
+    def planned_row(self, stream: int, grasp_id: int) -> dict[str, Any]:
+        """The pose columns a trial of this id is expected to record (the object still at rest): what a
+        planner knows of a candidate before executing it."""
+        grasp = expected_grasp(self.world, self.candidate(stream, grasp_id), self.spec.protocol)
+        return {"grasp_id": grasp_id, **pose_columns(self.world.rest_pose.inverse() * grasp)}
+
     def perturbed_trials(
         self, stream: int, grasp_id: int, keys: tuple[int, ...], perturbations: Perturbations
     ) -> list[TrialResult]:
@@ -110,12 +118,16 @@ class Simulator:
         self.close()
 
 
+def pose_columns(pose: Pose) -> dict[str, float]:
+    """A grasp pose in the object frame as the dataset's feature columns."""
+    return {**dict(zip(POSE_COLUMNS, (*pose.position, *pose.rpy))), **dict(zip(QUATERNION_COLUMNS, pose.orientation))}
+
+
 def result_row(result: TrialResult) -> dict[str, Any]:
     """A trial's measurements as dataset columns (features first, then labels and diagnostics)."""
-    pose, final = result.grasp_in_object, result.object_pose
+    final = result.object_pose
     return {
-        **dict(zip(POSE_COLUMNS, (*pose.position, *pose.rpy))),
-        **dict(zip(("qx", "qy", "qz", "qw"), pose.orientation)),
+        **pose_columns(result.grasp_in_object),
         "success": result.success,
         "outcome": result.outcome.value,
         "finger_contacts": result.finger_contacts,

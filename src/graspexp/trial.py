@@ -94,13 +94,32 @@ class _Ended(Exception):
         self.outcome = outcome
 
 
-def run_trial(world: World, candidate: GraspCandidate, protocol: GraspProtocol) -> TrialResult:
-    """Execute one grasp from a freshly reset world, so the result depends only on the candidate."""
+def planned_grasp(world: World, candidate: GraspCandidate, protocol: GraspProtocol) -> tuple[Pose, Pose]:
+    """Where the TCP starts and where the approach means to stop, in the world, before anything moves."""
     direction = np.asarray(candidate.direction)
     aim = np.asarray(world.object_centre) + np.asarray(candidate.offset)
     depth = world.object.approach_depth if protocol.approach_depth is None else protocol.approach_depth
-    grasp = Pose(tuple(aim + depth * direction), candidate.orientation)
-    world.reset(Pose(tuple(aim - candidate.distance * direction), candidate.orientation))
+    return (Pose(tuple(aim - candidate.distance * direction), candidate.orientation),
+            Pose(tuple(aim + depth * direction), candidate.orientation))
+
+
+def expected_grasp(world: World, candidate: GraspCandidate, protocol: GraspProtocol) -> Pose:
+    """Where the TCP should be when closing, foreseen without simulating: the planned grasp, with a
+    guarded approach backed off along its axis to where the open hand just touches the ground (the
+    ground is flat, so the hand's lowest point rises linearly as it backs off). Pushes are not foreseen."""
+    _, grasp = planned_grasp(world, candidate, protocol)
+    rise = -candidate.direction[2]  # height gained per metre backed off
+    if not protocol.stop_at_ground or rise <= 0.0:
+        return grasp
+    world.reset(grasp)
+    depth = -min((point[8] for point in world.client.getClosestPoints(world.gripper.body, world.plane, 0.0)), default=0.0)
+    return Pose(tuple(np.asarray(grasp.position) - depth / rise * np.asarray(candidate.direction)), grasp.orientation)
+
+
+def run_trial(world: World, candidate: GraspCandidate, protocol: GraspProtocol) -> TrialResult:
+    """Execute one grasp from a freshly reset world, so the result depends only on the candidate."""
+    start, grasp = planned_grasp(world, candidate, protocol)
+    world.reset(start)
     trial = _Trial(world, protocol)
     try:
         trial.approach(grasp)
