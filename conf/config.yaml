@@ -25,6 +25,13 @@ collect:
   perturbations: 0    # K > 0: K extra trials per grasp with its pose nudged -> robustness column
   perturb_position_std: 0.005   # m per axis
   perturb_rotation_std: 0.05    # rad
+  sampling: random    # random: grasp ids 0 to num_grasps-1 | active: rounds spend num_grasps where the classifier
+                      # is least sure (see active:); fresh evaluation grasps are random either way
+
+active:               # collect.sampling=active
+  initial: 400        # random grasps (ids 0 to initial-1) before the first model
+  batch: 200          # grasps simulated per round: the candidates whose predicted success is nearest 0.5
+  candidates: 10      # candidates scored (by planned pose, not simulated) per grasp left to choose
 
 train:
   dataset: null       # path to a dataset.parquet/.csv; null: this run's own

@@ -6,13 +6,14 @@ import json
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 from omegaconf import DictConfig
 
+from graspexp.active import ActiveSampling, collect_actively
 from graspexp.audit import AuditLevel, audit_dataset
 from graspexp.collect import ChunkStore, find_resumable, fingerprint, simulate_grasps, write_dataset
 from graspexp.config import dataclass_from, plain, process_count
@@ -25,9 +26,17 @@ from graspexp.models import load_model, model_features, save_model
 from graspexp.plots import save_approach_map, save_confusion_matrix
 from graspexp.registry import CLASSIFIERS, FEATURES, OBJECTS
 from graspexp.report import report_stage
-from graspexp.simulator import COLLECT_STREAM, EVALUATE_STREAM, Perturbations, SceneSpec
+from graspexp.simulator import (
+    COLLECT_STREAM,
+    EVALUATE_STREAM,
+    POSE_COLUMNS,
+    QUATERNION_COLUMNS,
+    Perturbations,
+    SceneSpec,
+    Simulator,
+)
 from graspexp.tracking import Tracker
-from graspexp.training import labels_for, train_classifier, usable_rows
+from graspexp.training import fit_untuned, labels_for, train_classifier, usable_rows
 from graspexp.trial import GraspOutcome, GraspProtocol
 from graspexp.validation import validate
 from graspexp.world import PhysicsSettings
@@ -125,8 +134,9 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None) -> dict[s
 
 def collect_stage(job: Job) -> None:
     c = job.cfg.collect
-    store = _resumed_store(job, "collect", COLLECT_STREAM)
-    df = simulate_grasps(job.spec, list(range(int(c.num_grasps))), COLLECT_STREAM, store, job.workers, bool(c.progress))
+    simulate = partial(simulate_grasps, job.spec, stream=COLLECT_STREAM, store=_resumed_store(job, "collect", COLLECT_STREAM),
+                       workers=job.workers, progress=bool(c.progress))
+    df = _collect_actively(job, simulate) if c.sampling == "active" else simulate(list(range(int(c.num_grasps))))
     path = write_dataset(df, job.run_dir)
     found = {"grasps": len(df), "success_rate": float(df["success"].mean())}
     found.update({f"outcome_{o.value}": float((df["outcome"] == o.value).mean()) for o in GraspOutcome})
@@ -138,6 +148,19 @@ def collect_stage(job: Job) -> None:
     job.tracker.log_artifact(path.with_suffix(".csv"), "dataset")
     log.info("collected %d grasps, success rate %.3f -> %s", len(df), found["success_rate"], path)
     job.dataset = df
+
+
+def _collect_actively(job: Job, simulate: Callable[[list[int]], pd.DataFrame]) -> pd.DataFrame:
+    """collect.sampling=active: rounds that simulate the candidates the job's classifier is least sure of."""
+    cfg, seed = job.cfg, int(job.cfg.seed)
+    settings = dataclass_from(ActiveSampling, cfg.active, "active")
+    budget = int(cfg.collect.num_grasps)
+    with Simulator(job.spec) as simulator:
+        planned = pd.DataFrame([simulator.planned_row(COLLECT_STREAM, i) for i in settings.pool(budget)],
+                               columns=["grasp_id", *POSE_COLUMNS, *QUATERNION_COLUMNS])
+    tunable = CLASSIFIERS.build(cfg.classifier, features=FEATURES.build(cfg.features), seed=seed)
+    fit = partial(fit_untuned, tunable=tunable, settings=train_settings(cfg), seed=seed)
+    return collect_actively(settings, budget, simulate, planned, fit)
 
 
 def _resumed_store(job: Job, name: str, stream: int) -> ChunkStore:

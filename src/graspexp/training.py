@@ -126,12 +126,17 @@ class _Fitted:
     model: Pipeline | FixedThresholdClassifier
 
 
+def _training_rows(data: pd.DataFrame, settings: TrainSettings, seed: int) -> tuple[pd.DataFrame, np.ndarray]:
+    """The rows a model is fitted to (balanced first if asked) and their labels."""
+    if settings.balance:
+        data = balance_classes(data, labels_for(data, settings), seed)
+    return data, labels_for(data, settings).to_numpy(dtype=bool)
+
+
 def _fit(tunable: TunableClassifier, data: pd.DataFrame, settings: TrainSettings, seed: int) -> _Fitted:
     """Tune on `data` alone (balanced first if asked) and refit the best candidate on all of it; with
     `decision_threshold=tuned`, then find its cut on the same inner folds."""
-    if settings.balance:
-        data = balance_classes(data, labels_for(data, settings), seed)
-    y = labels_for(data, settings).to_numpy(dtype=bool)
+    data, y = _training_rows(data, settings, seed)
     cv = StratifiedKFold(n_splits=settings.cv_folds, shuffle=True, random_state=seed)
     search = GridSearchCV(clone(tunable.pipeline), tunable.grid, cv=cv, scoring=settings.scoring,
                           n_jobs=settings.n_jobs, error_score="raise").fit(data, y)
@@ -169,3 +174,14 @@ def train_classifier(df: pd.DataFrame, tunable: TunableClassifier, settings: Tra
         metrics["decision_threshold"] = float(final.model.threshold)
     best = {k.removeprefix("classifier__"): v for k, v in final.search.best_params_.items()}
     return TrainResult(final.model, metrics, best, predictions)
+
+
+@single_threaded
+def fit_untuned(df: pd.DataFrame, tunable: TunableClassifier, settings: TrainSettings, seed: int) -> Pipeline | None:
+    """The pipeline with its configured parameters, no grid search, fitted to the usable rows as training
+    would fit them; None when they hold one label. Active sampling fits one per round, where tuning
+    would cost more than the round's simulation."""
+    data = usable_rows(df)
+    if labels_for(data, settings).nunique() < 2:
+        return None
+    return clone(tunable.pipeline).fit(*_training_rows(data, settings, seed))

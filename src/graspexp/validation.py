@@ -26,6 +26,7 @@ import pybullet_data
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
+from graspexp.active import SAMPLINGS, ActiveSampling
 from graspexp.config import cores, dataclass_from, plain
 from graspexp.errors import ConfigError
 from graspexp.inputs import check_trainable, evaluate_settings, load_dataset, train_settings
@@ -67,6 +68,10 @@ RULES: dict[str, Rule] = {
     "collect.progress": Rule(bool),
     "collect.resume": Rule(bool | str, allowed="true, false or the run directory of an earlier collection"),
     "collect.perturbations": Rule(int, ge=0),
+    "collect.sampling": Rule(choices=SAMPLINGS),
+    "active.initial": Rule(ge=1),
+    "active.batch": Rule(ge=1),
+    "active.candidates": Rule(ge=1),
     "collect.perturb_position_std": Rule(float, ge=0),
     "collect.perturb_rotation_std": Rule(float, ge=0),
     "evaluate.num_grasps": Rule(int, ge=1),
@@ -132,7 +137,8 @@ RULES: dict[str, Rule] = {
     "object.spinning_friction": Rule(ge=0),
     "object.rolling_friction": Rule(ge=0),
 }
-SETTINGS = {"sim": PhysicsSettings, "protocol": GraspProtocol, "train": TrainSettings, "evaluate": EvaluateSettings}
+SETTINGS = {"sim": PhysicsSettings, "protocol": GraspProtocol, "train": TrainSettings, "evaluate": EvaluateSettings,
+            "active": ActiveSampling}
 COMPONENTS: dict[str, Registry] = {
     "gripper": GRIPPERS, "object": OBJECTS, "sampler": SAMPLERS, "classifier": CLASSIFIERS, "features": FEATURES}
 DATASET_KEYS = {"train": "train.dataset", "audit": "audit.dataset"}  # stage -> the dataset file it may be given
@@ -152,7 +158,7 @@ def validate(cfg: DictConfig, run_dir: Path, stages: Sequence[str]) -> None:
     for key, rule in RULES.items():
         if key in flat:
             _check_rule(key, flat[key], rule, flat, rule.kind or declared.get(key))
-    for section in ("sim", "protocol"):  # train's are checked with the files it reads, below
+    for section in ("sim", "protocol", "active"):  # train's are checked with the files it reads, below
         dataclass_from(SETTINGS[section], values[section], section)
     _check_components(values)
     _check_output_dir(run_dir)

@@ -1,0 +1,103 @@
+"""Active sampling: a collection's rounds simulate the candidates the classifier is least sure of."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from graspexp.active import ActiveSampling
+from graspexp.errors import ConfigError
+from graspexp.inputs import train_settings
+from graspexp.pipeline import run, scene_spec
+from graspexp.registry import CLASSIFIERS, FEATURES
+from graspexp.simulator import COLLECT_STREAM, Simulator
+from graspexp.training import fit_untuned
+
+ACTIVE = ["stage=collect", "tracking.enabled=false", "collect.sampling=active", "collect.num_grasps=24",
+          "active.initial=12", "active.batch=6", "active.candidates=4"]
+POOL = ActiveSampling(initial=12, batch=6, candidates=4).pool(24)
+
+
+def dataset(run_dir: Path) -> pd.DataFrame:
+    return pd.read_parquet(run_dir / "dataset.parquet")
+
+
+def planned_poses(cfg, ids: list[int]) -> pd.DataFrame:
+    with Simulator(scene_spec(cfg)) as simulator:
+        return pd.DataFrame([simulator.planned_row(COLLECT_STREAM, i) for i in ids])
+
+
+def test_rounds_simulate_the_candidates_the_model_of_the_grasps_so_far_is_least_sure_of(small_cfg,
+                                                                                      tmp_path: Path) -> None:
+    cfg = small_cfg(*ACTIVE)
+    run(cfg, tmp_path / "run")
+    df = dataset(tmp_path / "run")
+    assert len(df) == 24 and df["grasp_id"].is_unique
+    assert df["active_round"].value_counts().sort_index().tolist() == [12, 6, 6]
+    assert set(df.loc[df["active_round"] == 0, "grasp_id"]) == set(range(12))
+    assert set(df.loc[df["active_round"] > 0, "grasp_id"]) <= set(POOL)
+
+    initial = df[df["active_round"] == 0]
+    tunable = CLASSIFIERS.build(cfg.classifier, features=FEATURES.build(cfg.features), seed=int(cfg.seed))
+    model = fit_untuned(initial, tunable, train_settings(cfg), int(cfg.seed))
+    planned = planned_poses(cfg, POOL)
+    doubt = np.abs(model.predict_proba(planned)[:, 1] - 0.5)
+    picked = planned["grasp_id"].isin(df.loc[df["active_round"] == 1, "grasp_id"]).to_numpy()
+    assert picked.sum() == 6 and doubt[picked].max() <= doubt[~picked].min()
+
+
+def test_planned_poses_are_where_unobstructed_trials_measure_the_grasp(small_cfg, tmp_path: Path) -> None:
+    cfg = small_cfg("stage=collect", "tracking.enabled=false")
+    run(cfg, tmp_path / "run")
+    df = dataset(tmp_path / "run")
+    planned = planned_poses(cfg, df["grasp_id"].tolist())
+    columns = ["rel_x", "rel_y", "rel_z"]
+    gap = np.linalg.norm(planned[columns].to_numpy() - df[columns].to_numpy(), axis=1)
+    turn = np.abs((planned[["qx", "qy", "qz", "qw"]].to_numpy() * df[["qx", "qy", "qz", "qw"]].to_numpy()).sum(axis=1))
+    # The approach tracks its target to a fraction of a millimetre and stops where the hand meets the ground
+    # (most of these side approaches do); only a finger brushing the object on the way in moves it further.
+    assert np.mean(gap < 0.002) >= 0.8 and np.median(gap) < 0.001
+    assert np.median(turn) > np.cos(np.radians(0.5) / 2)
+
+
+def test_an_active_dataset_is_the_same_for_any_worker_count_and_after_a_resume(small_cfg, tmp_path: Path,
+                                                                               caplog) -> None:
+    run(small_cfg(*ACTIVE, "collect.workers=2"), tmp_path / "two")
+    run(small_cfg(*ACTIVE, "collect.workers=1"), tmp_path / "one")
+    pd.testing.assert_frame_equal(dataset(tmp_path / "two"), dataset(tmp_path / "one"), check_exact=True)
+
+    chunks = sorted((tmp_path / "one" / "chunks" / "collect").glob("chunk_*.parquet"))
+    lost = max(chunks, key=lambda path: pd.read_parquet(path)["grasp_id"].max())  # a chunk of the last round
+    lost.unlink()
+    (tmp_path / "one" / "dataset.parquet").unlink()
+    with caplog.at_level("INFO", logger="graspexp"):
+        run(small_cfg(*ACTIVE, "collect.workers=1"), tmp_path / "one")
+    assert "resuming" in caplog.text and lost.exists()
+    pd.testing.assert_frame_equal(dataset(tmp_path / "one"), dataset(tmp_path / "two"), check_exact=True)
+
+
+def test_rounds_without_both_labels_take_the_next_candidates(small_cfg, tmp_path: Path, caplog) -> None:
+    # A 50 kg cube: no grasp lifts it, so no model can be fitted and each round takes the pool in order.
+    with caplog.at_level("WARNING", logger="graspexp"):
+        run(small_cfg(*ACTIVE, "object.mass=50"), tmp_path / "run")
+    df = dataset(tmp_path / "run")
+    assert not df["success"].any()
+    assert df.loc[df["active_round"] > 0, "grasp_id"].tolist() == POOL[:12]
+    assert "one label" in caplog.text
+
+
+@pytest.mark.parametrize("override, words", [
+    ("collect.sampling=smart", ["collect.sampling", "smart", "random", "active"]),
+    ("active.batch=0", ["active.batch", ">= 1"]),
+    ("active.candidates=2.5", ["active.candidates", "2.5", "integer"]),
+    ("+active.rounds=3", ["active.rounds", "batch", "candidates", "initial"]),
+])
+def test_bad_active_settings_fail_before_anything_runs(override: str, words: list[str], small_cfg,
+                                                       tmp_path: Path) -> None:
+    with pytest.raises(ConfigError) as raised:
+        run(small_cfg(*ACTIVE, override), tmp_path / "run")
+    assert all(word in str(raised.value) for word in words), str(raised.value)
+    assert not (tmp_path / "run" / "chunks").exists()
