@@ -42,7 +42,7 @@ TINY_GRIDS = {
     "knn": [{"n_neighbors": [5]}],
 }
 FEATURE_COUNTS = {"pose": 6, "rotation": 9, "grasp": 16, "symmetric": 24}  # symmetric: of the cube
-FAST = TrainSettings(outer_folds=3, repeats=2, cv_folds=2)
+FAST = TrainSettings(outer_folds=3, repeats=2, cv_folds=2, balance=False)
 METRICS = {"accuracy", "balanced_accuracy", "precision", "recall", "f1", "roc_auc", "average_precision", "brier"}
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -240,7 +240,8 @@ def test_held_out_figures_do_not_flatter_a_model_of_noise(grasps) -> None:
     """Labels shuffled at random carry nothing to learn: the fitted forest still separates its own
     training rows, but its held-out ROC AUC stays near chance."""
     dataset = grasps[0].assign(success=np.random.default_rng(0).permutation(grasps[0]["success"].to_numpy()))
-    result = train_classifier(dataset, tunable("random_forest", "grasp"), TrainSettings(repeats=3, cv_folds=2), seed=0)
+    settings = TrainSettings(repeats=3, cv_folds=2, balance=False)
+    result = train_classifier(dataset, tunable("random_forest", "grasp"), settings, seed=0)
     scored = score_rows(result.model, dataset, dataset["success"])
     own = (scored["predicted"] == scored["label"]).mean()
     assert own > 0.9 and result.metrics["roc_auc_mean"] < 0.7 and result.metrics["accuracy_mean"] < own - 0.2
@@ -248,7 +249,7 @@ def test_held_out_figures_do_not_flatter_a_model_of_noise(grasps) -> None:
 
 def test_the_report_splits_remain_an_option_and_training_is_deterministic(grasps) -> None:
     dataset = grasps[0]
-    settings = TrainSettings(scheme="splits", splits=3, test_size=0.25, cv_folds=2)
+    settings = TrainSettings(scheme="splits", splits=3, test_size=0.25, cv_folds=2, balance=False)
     first = train_classifier(dataset, tunable("svm", "grasp"), settings, seed=3)
     assert first.metrics["passes"] == 3
     assert first.held_out.groupby("held_out_pass").size().tolist() == [math.ceil(len(dataset) / 4)] * 3

@@ -61,7 +61,7 @@ class TrainSettings:
     test_size: float = 0.2
     cv_folds: int = 3
     scoring: str = "neg_log_loss"
-    balance: bool = False
+    balance: bool = True
     n_jobs: int = 1
     target: str = "success"
     robust_threshold: float = 0.8
