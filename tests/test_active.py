@@ -25,9 +25,9 @@ def dataset(run_dir: Path) -> pd.DataFrame:
     return pd.read_parquet(run_dir / "dataset.parquet")
 
 
-def planned_poses(cfg, ids: list[int]) -> pd.DataFrame:
+def expected_poses(cfg, ids: list[int]) -> pd.DataFrame:
     with Simulator(scene_spec(cfg)) as simulator:
-        return pd.DataFrame([simulator.planned_row(COLLECT_STREAM, i) for i in ids])
+        return pd.DataFrame([simulator.expected_row(COLLECT_STREAM, i) for i in ids])
 
 
 def test_rounds_simulate_the_candidates_the_model_of_the_grasps_so_far_is_least_sure_of(small_cfg,
@@ -43,20 +43,20 @@ def test_rounds_simulate_the_candidates_the_model_of_the_grasps_so_far_is_least_
     initial = df[df["active_round"] == 0]
     tunable = CLASSIFIERS.build(cfg.classifier, features=FEATURES.build(cfg.features), seed=int(cfg.seed))
     model = fit_untuned(initial, tunable, train_settings(cfg), int(cfg.seed))
-    planned = planned_poses(cfg, POOL)
-    doubt = np.abs(model.predict_proba(planned)[:, 1] - 0.5)
-    picked = planned["grasp_id"].isin(df.loc[df["active_round"] == 1, "grasp_id"]).to_numpy()
+    expected = expected_poses(cfg, POOL)
+    doubt = np.abs(model.predict_proba(expected)[:, 1] - 0.5)
+    picked = expected["grasp_id"].isin(df.loc[df["active_round"] == 1, "grasp_id"]).to_numpy()
     assert picked.sum() == 6 and doubt[picked].max() <= doubt[~picked].min()
 
 
-def test_planned_poses_are_where_unobstructed_trials_measure_the_grasp(small_cfg, tmp_path: Path) -> None:
+def test_expected_poses_are_where_unobstructed_trials_measure_the_grasp(small_cfg, tmp_path: Path) -> None:
     cfg = small_cfg("stage=collect", "tracking.enabled=false")
     run(cfg, tmp_path / "run")
     df = dataset(tmp_path / "run")
-    planned = planned_poses(cfg, df["grasp_id"].tolist())
+    expected = expected_poses(cfg, df["grasp_id"].tolist())
     columns = ["rel_x", "rel_y", "rel_z"]
-    gap = np.linalg.norm(planned[columns].to_numpy() - df[columns].to_numpy(), axis=1)
-    turn = np.abs((planned[["qx", "qy", "qz", "qw"]].to_numpy() * df[["qx", "qy", "qz", "qw"]].to_numpy()).sum(axis=1))
+    gap = np.linalg.norm(expected[columns].to_numpy() - df[columns].to_numpy(), axis=1)
+    turn = np.abs((expected[["qx", "qy", "qz", "qw"]].to_numpy() * df[["qx", "qy", "qz", "qw"]].to_numpy()).sum(axis=1))
     # The approach tracks its target to a fraction of a millimetre and stops where the hand meets the ground
     # (most of these side approaches do); only a finger brushing the object on the way in moves it further.
     assert np.mean(gap < 0.002) >= 0.8 and np.median(gap) < 0.001

@@ -258,6 +258,24 @@ def test_the_report_splits_remain_an_option_and_training_is_deterministic(grasps
     assert train_classifier(dataset, tunable("svm", "grasp"), settings, seed=4).metrics != first.metrics
 
 
+def test_planning_ranks_the_fresh_grasps_by_their_expected_poses(grasps) -> None:
+    dataset, fresh = grasps
+    model = train_classifier(dataset, tunable("hist_gradient_boosting", "grasp"), FAST, seed=0).model
+    settings = EvaluateSettings(top_k=5, importance_repeats=2)
+    recorded = evaluate_model(model, fresh, fresh["success"], settings, seed=0)
+    assert evaluate_model(model, fresh, fresh["success"], settings, seed=0, expected=fresh).metrics == recorded.metrics
+    # Each grasp expected at the pose of the one before it: planning follows those, classification does not.
+    others = fresh.iloc[np.roll(np.arange(len(fresh)), 1)].reset_index(drop=True)
+    moved = evaluate_model(model, fresh, fresh["success"], settings, seed=0, expected=others)
+    planned = moved.scored["planned_probability"].to_numpy()
+    np.testing.assert_array_equal(planned, np.roll(moved.scored["predicted_probability"].to_numpy(), 1))
+    planning = planning_metrics(fresh["success"], planned, 5, 0.1)
+    assert {key: moved.metrics[key] for key in planning} == planning
+    assert planning["ranking_roc_auc"] != recorded.metrics["ranking_roc_auc"]
+    unmoved = {key: value for key, value in recorded.metrics.items() if key not in planning}
+    assert {key: value for key, value in moved.metrics.items() if key not in planning} == unmoved
+
+
 def test_evaluation_files_are_pngs_and_a_table(grasps, tmp_path: Path) -> None:
     dataset, fresh = grasps
     model = train_classifier(dataset, tunable("hist_gradient_boosting", "grasp"), FAST, seed=0).model

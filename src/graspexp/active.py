@@ -3,7 +3,7 @@
 Most random candidates are clear cases, and the boundary between holding and slipping is a thin shell
 in pose space, so a random dataset spends most of its trials where the model learns little. Here the
 first `initial` grasp ids are simulated as a random collection would; then each round fits the
-classifier to the grasps so far, scores unsimulated candidates by their planned grasp poses (the
+classifier to the grasps so far, scores unsimulated candidates by their expected grasp poses (the
 planner's knowledge before executing), and simulates the `batch` whose success probability is nearest
 0.5. The candidates are one pool of ids after the initial ones, `candidates` per grasp left to choose,
 each drawn from (seed, collect stream, id) like any grasp: the dataset is the same for any number of
@@ -45,15 +45,15 @@ def collect_actively(
     settings: ActiveSampling,
     budget: int,
     simulate: Callable[[list[int]], pd.DataFrame],
-    planned: pd.DataFrame,
+    expected: pd.DataFrame,
     fit: Callable[[pd.DataFrame], Any],
 ) -> pd.DataFrame:
     """`budget` simulated grasps, with the round each was chosen in (0: the initial random ones).
 
-    `simulate(ids)` returns the rows of those ids, `planned` holds the planned pose columns of the pool,
+    `simulate(ids)` returns the rows of those ids, `expected` holds the expected pose columns of the pool,
     and `fit(rows)` returns a model with `predict_proba`, or None when the rows cannot train one."""
     chosen = {grasp_id: 0 for grasp_id in range(min(settings.initial, budget))}
-    remaining = planned.set_index("grasp_id", drop=False)
+    remaining = expected.set_index("grasp_id", drop=False)
     rows = simulate(sorted(chosen))
     number = 0
     while len(chosen) < budget and len(remaining):
@@ -70,5 +70,6 @@ def collect_actively(
         remaining = remaining.drop(picked)
         new = simulate(sorted(picked.tolist()))
         rows = pd.concat([rows, new]).sort_values("grasp_id", ignore_index=True)
-        log.info("active round %d: %d grasps, success rate of the chosen %.3f", number, len(rows), float(new["success"].mean()))
+        log.info("active round %d: %d grasps, success rate of the chosen %.3f", number, len(rows),
+                 float(new["success"].mean()))
     return rows.assign(active_round=rows["grasp_id"].map(chosen).astype(int))

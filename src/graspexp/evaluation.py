@@ -86,16 +86,23 @@ def feature_importance(model: Any, rows: pd.DataFrame, label: Any, repeats: int,
 
 
 @single_threaded
-def evaluate_model(model: Any, fresh: pd.DataFrame, truth: pd.Series, settings: EvaluateSettings,
-                   seed: int) -> Evaluation:
-    """Predict each fresh grasp and compare with its simulated `truth`."""
+def evaluate_model(model: Any, fresh: pd.DataFrame, truth: pd.Series, settings: EvaluateSettings, seed: int,
+                   expected: pd.DataFrame | None = None) -> Evaluation:
+    """Predict each fresh grasp and compare with its simulated `truth`.
+
+    The classification figures judge the poses the trials recorded, as training does. Planning ranks the
+    grasps by `expected`, their expected pose columns row for row (`planned_probability`), as a planner
+    must rank candidates before executing any; without it, by the recorded poses."""
     scored = score_rows(model, fresh, truth)
-    label, probability = scored["label"].to_numpy(), scored["predicted_probability"].to_numpy()
+    if expected is not None:
+        scored["planned_probability"] = success_probability(model, expected)
+    label = scored["label"].to_numpy()
+    ranking = scored["planned_probability" if expected is not None else "predicted_probability"].to_numpy()
     metrics = scored_metrics(scored)
     metrics["majority_baseline"] = majority_baseline(label)
     metrics["success_rate"] = float(label.mean())
     metrics["grasps"] = float(len(fresh))
-    metrics.update(planning_metrics(label, probability, settings.top_k, settings.top_fraction))
+    metrics.update(planning_metrics(label, ranking, settings.top_k, settings.top_fraction))
     return Evaluation(scored, metrics, feature_importance(model, fresh, label, settings.importance_repeats, seed))
 
 

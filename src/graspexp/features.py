@@ -26,9 +26,8 @@ from sklearn.compose import ColumnTransformer
 
 from graspexp.geometry import rotate, rotation_matrices
 from graspexp.registry import FEATURES
-from graspexp.simulator import POSE_COLUMNS
+from graspexp.simulator import POSE_COLUMNS, QUATERNION_COLUMNS
 
-QUATERNION_COLUMNS = ["qx", "qy", "qz", "qw"]  # the TCP orientation in the object frame (x, y, z, w)
 TCP_COLUMNS = ["rel_x", "rel_y", "rel_z", *QUATERNION_COLUMNS]
 MODEL_INPUT_COLUMNS = [*POSE_COLUMNS, *QUATERNION_COLUMNS]  # every dataset column a feature set may read
 

@@ -61,13 +61,15 @@ def top_k_success(y_true: np.ndarray, y_score: np.ndarray, k: int) -> float:
 
 def planning_metrics(y_true: np.ndarray, y_score: np.ndarray, top_k: int, top_fraction: float) -> dict[str, float]:
     """Success rate of the top `top_k` and of the top `top_fraction` of the candidates ranked by score,
-    and their lift: that rate over the success rate of all candidates (1 = no better than picking at random)."""
+    and their lift: that rate over the success rate of all candidates (1 = no better than picking at random);
+    the ranking's ROC AUC (NaN when only one label is present)."""
     y_true = np.asarray(y_true, dtype=bool)
     base = float(y_true.mean()) if len(y_true) else math.nan
     k = min(int(top_k), len(y_true))
     k_fraction = max(1, math.ceil(top_fraction * len(y_true)))
     found = {"top_k": float(k), "top_k_success": top_k_success(y_true, y_score, k), "top_fraction_grasps":
-             float(k_fraction), "top_fraction_success": top_k_success(y_true, y_score, k_fraction)}
+             float(k_fraction), "top_fraction_success": top_k_success(y_true, y_score, k_fraction),
+             "ranking_roc_auc": float(roc_auc_score(y_true, y_score)) if len(np.unique(y_true)) == 2 else math.nan}
     for name in ("top_k", "top_fraction"):
         found[f"{name}_lift"] = found[f"{name}_success"] / base if base > 0 else math.nan
     return found

@@ -19,22 +19,14 @@ from graspexp.collect import ChunkStore, find_resumable, fingerprint, simulate_g
 from graspexp.config import dataclass_from, plain, process_count
 from graspexp.errors import ConfigError
 from graspexp.evaluation import evaluate_model, save_evaluation
-from graspexp.features import input_columns
+from graspexp.features import MODEL_INPUT_COLUMNS, input_columns
 from graspexp.inputs import check_trainable, evaluate_settings, load_dataset, train_settings
 from graspexp.files import atomic_write
 from graspexp.models import load_model, model_features, save_model
 from graspexp.plots import save_approach_map, save_confusion_matrix
 from graspexp.registry import CLASSIFIERS, FEATURES, OBJECTS
 from graspexp.report import report_stage
-from graspexp.simulator import (
-    COLLECT_STREAM,
-    EVALUATE_STREAM,
-    POSE_COLUMNS,
-    QUATERNION_COLUMNS,
-    Perturbations,
-    SceneSpec,
-    Simulator,
-)
+from graspexp.simulator import COLLECT_STREAM, EVALUATE_STREAM, Perturbations, SceneSpec, Simulator
 from graspexp.tracking import Tracker
 from graspexp.training import fit_untuned, labels_for, train_classifier, usable_rows
 from graspexp.trial import GraspOutcome, GraspProtocol
@@ -134,8 +126,9 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None) -> dict[s
 
 def collect_stage(job: Job) -> None:
     c = job.cfg.collect
-    simulate = partial(simulate_grasps, job.spec, stream=COLLECT_STREAM, store=_resumed_store(job, "collect", COLLECT_STREAM),
-                       workers=job.workers, progress=bool(c.progress))
+    store = _resumed_store(job, "collect", COLLECT_STREAM)
+    simulate = partial(simulate_grasps, job.spec, stream=COLLECT_STREAM, store=store, workers=job.workers,
+                       progress=bool(c.progress))
     df = _collect_actively(job, simulate) if c.sampling == "active" else simulate(list(range(int(c.num_grasps))))
     path = write_dataset(df, job.run_dir)
     found = {"grasps": len(df), "success_rate": float(df["success"].mean())}
@@ -155,12 +148,17 @@ def _collect_actively(job: Job, simulate: Callable[[list[int]], pd.DataFrame]) -
     cfg, seed = job.cfg, int(job.cfg.seed)
     settings = dataclass_from(ActiveSampling, cfg.active, "active")
     budget = int(cfg.collect.num_grasps)
-    with Simulator(job.spec) as simulator:
-        planned = pd.DataFrame([simulator.planned_row(COLLECT_STREAM, i) for i in settings.pool(budget)],
-                               columns=["grasp_id", *POSE_COLUMNS, *QUATERNION_COLUMNS])
+    expected = _expected_poses(job, COLLECT_STREAM, settings.pool(budget))
     tunable = CLASSIFIERS.build(cfg.classifier, features=FEATURES.build(cfg.features), seed=seed)
     fit = partial(fit_untuned, tunable=tunable, settings=train_settings(cfg), seed=seed)
-    return collect_actively(settings, budget, simulate, planned, fit)
+    return collect_actively(settings, budget, simulate, expected, fit)
+
+
+def _expected_poses(job: Job, stream: int, ids: list[int]) -> pd.DataFrame:
+    """The pose columns the trials of `ids` are expected to record, found without simulating them."""
+    with Simulator(job.spec) as simulator:
+        return pd.DataFrame([simulator.expected_row(stream, i) for i in ids],
+                            columns=["grasp_id", *MODEL_INPUT_COLUMNS])
 
 
 def _resumed_store(job: Job, name: str, stream: int) -> ChunkStore:
@@ -231,7 +229,8 @@ def evaluate_stage(job: Job) -> None:
                             job.workers, bool(job.cfg.collect.progress))
     fresh = usable_rows(fresh)
     truth = labels_for(fresh, train_settings(job.cfg))
-    evaluation = evaluate_model(model, fresh, truth, evaluate_settings(job.cfg), int(job.cfg.seed))
+    expected = _expected_poses(job, EVALUATE_STREAM, fresh["grasp_id"].tolist())
+    evaluation = evaluate_model(model, fresh, truth, evaluate_settings(job.cfg), int(job.cfg.seed), expected)
     path = write_dataset(evaluation.scored, job.run_dir, "evaluation")
     job.log_metrics("eval", evaluation.metrics)
     files = save_evaluation(evaluation, job.rest_rpy, f"{run_name(job.cfg)}: fresh grasps", job.run_dir)

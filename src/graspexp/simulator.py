@@ -25,7 +25,7 @@ ROBUSTNESS_KEY = 1  # rng sub-keys after the grasp id: which kind of perturbatio
 AUDIT_KEY = 2
 
 POSE_COLUMNS = ["rel_x", "rel_y", "rel_z", "roll", "pitch", "yaw"]
-QUATERNION_COLUMNS = ["qx", "qy", "qz", "qw"]
+QUATERNION_COLUMNS = ["qx", "qy", "qz", "qw"]  # the TCP orientation in the object frame (x, y, z, w)
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ class Simulator:
     def trial(self, candidate: GraspCandidate) -> TrialResult:
         return run_trial(self.world, candidate, self.spec.protocol)
 
-    def planned_row(self, stream: int, grasp_id: int) -> dict[str, Any]:
+    def expected_row(self, stream: int, grasp_id: int) -> dict[str, Any]:
         """The pose columns a trial of this id is expected to record (the object still at rest): what a
         planner knows of a candidate before executing it."""
         grasp = expected_grasp(self.world, self.candidate(stream, grasp_id), self.spec.protocol)
@@ -120,7 +120,8 @@ class Simulator:
 
 def pose_columns(pose: Pose) -> dict[str, float]:
     """A grasp pose in the object frame as the dataset's feature columns."""
-    return {**dict(zip(POSE_COLUMNS, (*pose.position, *pose.rpy))), **dict(zip(QUATERNION_COLUMNS, pose.orientation))}
+    return {**dict(zip(POSE_COLUMNS, (*pose.position, *pose.rpy))),
+            **dict(zip(QUATERNION_COLUMNS, pose.orientation))}
 
 
 def result_row(result: TrialResult) -> dict[str, Any]:

@@ -112,7 +112,8 @@ def expected_grasp(world: World, candidate: GraspCandidate, protocol: GraspProto
     if not protocol.stop_at_ground or rise <= 0.0:
         return grasp
     world.reset(grasp)
-    depth = -min((point[8] for point in world.client.getClosestPoints(world.gripper.body, world.plane, 0.0)), default=0.0)
+    touching = world.client.getClosestPoints(world.gripper.body, world.plane, 0.0)
+    depth = -min((point[8] for point in touching), default=0.0)
     return Pose(tuple(np.asarray(grasp.position) - depth / rise * np.asarray(candidate.direction)), grasp.orientation)
 
 
