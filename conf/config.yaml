@@ -31,7 +31,7 @@ collect:
 active:               # collect.sampling=active
   initial: 400        # random grasps (ids 0 to initial-1) before the first model
   batch: 200          # grasps simulated per round: the candidates whose predicted success is nearest 0.5
-  candidates: 10      # candidates scored (by planned pose, not simulated) per grasp left to choose
+  candidates: 10      # candidates per grasp a round takes, scored by their expected poses (not simulated)
 
 train:
   dataset: null       # path to a dataset.parquet/.csv; null: this run's own

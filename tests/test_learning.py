@@ -95,7 +95,7 @@ def test_every_classifier_and_feature_set_trains_saves_and_evaluates(classifier:
     assert sorted(set(input_columns(loaded[0]))) == sorted(set(input_columns(feature_set(features))))
     np.testing.assert_array_equal(loaded.predict_proba(fresh), result.model.predict_proba(fresh))
 
-    evaluation = evaluate_model(loaded, fresh, fresh["success"], EvaluateSettings(importance_repeats=2), seed=0)
+    evaluation = evaluate_model(loaded, fresh, fresh["success"], fresh, EvaluateSettings(importance_repeats=2), seed=0)
     assert METRICS | {"majority_baseline", "top_k_success", "top_k_lift", "top_fraction_success"} <= set(
         evaluation.metrics)
     assert evaluation.metrics["top_k"] == 10 and evaluation.metrics["top_fraction_grasps"] == 3  # ceil(10 % of 24)
@@ -223,7 +223,7 @@ def test_a_tuned_decision_threshold_moves_the_labels_not_the_probabilities(grasp
     # It saves with skops' default trust, reads the same columns and evaluates like any model.
     loaded = load_model(save_model(tuned.model, tmp_path / "model.skops"))
     np.testing.assert_array_equal(loaded.predict(fresh), tuned.model.predict(fresh))
-    evaluation = evaluate_model(loaded, fresh, fresh["success"], EvaluateSettings(importance_repeats=2), seed=0)
+    evaluation = evaluate_model(loaded, fresh, fresh["success"], fresh, EvaluateSettings(importance_repeats=2), seed=0)
     assert (evaluation.scored["predicted"] == (evaluation.scored["predicted_probability"] >= cut)).all()
     assert len(evaluation.importance) == FEATURE_COUNTS["grasp"]
 
@@ -262,12 +262,12 @@ def test_planning_ranks_the_fresh_grasps_by_their_expected_poses(grasps) -> None
     dataset, fresh = grasps
     model = train_classifier(dataset, tunable("hist_gradient_boosting", "grasp"), FAST, seed=0).model
     settings = EvaluateSettings(top_k=5, importance_repeats=2)
-    recorded = evaluate_model(model, fresh, fresh["success"], settings, seed=0)
-    assert evaluate_model(model, fresh, fresh["success"], settings, seed=0, expected=fresh).metrics == recorded.metrics
+    recorded = evaluate_model(model, fresh, fresh["success"], fresh, settings, seed=0)
+    assert recorded.metrics["ranking_roc_auc"] == recorded.metrics["roc_auc"]
     # Each grasp expected at the pose of the one before it: planning follows those, classification does not.
     others = fresh.iloc[np.roll(np.arange(len(fresh)), 1)].reset_index(drop=True)
-    moved = evaluate_model(model, fresh, fresh["success"], settings, seed=0, expected=others)
-    planned = moved.scored["planned_probability"].to_numpy()
+    moved = evaluate_model(model, fresh, fresh["success"], others, settings, seed=0)
+    planned = moved.scored["expected_probability"].to_numpy()
     np.testing.assert_array_equal(planned, np.roll(moved.scored["predicted_probability"].to_numpy(), 1))
     planning = planning_metrics(fresh["success"], planned, 5, 0.1)
     assert {key: moved.metrics[key] for key in planning} == planning
@@ -279,7 +279,7 @@ def test_planning_ranks_the_fresh_grasps_by_their_expected_poses(grasps) -> None
 def test_evaluation_files_are_pngs_and_a_table(grasps, tmp_path: Path) -> None:
     dataset, fresh = grasps
     model = train_classifier(dataset, tunable("hist_gradient_boosting", "grasp"), FAST, seed=0).model
-    evaluation = evaluate_model(model, fresh, fresh["success"], EvaluateSettings(importance_repeats=2), seed=0)
+    evaluation = evaluate_model(model, fresh, fresh["success"], fresh, EvaluateSettings(importance_repeats=2), seed=0)
     paths = save_evaluation(evaluation, (0.0, 0.0, 0.0), "two-cube: fresh grasps", tmp_path)
     names = {path.name for path in paths}
     assert names == {"feature_importance.csv", "confusion_matrix_eval.png", "approach_map_eval.png",
@@ -291,7 +291,7 @@ def test_evaluation_files_are_pngs_and_a_table(grasps, tmp_path: Path) -> None:
 
     # Fresh grasps of one label: no ROC curve or calibration to draw, no ranking to spoil, no crash.
     one = fresh[fresh["success"]]
-    single = evaluate_model(model, one, one["success"], EvaluateSettings(importance_repeats=2), seed=0)
+    single = evaluate_model(model, one, one["success"], one, EvaluateSettings(importance_repeats=2), seed=0)
     assert math.isnan(single.metrics["roc_auc"]) and single.metrics["majority_baseline"] == 1.0
     assert single.importance["importance_mean"].isna().all()
     (tmp_path / "one").mkdir()

@@ -32,7 +32,7 @@ def test_all_stages_write_files_and_log_to_mlflow(small_cfg, tmp_path: Path) -> 
     assert (run_dir / "model.skops").is_file() and (run_dir / "confusion_matrix_train.png").is_file()
     evaluation = pd.read_parquet(run_dir / "evaluation.parquet")
     assert len(evaluation) == 6
-    assert {"predicted", "predicted_probability", "planned_probability"} <= set(evaluation.columns)
+    assert {"predicted", "predicted_probability", "expected_probability"} <= set(evaluation.columns)
     assert "eval/ranking_roc_auc" in metrics and "eval/top_k_success" in metrics
     assert json.loads((run_dir / "metrics.json").read_text()) == pytest.approx(metrics, nan_ok=True)
     assert metrics["collect/success_rate"] == pytest.approx(dataset["success"].mean())

@@ -84,12 +84,13 @@ class ChunkStore:
         if _manifest_fingerprint(other) not in (None, self.fingerprint):
             raise ConfigError("collect.resume", str(other.parent.parent), "the run directory of an earlier "
                               "collection with this config", "its chunks were collected with another config")
-        copied = 0
+        copied, done = 0, self.done_ids()
         for path in sorted(other.glob("chunk_*.parquet")):
-            target = self.folder / path.name
-            if not target.exists():
-                atomic_write(target, lambda tmp, source=path: tmp.write_bytes(source.read_bytes()))
-                copied += 1
+            ids = set(pd.read_parquet(path, columns=["grasp_id"])["grasp_id"].astype(int))
+            if ids & done:  # chunks of active rounds hold scattered ids: never hold an id twice
+                continue
+            atomic_write(self.folder / path.name, lambda tmp, source=path: tmp.write_bytes(source.read_bytes()))
+            copied, done = copied + 1, done | ids
         return copied
 
 
@@ -116,7 +117,7 @@ def run_chunked(
     """Every id's rows, reusing finished chunks in `store` and writing each new chunk as it finishes."""
     done = store.done_ids()
     todo = [i for i in grasp_ids if i not in done]
-    if done:
+    if len(todo) < len(grasp_ids):
         log.info("resuming: %d of %d grasps already done in %s", len(grasp_ids) - len(todo), len(grasp_ids), store.folder)
     chunks = [todo[i : i + CHUNK_SIZE] for i in range(0, len(todo), CHUNK_SIZE)]
     bar = tqdm(total=len(grasp_ids), initial=len(grasp_ids) - len(todo), desc="grasps", unit="grasp",

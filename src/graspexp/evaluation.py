@@ -45,7 +45,8 @@ class EvaluateSettings:
 
 @dataclass
 class Evaluation:
-    """Every fresh grasp with `label`, `predicted` and `predicted_probability`; the metrics; and the
+    """Every fresh grasp with `label`, `predicted` and `predicted_probability` (of its recorded pose) and
+    `expected_probability` (of its expected pose, which planning ranks by); the metrics; and the
     permutation importance table (one row per feature the classifier sees)."""
 
     scored: pd.DataFrame
@@ -86,18 +87,15 @@ def feature_importance(model: Any, rows: pd.DataFrame, label: Any, repeats: int,
 
 
 @single_threaded
-def evaluate_model(model: Any, fresh: pd.DataFrame, truth: pd.Series, settings: EvaluateSettings, seed: int,
-                   expected: pd.DataFrame | None = None) -> Evaluation:
+def evaluate_model(model: Any, fresh: pd.DataFrame, truth: pd.Series, expected: pd.DataFrame,
+                   settings: EvaluateSettings, seed: int) -> Evaluation:
     """Predict each fresh grasp and compare with its simulated `truth`.
 
     The classification figures judge the poses the trials recorded, as training does. Planning ranks the
-    grasps by `expected`, their expected pose columns row for row (`planned_probability`), as a planner
-    must rank candidates before executing any; without it, by the recorded poses."""
-    scored = score_rows(model, fresh, truth)
-    if expected is not None:
-        scored["planned_probability"] = success_probability(model, expected)
-    label = scored["label"].to_numpy()
-    ranking = scored["planned_probability" if expected is not None else "predicted_probability"].to_numpy()
+    grasps by `expected`, their expected pose columns row for row (`expected_probability`), as a planner
+    must rank candidates before executing any."""
+    scored = score_rows(model, fresh, truth).assign(expected_probability=success_probability(model, expected))
+    label, ranking = scored["label"].to_numpy(), scored["expected_probability"].to_numpy()
     metrics = scored_metrics(scored)
     metrics["majority_baseline"] = majority_baseline(label)
     metrics["success_rate"] = float(label.mean())

@@ -28,7 +28,7 @@ from graspexp.registry import CLASSIFIERS, FEATURES, OBJECTS
 from graspexp.report import report_stage
 from graspexp.simulator import COLLECT_STREAM, EVALUATE_STREAM, Perturbations, SceneSpec, Simulator
 from graspexp.tracking import Tracker
-from graspexp.training import fit_untuned, labels_for, train_classifier, usable_rows
+from graspexp.training import ChoosingModel, labels_for, train_classifier, usable_rows
 from graspexp.trial import GraspOutcome, GraspProtocol
 from graspexp.validation import validate
 from graspexp.world import PhysicsSettings
@@ -146,12 +146,10 @@ def collect_stage(job: Job) -> None:
 def _collect_actively(job: Job, simulate: Callable[[list[int]], pd.DataFrame]) -> pd.DataFrame:
     """collect.sampling=active: rounds that simulate the candidates the job's classifier is least sure of."""
     cfg, seed = job.cfg, int(job.cfg.seed)
-    settings = dataclass_from(ActiveSampling, cfg.active, "active")
-    budget = int(cfg.collect.num_grasps)
-    expected = _expected_poses(job, COLLECT_STREAM, settings.pool(budget))
     tunable = CLASSIFIERS.build(cfg.classifier, features=FEATURES.build(cfg.features), seed=seed)
-    fit = partial(fit_untuned, tunable=tunable, settings=train_settings(cfg), seed=seed)
-    return collect_actively(settings, budget, simulate, expected, fit)
+    return collect_actively(dataclass_from(ActiveSampling, cfg.active, "active"), int(cfg.collect.num_grasps),
+                            simulate, partial(_expected_poses, job, COLLECT_STREAM),
+                            ChoosingModel(tunable, train_settings(cfg), seed))
 
 
 def _expected_poses(job: Job, stream: int, ids: list[int]) -> pd.DataFrame:
@@ -230,7 +228,7 @@ def evaluate_stage(job: Job) -> None:
     fresh = usable_rows(fresh)
     truth = labels_for(fresh, train_settings(job.cfg))
     expected = _expected_poses(job, EVALUATE_STREAM, fresh["grasp_id"].tolist())
-    evaluation = evaluate_model(model, fresh, truth, evaluate_settings(job.cfg), int(job.cfg.seed), expected)
+    evaluation = evaluate_model(model, fresh, truth, expected, evaluate_settings(job.cfg), int(job.cfg.seed))
     path = write_dataset(evaluation.scored, job.run_dir, "evaluation")
     job.log_metrics("eval", evaluation.metrics)
     files = save_evaluation(evaluation, job.rest_rpy, f"{run_name(job.cfg)}: fresh grasps", job.run_dir)

@@ -17,7 +17,7 @@ cut labels nearly everything a success and the balanced accuracy suffers althoug
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -176,12 +176,24 @@ def train_classifier(df: pd.DataFrame, tunable: TunableClassifier, settings: Tra
     return TrainResult(final.model, metrics, best, predictions)
 
 
-@single_threaded
-def fit_untuned(df: pd.DataFrame, tunable: TunableClassifier, settings: TrainSettings, seed: int) -> Pipeline | None:
-    """The pipeline with its configured parameters, no grid search, fitted to the usable rows as training
-    would fit them; None when they hold one label. Active sampling fits one per round, where tuning
-    would cost more than the round's simulation."""
-    data = usable_rows(df)
-    if labels_for(data, settings).nunique() < 2:
-        return None
-    return clone(tunable.pipeline).fit(*_training_rows(data, settings, seed))
+class ChoosingModel:
+    """The classifier active sampling chooses each round's grasps with: tuned by its grid once, on the first
+    rows that can train it (the initial random grasps), as the train stage would tune it; then refitted with
+    those parameters every round (a search per round costs minutes for boosting, more than the round's
+    simulation). Called with the grasps so far; None while a label has too few usable rows to train on."""
+
+    def __init__(self, tunable: TunableClassifier, settings: TrainSettings, seed: int) -> None:
+        self.tunable, self.settings, self.seed = tunable, settings, seed
+        self.params: dict[str, Any] | None = None
+
+    @single_threaded
+    def __call__(self, df: pd.DataFrame) -> Pipeline | None:
+        data = usable_rows(df)
+        counts = labels_for(data, self.settings).value_counts()
+        if len(counts) < 2 or counts.min() < min_per_label(self.settings):
+            return None
+        if self.params is None:
+            self.params = _fit(self.tunable, data, replace(self.settings, decision_threshold="default"),
+                               self.seed).search.best_params_
+        model = clone(self.tunable.pipeline).set_params(**self.params)
+        return model.fit(*_training_rows(data, self.settings, self.seed))

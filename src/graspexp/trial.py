@@ -106,15 +106,17 @@ def planned_grasp(world: World, candidate: GraspCandidate, protocol: GraspProtoc
 def expected_grasp(world: World, candidate: GraspCandidate, protocol: GraspProtocol) -> Pose:
     """Where the TCP should be when closing, foreseen without simulating: the planned grasp, with a
     guarded approach backed off along its axis to where the open hand just touches the ground (the
-    ground is flat, so the hand's lowest point rises linearly as it backs off). Pushes are not foreseen."""
-    _, grasp = planned_grasp(world, candidate, protocol)
+    ground is flat, so the hand's lowest point rises linearly as it backs off), but not behind the start,
+    where an approach that begins in the ground stops at once. Pushes are not foreseen."""
+    start, grasp = planned_grasp(world, candidate, protocol)
     rise = -candidate.direction[2]  # height gained per metre backed off
     if not protocol.stop_at_ground or rise <= 0.0:
         return grasp
     world.reset(grasp)
     touching = world.client.getClosestPoints(world.gripper.body, world.plane, 0.0)
     depth = -min((point[8] for point in touching), default=0.0)
-    return Pose(tuple(np.asarray(grasp.position) - depth / rise * np.asarray(candidate.direction)), grasp.orientation)
+    back = min(depth / rise, math.dist(start.position, grasp.position))
+    return Pose(tuple(np.asarray(grasp.position) - back * np.asarray(candidate.direction)), grasp.orientation)
 
 
 def run_trial(world: World, candidate: GraspCandidate, protocol: GraspProtocol) -> TrialResult:

@@ -335,6 +335,21 @@ def _check_inputs(cfg: DictConfig, values: Mapping[str, Any], run_dir: Path, sta
                           "e.g. evaluate.model=outputs/runs/<run>/model.skops or models:/<model id>")
     if "evaluate" in stages and model is not None and not is_model_uri(model):
         load_model(str(model))
+    _check_collection(values, stages, settings)
     resume = values["collect"].get("resume")
     if "collect" in stages and isinstance(resume, str) and not Path(resume).is_dir():
         raise ConfigError("collect.resume", resume, "true, false or the run directory of an earlier collection")
+
+
+def _check_collection(values: Mapping[str, Any], stages: Sequence[str], settings: TrainSettings) -> None:
+    """What the collected grasps must hold for the stages after them, known before the first trial."""
+    collect = values["collect"]
+    active = "collect" in stages and collect["sampling"] == "active"
+    if active and values["active"]["initial"] >= collect["num_grasps"]:
+        raise ConfigError("active.initial", values["active"]["initial"], f"fewer than collect.num_grasps "
+                          f"({collect['num_grasps']}) with collect.sampling=active", "the rounds choose the rest")
+    own_training = "collect" in stages and "train" in stages and values["train"].get("dataset") is None
+    needs_scores = active or own_training or "evaluate" in stages
+    if settings.target == "robust" and collect["perturbations"] == 0 and needs_scores:
+        raise ConfigError("train.target", "robust", "grasps with robustness scores",
+                          "collect them with collect.perturbations=K (K > 0)")
