@@ -347,7 +347,8 @@ def _check_collection(values: Mapping[str, Any], stages: Sequence[str], settings
     active = "collect" in stages and collect["sampling"] == "active"
     if active and values["active"]["initial"] >= collect["num_grasps"]:
         raise ConfigError("active.initial", values["active"]["initial"], f"fewer than collect.num_grasps "
-                          f"({collect['num_grasps']}) with collect.sampling=active", "the rounds choose the rest")
+                          f"({collect['num_grasps']}) with collect.sampling=active",
+                          "raise collect.num_grasps (e.g. 2000) or lower active.initial and active.batch")
     own_training = "collect" in stages and "train" in stages and values["train"].get("dataset") is None
     needs_scores = active or own_training or "evaluate" in stages
     if settings.target == "robust" and collect["perturbations"] == 0 and needs_scores:
