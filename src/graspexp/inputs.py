@@ -14,7 +14,7 @@ from graspexp.config import dataclass_from, plain, process_count
 from graspexp.errors import ConfigError
 from graspexp.evaluation import EvaluateSettings
 from graspexp.simulator import POSE_COLUMNS
-from graspexp.training import TrainSettings, labels_for, min_per_label, usable_rows
+from graspexp.training import TrainSettings, labels_for, min_per_label, rarest_label_count, usable_rows
 
 REQUIRED_COLUMNS = [*POSE_COLUMNS, "grasp_id", "success"]
 
@@ -35,10 +35,9 @@ def load_dataset(path: str | Path, key: str = "train.dataset") -> pd.DataFrame:
 
 def check_trainable(dataset: pd.DataFrame, settings: TrainSettings, source: str) -> None:
     """Both labels, and enough of the rarer one for every split and fold to see it."""
-    counts = labels_for(usable_rows(dataset), settings).value_counts()
     needed = min_per_label(settings)
-    rarest = int(counts.min()) if len(counts) == 2 else 0
-    if rarest < needed:
+    if rarest_label_count(dataset, settings) < needed:
+        counts = labels_for(usable_rows(dataset), settings).value_counts()
         found = ", ".join(f"{int(n)} {'positives' if label else 'negatives'}" for label, n in counts.items())
         raise ConfigError("train.dataset", f"{source} ({found or 'no usable rows'})",
                           f"at least {needed} grasps of each label for train.cv_folds={settings.cv_folds}",

@@ -31,10 +31,16 @@ def binary_metrics(y_true: np.ndarray, y_pred: np.ndarray, y_score: np.ndarray) 
         "precision": float(precision_score(y_true, y_pred, zero_division=0)),
         "recall": float(recall_score(y_true, y_pred, zero_division=0)),
         "f1": float(f1_score(y_true, y_pred, zero_division=0)),
-        "roc_auc": float(roc_auc_score(y_true, y_score)) if both_classes else math.nan,
+        "roc_auc": roc_auc(y_true, y_score),
         "average_precision": float(average_precision_score(y_true, y_score)) if both_classes else math.nan,
         "brier": float(brier_score_loss(y_true, y_score, pos_label=True)),
     }
+
+
+def roc_auc(y_true: np.ndarray, y_score: np.ndarray) -> float:
+    """ROC AUC of the scores; NaN when only one label is present (no ranking to judge)."""
+    y_true = np.asarray(y_true, dtype=bool)
+    return float(roc_auc_score(y_true, y_score)) if len(np.unique(y_true)) == 2 else math.nan
 
 
 def majority_baseline(y_true: np.ndarray) -> float:
@@ -69,7 +75,7 @@ def planning_metrics(y_true: np.ndarray, y_score: np.ndarray, top_k: int, top_fr
     k_fraction = max(1, math.ceil(top_fraction * len(y_true)))
     found = {"top_k": float(k), "top_k_success": top_k_success(y_true, y_score, k), "top_fraction_grasps":
              float(k_fraction), "top_fraction_success": top_k_success(y_true, y_score, k_fraction),
-             "ranking_roc_auc": float(roc_auc_score(y_true, y_score)) if len(np.unique(y_true)) == 2 else math.nan}
+             "ranking_roc_auc": roc_auc(y_true, y_score)}
     for name in ("top_k", "top_fraction"):
         found[f"{name}_lift"] = found[f"{name}_success"] / base if base > 0 else math.nan
     return found

@@ -147,16 +147,15 @@ def _collect_actively(job: Job, simulate: Callable[[list[int]], pd.DataFrame]) -
     """collect.sampling=active: rounds that simulate the candidates the job's classifier is least sure of."""
     cfg, seed = job.cfg, int(job.cfg.seed)
     tunable = CLASSIFIERS.build(cfg.classifier, features=FEATURES.build(cfg.features), seed=seed)
-    return collect_actively(dataclass_from(ActiveSampling, cfg.active, "active"), int(cfg.collect.num_grasps),
-                            simulate, partial(_expected_poses, job, COLLECT_STREAM),
-                            ChoosingModel(tunable, train_settings(cfg), seed))
+    with Simulator(job.spec) as simulator:  # one scene scores every round's pool
+        return collect_actively(dataclass_from(ActiveSampling, cfg.active, "active"), int(cfg.collect.num_grasps),
+                                simulate, partial(_expected_poses, simulator, COLLECT_STREAM),
+                                ChoosingModel(tunable, train_settings(cfg), seed))
 
 
-def _expected_poses(job: Job, stream: int, ids: list[int]) -> pd.DataFrame:
+def _expected_poses(simulator: Simulator, stream: int, ids: list[int]) -> pd.DataFrame:
     """The pose columns the trials of `ids` are expected to record, found without simulating them."""
-    with Simulator(job.spec) as simulator:
-        return pd.DataFrame([simulator.expected_row(stream, i) for i in ids],
-                            columns=["grasp_id", *MODEL_INPUT_COLUMNS])
+    return pd.DataFrame([simulator.expected_row(stream, i) for i in ids], columns=["grasp_id", *MODEL_INPUT_COLUMNS])
 
 
 def _resumed_store(job: Job, name: str, stream: int) -> ChunkStore:
@@ -227,7 +226,8 @@ def evaluate_stage(job: Job) -> None:
                             job.workers, bool(job.cfg.collect.progress))
     fresh = usable_rows(fresh)
     truth = labels_for(fresh, train_settings(job.cfg))
-    expected = _expected_poses(job, EVALUATE_STREAM, fresh["grasp_id"].tolist())
+    with Simulator(job.spec) as simulator:
+        expected = _expected_poses(simulator, EVALUATE_STREAM, fresh["grasp_id"].tolist())
     evaluation = evaluate_model(model, fresh, truth, expected, evaluate_settings(job.cfg), int(job.cfg.seed))
     path = write_dataset(evaluation.scored, job.run_dir, "evaluation")
     job.log_metrics("eval", evaluation.metrics)

@@ -103,6 +103,12 @@ def min_per_label(settings: TrainSettings) -> int:
     return math.ceil(settings.cv_folds / (1.0 - held_out)) + 1
 
 
+def rarest_label_count(df: pd.DataFrame, settings: TrainSettings) -> int:
+    """Usable rows of the rarer label (0 when only one label occurs): what decides whether a model can be trained."""
+    counts = labels_for(usable_rows(df), settings).value_counts()
+    return int(counts.min()) if len(counts) == 2 else 0
+
+
 def balance_classes(df: pd.DataFrame, y: pd.Series, seed: int) -> pd.DataFrame:
     """Down-sample the majority label to the size of the minority, reproducibly from `seed`."""
     n = int(y.value_counts().min())
@@ -188,12 +194,12 @@ class ChoosingModel:
 
     @single_threaded
     def __call__(self, df: pd.DataFrame) -> Pipeline | None:
-        data = usable_rows(df)
-        counts = labels_for(data, self.settings).value_counts()
-        if len(counts) < 2 or counts.min() < min_per_label(self.settings):
+        if rarest_label_count(df, self.settings) < min_per_label(self.settings):
             return None
-        if self.params is None:
-            self.params = _fit(self.tunable, data, replace(self.settings, decision_threshold="default"),
-                               self.seed).search.best_params_
+        data = usable_rows(df)
+        if self.params is None:  # the search's refit is the first round's model
+            search = _fit(self.tunable, data, replace(self.settings, decision_threshold="default"), self.seed).search
+            self.params = search.best_params_
+            return search.best_estimator_
         model = clone(self.tunable.pipeline).set_params(**self.params)
         return model.fit(*_training_rows(data, self.settings, self.seed))
