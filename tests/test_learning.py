@@ -59,7 +59,7 @@ def grasps(tmp_path_factory: pytest.TempPathFactory) -> tuple[pd.DataFrame, pd.D
 
 def feature_set(features: str):
     """A feature set as the shipped config builds it for the cube (the grasps fixture's object)."""
-    return FEATURES.build(compose_config([f"features={features}", "object=cube"]).features)
+    return FEATURES.build(compose_config([f"features={features}", "object=cube"]).features, rest_rpy=(0.0, 0.0, 0.0))
 
 
 def tunable(classifier: str, features: str, seed: int = 0):
@@ -167,7 +167,7 @@ def test_angles_to_the_vertical_are_the_world_s_for_an_object_whose_frame_has_y_
     in_object = [(at_rest.inverse() * Pose.from_xyz_rpy((0.0, 0.0, 0.0), rpy)).rpy for rpy in ((math.pi, 0.0, 0.0),
                                                                                              (0.0, math.pi / 2, 0.0))]
     frame = quaternions(in_object)
-    features = FEATURES.build(compose_config(["features=grasp", "object=duck"]).features)
+    features = FEATURES.build(compose_config(["features=grasp"]).features, rest_rpy=rest)  # as a job gives it
     names = list(features.fit(frame).get_feature_names_out())
     angles = features.transform(frame)[:, names.index("approach_angle")]
     np.testing.assert_allclose(angles, [0.0, math.pi / 2], atol=1e-6)

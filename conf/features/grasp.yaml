@@ -2,4 +2,3 @@
 # distance to the object-frame origin (m), and that origin's offset from the approach line and depth along
 # it (m). 16 features.
 type: grasp
-rest_rpy: ${object.rest_rpy}   # the orientation the object rests in: its angle to the vertical is the world's

@@ -4,4 +4,3 @@
 # part. 24 features with symmetry > 1.
 type: symmetric
 symmetry: ${object.symmetry}
-rest_rpy: ${object.rest_rpy}   # the orientation the object rests in: the vertical is the world's

@@ -7,7 +7,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from graspexp.core.errors import ConfigError
-from graspexp.core.settings import Lookup, check_section, plain
+from graspexp.core.settings import Lookup, check_section, declared_fields, plain
 
 
 class Registry:
@@ -19,7 +19,9 @@ class Registry:
 
     def __init__(self, group: str, locations: Sequence[str], runtime: Sequence[str] = ()) -> None:
         self.group = group
-        self.runtime = tuple(runtime)  # keyword arguments the code passes at build time, never the config
+        # What the code knows at build time and offers every component (a seed, the object's rest): each factory
+        # receives those of these names it declares, and no config key may set them.
+        self.runtime = tuple(runtime)
         self._locations = tuple(locations)
         self._entries: dict[str, Callable[..., Any]] = {}
 
@@ -62,7 +64,8 @@ class Registry:
         one it needs or a value out of bounds is a config mistake; whatever the factory raises is its own.
         """
         factory = self.check(cfg)
-        return factory(**{key: value for key, value in plain(cfg).items() if key != "type"}, **runtime)
+        wanted = {key: value for key, value in runtime.items() if key in declared_fields(factory)}
+        return factory(**{key: value for key, value in plain(cfg).items() if key != "type"}, **wanted)
 
     def __repr__(self) -> str:
         return f"Registry({self.group}: {', '.join(self.names())})"

@@ -131,17 +131,15 @@ def rotation() -> ColumnTransformer:
 
 
 @FEATURES.register("grasp")
-def grasp(rest_rpy: Annotated[tuple[float, float, float], Spec("the orientation the object rests in", "rad")] = (
-        0.0, 0.0, 0.0)) -> ColumnTransformer:
+def grasp(rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> ColumnTransformer:
     """`rotation` plus the approach direction, its angle to the vertical (of an object resting in
-    `rest_rpy`) and the TCP's offsets from the object."""
+    `rest_rpy`, rad: given by the job, which knows how the object rests) and the TCP's offsets from the object."""
     return select_columns(TCP_COLUMNS, GraspFeatures(geometry=True, rest_rpy=_angles(rest_rpy)))
 
 
 @FEATURES.register("symmetric")
 def symmetric(symmetry: Annotated[int, Spec("the object's n-fold symmetry about its vertical", ge=1)],
-              rest_rpy: Annotated[tuple[float, float, float], Spec("the orientation the object rests in", "rad")] = (
-                  0.0, 0.0, 0.0)) -> ColumnTransformer:
+              rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> ColumnTransformer:
     """`grasp` plus the grasp's directions folded by the object's `symmetry`-fold symmetry about its vertical."""
     features = GraspFeatures(geometry=True, symmetry=symmetry, rest_rpy=_angles(rest_rpy))
     return select_columns(TCP_COLUMNS, features)

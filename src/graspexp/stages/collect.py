@@ -46,7 +46,7 @@ def collect(job: Job) -> None:
 def _collect_actively(job: Job, simulate: Callable[[list[int]], pd.DataFrame]) -> pd.DataFrame:
     """collect.sampling=active: rounds that simulate the candidates the job's classifier is least sure of."""
     s = job.settings
-    tunable = CLASSIFIERS.build(s.classifier, features=FEATURES.build(s.features), seed=s.seed)
+    tunable = CLASSIFIERS.build(s.classifier, features=FEATURES.build(s.features, rest_rpy=job.rest_rpy), seed=s.seed)
     with Simulator(job.spec) as simulator:  # one scene scores every round's pool
         return collect_actively(s.active, s.collect.num_grasps, simulate,
                                 partial(expected_poses, simulator, COLLECT_STREAM),

@@ -22,7 +22,7 @@ def train(job: Job) -> None:
     dataset = job.dataset_from(s.train.dataset, "train.dataset")
     source = str(s.train.dataset or job.run_dir / "dataset.parquet")
     check_trainable(dataset, s.train, source)
-    features = FEATURES.build(s.features)
+    features = FEATURES.build(s.features, rest_rpy=job.rest_rpy)
     missing = [column for column in input_columns(features) if column not in dataset.columns]
     if missing:
         raise ConfigError("train.dataset", source, f"a dataset with the columns features={s.features['type']} reads; "
