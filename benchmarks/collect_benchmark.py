@@ -2,17 +2,17 @@
 
 For each gripper-object combination it prints grasps/s with one worker, the physics-only rate of the same
 simulation steps, the framework's overhead over it, the per-trial rebuild cost, grasps/s with two workers
-next to a CPU-bound loop's speed-up in the same run, and peak memory per worker. `--full` times the real
-`python run.py -m ... stage=all` over the combinations at the report's size. See README, "Benchmarks".
+next to a CPU-bound loop's speed-up in the same run, and peak memory per worker (a whole study, timed per
+stage: benchmarks/study.py). See docs/benchmarks.md.
 
     python benchmarks/collect_benchmark.py --grasps 40 --combos two-cube   # a quick look
-    python benchmarks/collect_benchmark.py --repeat 2 --profile 50 --full  # the figures in the README
+    python benchmarks/collect_benchmark.py --repeat 2 --profile 50  # the figures in docs/benchmarks.md
 
 Run it as a script from the repository root, as above: Python then puts benchmarks/ first on sys.path, so
 the sibling modules import by name (machine: the machine, clocks, memory, the CPU-bound reference; framework:
 simulate_grasps as the package runs it; physics: the instrumented run and the physics-only replay), and
-spawned processes inherit that sys.path. This file keeps the command line, the figures of one combination,
-the summary and the full run.
+spawned processes inherit that sys.path. This file keeps the command line, the figures of one combination
+and the summary.
 
 Everything it writes goes to a temporary directory. Spawned processes (pool workers, the CPU-loop
 processes) re-import this file and so its sibling modules: their top levels import only the standard
@@ -23,27 +23,20 @@ that use it.
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import re
-import subprocess
-import sys
 import tempfile
-import time
 from collections import Counter
 from dataclasses import dataclass
-from datetime import datetime
 from itertools import count
 from pathlib import Path
 
-from framework import ROOT, framework_run, pool_startup, print_worker_imports, profile, scene
+from framework import framework_run, pool_startup, print_worker_imports, profile, scene
 from machine import Load, PeakMemory, Timed, cpu_iterations, cpu_loop_times, fastest, print_machine
 from physics import free_hanging_rate, instrumented_run, replay
 
 COMBOS = ["two-cube", "two-duck", "three-cube", "three-duck"]
 TARGET_OVERHEAD = 10.0  # % over the physics-only rate
 TARGET_SCALING = 90.0  # % of the CPU-bound loop's speed-up
-TARGET_FULL = 60.0  # s for stage=all of the four combinations
 
 
 # -- one combination ---------------------------------------------------------------------------------
@@ -173,65 +166,6 @@ def print_summary(figures: list[Figures]) -> None:
     print(f"  scaling >= {TARGET_SCALING:.0f} %: {'met' if not under else 'missed by ' + ', '.join(under)}")
 
 
-# -- the full run ------------------------------------------------------------------------------------
-LOG_LINE = re.compile(r"^\[(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3})\]\[[^]]*\]\[\w+\] - (.*)$")
-
-
-def stage_times(log: Path, started: float, ended: float) -> dict[str, float]:
-    """Seconds from `started` (the process start, or the previous job's end) to the job's first stage
-    (imports, config), per stage, and from the job's last log line to `ended`, read from its run.log."""
-    marks = []
-    for line in log.read_text().splitlines():
-        match = LOG_LINE.match(line)
-        if match:
-            marks.append((datetime.strptime(match[1], "%Y-%m-%d %H:%M:%S,%f").timestamp(), match[2]))
-    stages = [(t, text.split()[1]) for t, text in marks if text.startswith("stage ")]
-    if not stages:
-        return {}
-    times = {"start-up": stages[0][0] - started}
-    for (t, name), (t_next, _) in zip(stages, [*stages[1:], (marks[-1][0], "")]):
-        times[name] = t_next - t
-    times["finish"] = ended - marks[-1][0]
-    return times
-
-
-def full_run(combos: list[str], grasps: int, workers: str, n_jobs: str, tracking: bool, work: Path) -> None:
-    """The four combinations as a user runs them: one `python run.py -m ...` multirun of `stage=all`,
-    its jobs one after another in one process (start-up paid once), with the shipped defaults unless told."""
-    store = work / "full"
-    grippers = ",".join(dict.fromkeys(c.split("-")[0] for c in combos))
-    objects = ",".join(dict.fromkeys(c.split("-")[1] for c in combos))
-    common = [f"gripper={grippers}", f"object={objects}", "stage=all", f"collect.num_grasps={grasps}",
-              f"collect.workers={workers}", f"train.n_jobs={n_jobs}", "collect.progress=false",
-              f"paths.outputs={store}/outputs"]
-    common += [f"tracking.uri=sqlite:///{store}/mlflow.db", f"tracking.artifact_root={store}/mlartifacts"] \
-        if tracking else ["tracking.enabled=false"]
-    print(f"\n== full run: python run.py -m {' '.join(common)}")
-    args = [sys.executable, "run.py", "-m", *common, f"hydra.sweep.dir={store}/sweep"]
-    started, begin = time.time(), time.perf_counter()
-    process = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    with PeakMemory(process.pid, include_root=True) as memory:
-        _out, err = process.communicate()
-    wall, ended = time.perf_counter() - begin, time.time()
-    if process.returncode != 0:
-        print(f"  FAILED (exit {process.returncode}) after {wall:.1f} s:\n{err[-3000:]}")
-        return
-    job_dirs = sorted((store / "sweep").glob("[0-9]*_*"), key=lambda d: int(d.name.split("_")[0]))
-    previous_end = started
-    for job_dir in job_dirs:
-        times = stage_times(job_dir / "run.log", previous_end, ended)
-        previous_end = ended - times.pop("finish", 0.0)
-        metrics = json.loads((job_dir / "metrics.json").read_text())
-        stages = ", ".join(f"{k} {v:.1f}" for k, v in times.items())
-        print(f"  {job_dir.name.split('_', 1)[1]:<11}{sum(times.values()):>7.1f} s   {stages} s; "
-              f"{metrics['collect/grasps']:.0f} grasps + {metrics['eval/grasps']:.0f} usable fresh ones, success rate "
-              f"{metrics['collect/success_rate']:.3f}, eval balanced accuracy {metrics['eval/balanced_accuracy']:.3f}")
-    workers_mb = " ".join(f"{mb:.0f}" for mb in memory.workers_mb()) or "none"
-    print(f"  {'total':<11}{wall:>7.1f} s   wall of the whole command (target < {TARGET_FULL:.0f} s for the four "
-          f"combinations), {ended - previous_end:.1f} s of it after the last job; peak RSS run.py "
-          f"{memory.root_kb / 1024:.0f} MB, workers (MB) {workers_mb}")
-
-
 # -- entry point -------------------------------------------------------------------------------------
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -241,20 +175,11 @@ def main() -> None:
     parser.add_argument("--cpu-seconds", type=float, default=2.0, help="length of one CPU-bound reference loop")
     parser.add_argument("--profile", type=int, default=0, metavar="N", help="also print a cProfile of N grasps")
     parser.add_argument("--no-table", action="store_true", help="skip the per-combination figures")
-    parser.add_argument("--full", action="store_true", help="time python run.py -m ... stage=all over the combinations")
-    parser.add_argument("--full-grasps", type=int, default=250, help="collect.num_grasps of the full run (250)")
-    parser.add_argument("--full-workers", default="auto", help="collect.workers of the full run (auto, the default)")
-    parser.add_argument("--full-jobs", default="auto", help="train.n_jobs of the full run (auto, the default)")
-    parser.add_argument("--tracking", action="store_true", help="the full run logs to a temporary MLflow SQLite store")
     args = parser.parse_args()
     combos = args.combos.split(",")
     unknown = sorted(set(combos) - set(COMBOS))
     if unknown:
         parser.error(f"unknown combos {unknown}; choose from {COMBOS}")
-    grippers, objects = {c.split("-")[0] for c in combos}, {c.split("-")[1] for c in combos}
-    if args.full and len(set(combos)) != len(grippers) * len(objects):
-        parser.error("--full runs a multirun over grippers x objects: give every pair of the combos' grippers "
-                     "and objects")
 
     load = Load()
     print_machine()
@@ -265,8 +190,6 @@ def main() -> None:
             iterations = cpu_iterations(args.cpu_seconds)
             figures = [measure(c, args.grasps, args.repeat, iterations, work, args.profile) for c in combos]
             print_summary(figures)
-        if args.full:
-            full_run(combos, args.full_grasps, args.full_workers, args.full_jobs, args.tracking, work)
     load_now = " ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"\nother processes used {100 * load.others_share():.0f} % of the machine's CPU time during the benchmark "
           f"(load average {load_now} at the end)")

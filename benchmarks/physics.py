@@ -85,14 +85,15 @@ class Instrumented:
     reset_seconds: float
 
 
-def instrumented_run(spec: SceneSpec, ids: list[int]) -> Instrumented:
-    """The trials of `ids` through `Simulator.run` (what a worker runs per chunk), timed from outside."""
-    from graspexp.sim.simulator import COLLECT_STREAM, Simulator
+def instrumented_run(spec: SceneSpec, ids: list[int], stream: int = 0) -> Instrumented:
+    """The trials of `ids` of seed `stream` (0: collection's, 1: fresh evaluation grasps') through
+    `Simulator.run` (what a worker runs per chunk), timed from outside."""
+    from graspexp.sim.simulator import Simulator
 
     with Simulator(spec) as simulator:
         recorder = Recorder(simulator)
         start = time.perf_counter()
-        rows = list(simulator.run(ids, COLLECT_STREAM))
+        rows = list(simulator.run(ids, stream))
         wall = time.perf_counter() - start
     for trial, row in zip(recorder.trials, rows, strict=True):
         trial.outcome, trial.final = row["outcome"], (row["final_x"], row["final_y"], row["final_z"])

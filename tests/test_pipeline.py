@@ -37,6 +37,8 @@ def test_all_stages_write_files_and_log_to_mlflow(small_cfg, tmp_path: Path) -> 
     assert json.loads((run_dir / "metrics.json").read_text()) == pytest.approx(metrics, nan_ok=True)
     assert metrics["collect/success_rate"] == pytest.approx(dataset["success"].mean())
     assert 0.0 <= metrics["eval/majority_baseline"] <= 1.0 and "train/accuracy_mean" in metrics
+    for stage in ("collect", "train", "evaluate"):  # what each stage cost, logged with its figures
+        assert metrics[f"time/{stage}_wall_s"] > 0 and metrics[f"time/{stage}_cpu_s"] > 0
 
     logged = runs(tmp_path)
     assert len(logged) == 1
@@ -45,6 +47,7 @@ def test_all_stages_write_files_and_log_to_mlflow(small_cfg, tmp_path: Path) -> 
     assert row["tags.mlflow.runName"] == "two-cube-hemisphere-random_forest"
     assert row["tags.gripper"] == "two" and row["params.collect.num_grasps"] == "16"
     assert row["metrics.eval/accuracy"] == pytest.approx(metrics["eval/accuracy"])
+    assert row["metrics.time/train_cpu_s"] == pytest.approx(metrics["time/train_cpu_s"])
     artifacts = {a.path for a in mlflow.MlflowClient().list_artifacts(row["run_id"])}
     assert {"dataset", "model.skops", "confusion_matrix_train.png", "metrics.json"} <= artifacts
     # The model logged through mlflow.sklearn loads back and takes the dataset's raw columns.
@@ -59,7 +62,10 @@ def test_stages_run_one_at_a_time_from_files(small_cfg, tmp_path: Path) -> None:
 
     second = tmp_path / "train"
     metrics = run(small_cfg("stage=train", f"train.dataset={first / 'dataset.parquet'}", "tracking.enabled=false"), second)
-    assert set(metrics) and all(name.startswith("train/") for name in metrics)
+    # Its own metrics, and what it cost: no other stage ran.
+    assert {"time/train_wall_s", "time/train_cpu_s"} <= set(metrics) and "time/collect_wall_s" not in metrics
+    assert all(name.startswith("train/") for name in metrics if not name.startswith("time/"))
+    assert metrics["time/train_wall_s"] > 0 and metrics["time/train_cpu_s"] > 0
 
     third = tmp_path / "evaluate"
     metrics = run(small_cfg("stage=evaluate", f"evaluate.model={second / 'model.skops'}", "tracking.enabled=false"), third)

@@ -114,7 +114,7 @@ def test_joblib_sweep_runs_four_jobs_in_parallel_workers_and_the_report_stage_re
 
     metrics = run(compose_config([*tracking_overrides(tmp_path), "stage=report", f"report.sweep={parent.info.run_id}"]),
                   tmp_path / "report")
-    assert metrics == {"report/runs": 4.0}
+    assert {k: v for k, v in metrics.items() if not k.startswith("time/")} == {"report/runs": 4.0}
     assert (tmp_path / "report" / "report.md").read_text() == parent_report(tmp_path, parent)
     check_report(parent_report(tmp_path, parent), children)
     assert client(tmp_path).get_run(parent.info.run_id).info.status == "FINISHED"  # logging the report kept it

@@ -1,7 +1,8 @@
 """Stages: the job composes simulation, learning and tracking into collect, train, evaluate, audit and report.
 
 `run` checks the whole config first (graspexp.stages.settings and .checks), so nothing is simulated, logged
-or written for a config that cannot finish; then runs the stages `stage` names, one after another.
+or written for a config that cannot finish; then runs the stages `stage` names, one after another, logging
+each one's wall and CPU seconds (`time/<stage>_wall_s`, `time/<stage>_cpu_s`).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
+from graspexp.core.clock import Clock
 from graspexp.core.errors import ConfigError
 from graspexp.stages import audit, collect, evaluate, report, train
 from graspexp.stages.checks import check
@@ -44,6 +46,9 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None) -> dict[s
     with job.tracked(opens_run=all(stage.opens_run for stage in stages)):
         for stage in stages:
             log.info("stage %s", stage.name)
-            stage.run(job)
+            with Clock() as clock:
+                stage.run(job)
+            # What the stage cost, its worker processes included: compare runs and find the slow stage.
+            job.log_metrics("time", {f"{stage.name}_wall_s": clock.wall, f"{stage.name}_cpu_s": clock.cpu})
             job.write_metrics()
     return job.metrics

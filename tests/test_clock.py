@@ -1,0 +1,29 @@
+"""A stage's CPU seconds count its worker processes, those it waited for and those still alive."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+
+from graspexp.core.clock import Clock, tree_cpu
+
+
+def burn(seconds: float, then_wait: float = 0.0) -> None:
+    """Use `seconds` of CPU (however busy the machine), then idle for `then_wait`."""
+    while time.process_time() < seconds:
+        pass
+    time.sleep(then_wait)
+
+
+def test_the_cpu_of_finished_and_of_live_workers_is_counted() -> None:
+    ctx = mp.get_context("spawn")
+    with Clock() as clock:
+        finished = ctx.Process(target=burn, args=(0.5,))
+        finished.start()
+        finished.join()
+        alive = ctx.Process(target=burn, args=(0.5, 60.0))  # a pool worker outliving the call
+        alive.start()
+        while alive.is_alive() and tree_cpu().get(alive.pid, 0.0) < 0.5:
+            time.sleep(0.05)
+    alive.kill()
+    assert clock.cpu >= 1.0 and clock.wall > 0
