@@ -41,10 +41,12 @@ train:
   repeats: 3          # repeated_kfold: repeats, each a new shuffle; mean and std are over them
   splits: 3           # splits: stratified train/test splits, as in the report
   test_size: 0.2      # splits: the held-out share of each
-  cv_folds: 3         # GridSearchCV folds tuning each training part (and the final model)
+  tuning: auto        # how a training part's candidates are scored: cv (cv_folds inner folds) | oob (a bagged
+                      # forest's out-of-bag predictions: one fit per candidate) | auto (oob for random_forest, else cv)
+  cv_folds: 3         # inner folds tuning each training part (tuning=cv), and a tuned decision threshold
   scoring: neg_log_loss  # the tuning score: neg_log_loss, neg_brier_score, roc_auc, average_precision, accuracy, ...
   balance: true       # down-sample the majority label of each training part (seeded); held-out parts keep their mix
-  n_jobs: auto        # processes for the grid search, or auto (one per core); the model is the same for any count
+  n_jobs: auto        # processes for the tuning fits, or auto (one per core); the model is the same for any count
   target: success     # success (the trial's label) | robust (robustness >= robust_threshold)
   robust_threshold: 0.8
   decision_threshold: default  # default (the classifier's own labels) | tuned (the cut with the best balanced accuracy on the inner folds)

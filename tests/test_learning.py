@@ -11,6 +11,9 @@ import numpy as np
 import pandas as pd
 import pybullet as pb
 import pytest
+from sklearn.base import clone
+from sklearn.metrics import log_loss
+from sklearn.model_selection import GridSearchCV, ParameterGrid, StratifiedKFold
 
 from conftest import SMALL, compose_config, options, spec_of
 from graspexp.core.errors import ConfigError
@@ -22,7 +25,7 @@ from graspexp.learn.features import approach_angles, approach_directions, input_
 from graspexp.learn.metrics import planning_metrics, top_k_success
 from graspexp.learn.models import load_model, save_model
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
-from graspexp.learn.training import TrainSettings, train_classifier
+from graspexp.learn.training import TrainSettings, balance_classes, train_classifier, tuned_params
 from graspexp.sim.collection import ChunkStore, fingerprint, simulate_grasps
 from graspexp.sim.pose import Pose
 from graspexp.sim.simulator import EVALUATE_STREAM
@@ -260,6 +263,58 @@ def test_the_report_splits_remain_an_option_and_training_is_deterministic(grasps
     again = train_classifier(dataset, tunable("svm", "grasp"), settings, seed=3)
     assert again.metrics == first.metrics
     assert train_classifier(dataset, tunable("svm", "grasp"), settings, seed=4).metrics != first.metrics
+
+
+# Forests of eight shapes whose scores differ on the 40 grasps: a tuning that picked wrongly would show.
+FOREST_SHAPES = [{"n_estimators": [30], "max_depth": [1, 2, 3, None], "min_samples_leaf": [1, 6]}]
+
+
+def forests(seed: int = 0):
+    return CLASSIFIERS.build({**plain(compose_config([]).classifier), "grid": FOREST_SHAPES},
+                             features=list(POSE_COLUMNS), seed=seed)
+
+
+@pytest.mark.parametrize("tuning", ["oob", "cv"])
+def test_a_seed_gives_one_model_and_one_estimate_for_any_number_of_processes(grasps, tuning: str) -> None:
+    dataset, fresh = grasps
+    settings = replace(FAST, tuning=tuning, balance=True)
+    one, two = (train_classifier(dataset, forests(), replace(settings, n_jobs=n), seed=0) for n in (1, 2))
+    assert one.metrics == two.metrics and one.best_params == two.best_params
+    pd.testing.assert_frame_equal(one.held_out, two.held_out)
+    np.testing.assert_array_equal(one.model.predict_proba(fresh), two.model.predict_proba(fresh))
+    # The final model: the chosen candidate fitted once to all usable rows (balanced, as every training part is).
+    rows = balance_classes(dataset, dataset["success"], 0)
+    chosen = clone(forests().pipeline).set_params(**{f"classifier__{k}": v for k, v in one.best_params.items()})
+    chosen.fit(rows, rows["success"].to_numpy(dtype=bool))
+    np.testing.assert_array_equal(one.model.predict_proba(fresh), chosen.predict_proba(fresh))
+
+
+def test_inner_fold_tuning_picks_what_grid_search_picks(grasps) -> None:
+    dataset = grasps[0]
+    settings = replace(FAST, tuning="cv", balance=True)
+    rows = balance_classes(dataset, dataset["success"], 0)
+    search = GridSearchCV(forests().pipeline, forests().grid, scoring=settings.scoring,
+                          cv=StratifiedKFold(settings.cv_folds, shuffle=True, random_state=0))
+    search.fit(rows, rows["success"].to_numpy(dtype=bool))
+    scores = sorted(search.cv_results_["mean_test_score"], reverse=True)
+    assert scores[0] > scores[1] and len(set(scores)) > 4  # one best, and the candidates score apart
+    assert tuned_params(forests(), dataset, settings, seed=0) == search.best_params_
+
+
+def test_out_of_bag_tuning_picks_the_forest_whose_out_of_bag_votes_score_best(grasps) -> None:
+    dataset = grasps[0]
+    rows = balance_classes(dataset, dataset["success"], 0)
+    y = rows["success"].to_numpy(dtype=bool)
+    candidates = list(ParameterGrid(forests().grid))
+    losses = []
+    for candidate in candidates:
+        forest = clone(forests().pipeline).set_params(**candidate, classifier__oob_score=True).fit(rows, y)[-1]
+        losses.append(log_loss(y, forest.oob_decision_function_[:, 1]))  # each row: the trees that never saw it
+    assert sorted(losses)[0] < sorted(losses)[1]  # one best
+    chosen = tuned_params(forests(), dataset, replace(FAST, tuning="oob", balance=True), seed=0)
+    assert chosen == candidates[int(np.argmin(losses))]
+    # auto: a forest that bootstraps is tuned out of bag
+    assert tuned_params(forests(), dataset, replace(FAST, tuning="auto", balance=True), seed=0) == chosen
 
 
 def test_planning_ranks_the_fresh_grasps_by_their_expected_poses(grasps) -> None:

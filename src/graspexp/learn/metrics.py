@@ -11,6 +11,7 @@ from sklearn.metrics import (
     balanced_accuracy_score,
     brier_score_loss,
     f1_score,
+    log_loss,
     precision_score,
     recall_score,
     roc_auc_score,
@@ -35,6 +36,23 @@ def binary_metrics(y_true: np.ndarray, y_pred: np.ndarray, y_score: np.ndarray) 
         "average_precision": float(average_precision_score(y_true, y_score)) if both_classes else math.nan,
         "brier": float(brier_score_loss(y_true, y_score, pos_label=True)),
     }
+
+
+# The tuning scores (GridSearchCV's scorer names) of success probabilities alone, as those scorers score a
+# forest: the labels they judge are the forest's own, probability of success above 0.5.
+PROBABILITY_SCORES = {
+    "neg_log_loss": lambda y, p: -log_loss(y, p, labels=[False, True]),
+    "neg_brier_score": lambda y, p: -brier_score_loss(y, p, pos_label=True),
+    "roc_auc": lambda y, p: roc_auc_score(y, p),
+    "average_precision": lambda y, p: average_precision_score(y, p),
+    "accuracy": lambda y, p: accuracy_score(y, p > 0.5),
+    "balanced_accuracy": lambda y, p: balanced_accuracy_score(y, p > 0.5),
+}
+
+
+def probability_score(scoring: str, y_true: np.ndarray, y_score: np.ndarray) -> float:
+    """The tuning score `scoring` of success probabilities (a bagged forest's out-of-bag ones)."""
+    return float(PROBABILITY_SCORES[scoring](np.asarray(y_true, dtype=bool), np.asarray(y_score, dtype=float)))
 
 
 def roc_auc(y_true: np.ndarray, y_score: np.ndarray) -> float:

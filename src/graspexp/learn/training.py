@@ -1,12 +1,21 @@
 """The train stage: estimate how well a classifier predicts held-out grasps, then fit the final model.
 
-Nested cross-validation: every outer training part is tuned by GridSearchCV on its own inner folds, so
-the held-out part it is scored on is data the tuning never saw. Held-out parts keep the dataset's own
-label mix (balancing, when asked for, down-samples training parts only), so their figures are what
-fresh grasps will show. One estimate per pass: with `scheme=repeated_kfold` a pass is one repeat of
-stratified k-fold, its held-out predictions pooled over all rows (each row held out once, as Forman and
-Scholz recommend for F1 and ROC AUC on small data); with `scheme=splits` (the report's) one stratified
-train/test split. Reported: mean and std over the passes.
+Nested cross-validation: every outer training part is tuned on its own rows alone, so the held-out part it
+is scored on is data the tuning never saw. Held-out parts keep the dataset's own label mix (balancing, when
+asked for, down-samples training parts only), so their figures are what fresh grasps will show. One estimate
+per pass: with `scheme=repeated_kfold` a pass is one repeat of stratified k-fold, its held-out predictions
+pooled over all rows (each row held out once, as Forman and Scholz recommend for F1 and ROC AUC on small
+data); with `scheme=splits` (the report's) one stratified train/test split. Reported: mean and std over the
+passes.
+
+Tuning a training part scores every candidate of the grid on it, by one of two inner estimates:
+`cv_folds` stratified inner folds, the best candidate then refitted to the whole part (GridSearchCV's
+search, fit for fit); or, for a bagged forest, its out-of-bag predictions (each row predicted by the trees
+whose bootstrap left it out): one fit per candidate to the whole part, and the best one's fit is the part's
+model. The final model is the candidate with the best mean inner score over all the outer training parts
+(which between them cover every row), fitted once to all usable rows: a search of its own would redo what
+they did. Every fit of a step (all parts, candidates and inner folds) is one task in one pool of `n_jobs`
+processes; each is seeded alone, so a given seed gives the same model for any count.
 
 A classifier calls a grasp a success when its probability is above 0.5. When most grasps succeed, that
 cut labels nearly everything a success and the balanced accuracy suffers although the ranking is good;
@@ -17,15 +26,17 @@ cut labels nearly everything a success and the balanced accuracy suffers althoug
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
 import numpy as np
 import pandas as pd
+from joblib import Parallel, delayed
 from sklearn.base import clone
+from sklearn.metrics import get_scorer
 from sklearn.model_selection import (
     FixedThresholdClassifier,
-    GridSearchCV,
+    ParameterGrid,
     RepeatedStratifiedKFold,
     StratifiedKFold,
     StratifiedShuffleSplit,
@@ -38,19 +49,23 @@ from graspexp.core.settings import PROCESSES, Spec, cores, process_count
 from graspexp.dataset import usable_rows
 from graspexp.learn.classifiers import TunableClassifier
 from graspexp.learn.evaluation import score_rows, scored_metrics, single_threaded
+from graspexp.learn.metrics import PROBABILITY_SCORES, probability_score
 
 SCHEMES = ("repeated_kfold", "splits")
 # GridSearchCV scorers that judge the success probability, which planning ranks by, or the label.
-SCORINGS = ("neg_log_loss", "neg_brier_score", "roc_auc", "average_precision", "accuracy", "balanced_accuracy")
+SCORINGS = tuple(PROBABILITY_SCORES)
 TARGETS = ("success", "robust")
 DECISION_THRESHOLDS = ("default", "tuned")  # the classifier's own 0.5, or the cut that maximises balanced accuracy
+TUNINGS = ("auto", "cv", "oob")  # the inner estimate: oob where the classifier bags, inner folds, out-of-bag
 
 
 @dataclass(frozen=True)
 class TrainSettings:
     """`scheme`: `repeated_kfold` (`outer_folds` stratified folds, `repeats` times) or `splits`
-    (`splits` stratified train/test splits of `test_size`, the report's). `cv_folds` inner folds tune
-    each training part by `scoring`. `balance`: down-sample the majority label of training parts.
+    (`splits` stratified train/test splits of `test_size`, the report's). `tuning` scores each training
+    part's candidates by `scoring`: on `cv_folds` inner folds (`cv`), by a bagged forest's out-of-bag
+    predictions (`oob`), or `auto` (oob for a forest that bootstraps, cv otherwise).
+    `balance`: down-sample the majority label of training parts.
     `target`: `success` (the trial's label) or `robust` (robustness score >= `robust_threshold`).
     `decision_threshold`: `default` (the classifier's own labels: probability above 0.5, or for svm the
     sign of its decision function) or `tuned` (the cut that maximises the inner folds' balanced accuracy)."""
@@ -61,10 +76,14 @@ class TrainSettings:
     repeats: Annotated[int, Spec("repeated_kfold: repeats, each a new shuffle", ge=1)] = 3
     splits: Annotated[int, Spec("splits: stratified train/test splits", ge=1)] = 3
     test_size: Annotated[float, Spec("splits: the held-out share of each", gt=0, lt=1)] = 0.2
-    cv_folds: Annotated[int, Spec("GridSearchCV folds tuning each training part and the final model", ge=2)] = 3
+    tuning: Annotated[str, Spec("how each training part's candidates are scored: cv (cv_folds inner folds), oob "
+                                "(a bagged forest's out-of-bag predictions, one fit per candidate), auto (oob for a "
+                                "forest that bootstraps, cv otherwise)", choices=TUNINGS)] = "auto"
+    cv_folds: Annotated[int, Spec("inner folds tuning each training part (tuning=cv) and a tuned decision "
+                                  "threshold", ge=2)] = 3
     scoring: Annotated[str, Spec("the tuning score", choices=SCORINGS)] = "neg_log_loss"
     balance: Annotated[bool, Spec("down-sample the majority label of each training part (seeded)")] = True
-    n_jobs: Annotated[int | Literal["auto"], Spec("processes for the grid search, or auto (one per core); the "
+    n_jobs: Annotated[int | Literal["auto"], Spec("processes for the tuning fits, or auto (one per core); the "
                                                   "model is the same for any count", ge=1, le=cores,
                                                   allowed=PROCESSES)] = "auto"
     target: Annotated[str, Spec("what a model learns: the trial's label, or robustness >= robust_threshold",
@@ -122,6 +141,18 @@ def check_trainable(dataset: pd.DataFrame, settings: TrainSettings, source: str)
                           "collect more grasps (collect.num_grasps) or change the sampler so both outcomes occur")
 
 
+def out_of_bag(tunable: TunableClassifier, settings: TrainSettings) -> bool:
+    """Whether training parts are tuned by out-of-bag predictions: `tuning=oob`, or `auto` with a classifier
+    that bags (one with `oob_score` that bootstraps in every candidate); `oob` without one is a ConfigError."""
+    params = tunable.pipeline[-1].get_params()
+    bags = "oob_score" in params and all(candidate.get("classifier__bootstrap", params.get("bootstrap"))
+                                         for candidate in ParameterGrid(tunable.grid))
+    if settings.tuning == "oob" and not bags:
+        raise ConfigError("train.tuning", "oob", "a classifier that bags: random_forest with bootstrap true in its "
+                          "params and every grid candidate", "train.tuning=cv, or auto (oob where it can)")
+    return bags and settings.tuning != "cv"
+
+
 def balance_classes(df: pd.DataFrame, y: pd.Series, seed: int) -> pd.DataFrame:
     """Down-sample the majority label to the size of the minority, reproducibly from `seed`."""
     n = int(y.value_counts().min())
@@ -137,12 +168,8 @@ def _passes(settings: TrainSettings, seed: int) -> tuple[Any, int]:
     return folds, settings.outer_folds
 
 
-@dataclass
-class _Fitted:
-    """A training part's tuned model: `model` predicts (the search's best, or it behind its tuned cut)."""
-
-    search: GridSearchCV
-    model: Pipeline | FixedThresholdClassifier
+def _inner_folds(settings: TrainSettings, seed: int) -> StratifiedKFold:
+    return StratifiedKFold(n_splits=settings.cv_folds, shuffle=True, random_state=seed)
 
 
 def _training_rows(data: pd.DataFrame, settings: TrainSettings, seed: int) -> tuple[pd.DataFrame, np.ndarray]:
@@ -152,54 +179,136 @@ def _training_rows(data: pd.DataFrame, settings: TrainSettings, seed: int) -> tu
     return data, labels_for(data, settings).to_numpy(dtype=bool)
 
 
-def _fit(tunable: TunableClassifier, data: pd.DataFrame, settings: TrainSettings, seed: int) -> _Fitted:
-    """Tune on `data` alone (balanced first if asked) and refit the best candidate on all of it; with
-    `decision_threshold=tuned`, then find its cut on the same inner folds."""
-    data, y = _training_rows(data, settings, seed)
-    cv = StratifiedKFold(n_splits=settings.cv_folds, shuffle=True, random_state=seed)
-    search = GridSearchCV(clone(tunable.pipeline), tunable.grid, cv=cv, scoring=settings.scoring,
-                          n_jobs=settings.n_jobs, error_score="raise").fit(data, y)
-    if settings.decision_threshold == "default":
-        return _Fitted(search, search.best_estimator_)
-    cut = TunedThresholdClassifierCV(clone(search.best_estimator_), scoring="balanced_accuracy", cv=cv,
-                                     n_jobs=settings.n_jobs).fit(data, y).best_threshold_
-    # A plain wrapper around the refitted best: it saves with skops' default trusted types.
-    return _Fitted(search, FixedThresholdClassifier(clone(search.best_estimator_), threshold=float(cut)).fit(data, y))
+@dataclass(frozen=True)
+class _Part:
+    """A training part: the rows its models are fitted to (balanced if asked) and their labels, and the
+    held-out rows it is scored on with their labels (none for the final model's part, all usable rows)."""
+
+    rows: pd.DataFrame
+    y: np.ndarray
+    test: pd.DataFrame | None = None
+    test_y: np.ndarray | None = None
+
+    def scored(self, model: Any) -> pd.DataFrame | None:
+        return None if self.test is None else score_rows(model, self.test, self.test_y)
+
+
+def _part(data: pd.DataFrame, settings: TrainSettings, seed: int, test: pd.DataFrame | None = None,
+          test_y: np.ndarray | None = None) -> _Part:
+    return _Part(*_training_rows(data, settings, seed), test, test_y)
+
+
+# -- the tasks of the pool: each fits one model, seeded by its parameters alone --------------------------
+def _fold_score(model: Pipeline, part: _Part, train: np.ndarray, test: np.ndarray, scoring: str) -> float:
+    """A candidate's score on one inner fold of a training part, as GridSearchCV scores it."""
+    model.fit(part.rows.iloc[train], part.y[train])
+    return float(get_scorer(scoring)(model, part.rows.iloc[test], part.y[test]))
+
+
+def _out_of_bag_score(model: Pipeline, part: _Part, scoring: str) -> tuple[float, pd.DataFrame | None]:
+    """A bagged candidate fitted to a whole training part: its out-of-bag score, and its held-out predictions
+    (the part's, should it win)."""
+    model.set_params(classifier__oob_score=True).fit(part.rows, part.y)
+    forest = model[-1]
+    probability = forest.oob_decision_function_[:, list(forest.classes_).index(True)]
+    voted = np.isfinite(probability)  # with few trees a row can be in every bootstrap: no tree to vote on it
+    return probability_score(scoring, part.y[voted], probability[voted]), part.scored(model)
+
+
+def _refit(model: Pipeline, part: _Part, settings: TrainSettings, seed: int) -> tuple[Any, pd.DataFrame | None]:
+    """A part's chosen candidate fitted to all of it (with `decision_threshold=tuned` behind the cut its inner
+    folds find best): the fitted model for the final part (a held-out part's stays in the worker), and the
+    held-out predictions."""
+    if settings.decision_threshold == "tuned":
+        cut = TunedThresholdClassifierCV(clone(model), scoring="balanced_accuracy",
+                                         cv=_inner_folds(settings, seed)).fit(part.rows, part.y).best_threshold_
+        # A plain wrapper around the refitted candidate: it saves with skops' default trusted types.
+        model = FixedThresholdClassifier(model, threshold=float(cut))
+    model.fit(part.rows, part.y)
+    return (model if part.test is None else None), part.scored(model)
+
+
+# -- tuning --------------------------------------------------------------------------------------------
+def _candidates(tunable: TunableClassifier) -> list[dict[str, Any]]:
+    """The grid's candidates in GridSearchCV's order (which breaks ties: the first best wins)."""
+    return list(ParameterGrid(tunable.grid))
+
+
+def _best(scores: np.ndarray) -> int:
+    """The first candidate with the highest score (a NaN score counts as the worst)."""
+    return int(np.argmax(np.nan_to_num(scores, nan=-np.inf)))
+
+
+def _inner_scores(parallel: Parallel, tunable: TunableClassifier, parts: list[_Part], settings: TrainSettings,
+                  seed: int) -> tuple[np.ndarray, list[list[pd.DataFrame | None]] | None]:
+    """Every candidate's inner score on every training part (parts x candidates); out of bag, also each
+    candidate's held-out predictions (parts x candidates), which the inner folds leave to the refit."""
+    candidates = _candidates(tunable)
+    model = [clone(tunable.pipeline).set_params(**candidate) for candidate in candidates]
+    if out_of_bag(tunable, settings):
+        found = parallel(delayed(_out_of_bag_score)(clone(m), part, settings.scoring) for part in parts for m in model)
+        scores = np.array([score for score, _ in found]).reshape(len(parts), len(candidates))
+        scored = [[rows for _, rows in found[i:i + len(candidates)]] for i in range(0, len(found), len(candidates))]
+        return scores, scored
+    splits = [list(_inner_folds(settings, seed).split(part.rows, part.y)) for part in parts]
+    found = parallel(delayed(_fold_score)(clone(m), part, train, test, settings.scoring)
+                     for part, split in zip(parts, splits) for m in model for train, test in split)
+    # GridSearchCV's mean_test_score: the plain mean over the folds.
+    return np.array(found).reshape(len(parts), len(candidates), settings.cv_folds).mean(axis=2), None
+
+
+def tuned_params(tunable: TunableClassifier, data: pd.DataFrame, settings: TrainSettings,
+                 seed: int) -> dict[str, Any]:
+    """The candidate that tuning `data` (usable rows; balanced first if asked) picks, with the pipeline's keys."""
+    with Parallel(n_jobs=settings.n_jobs) as parallel:
+        scores, _ = _inner_scores(parallel, tunable, [_part(data, settings, seed)], settings, seed)
+    return _candidates(tunable)[_best(scores[0])]
 
 
 @single_threaded
 def train_classifier(df: pd.DataFrame, tunable: TunableClassifier, settings: TrainSettings, seed: int) -> TrainResult:
-    """The held-out estimate over the passes, then the final model tuned and fitted on all usable rows."""
+    """The held-out estimate over the passes, then the final model: the candidate with the best mean inner
+    score over the outer training parts, fitted to all usable rows."""
     data = usable_rows(df)
     y = labels_for(data, settings).to_numpy(dtype=bool)
     splitter, per_pass = _passes(settings, seed)
-    held_out: list[pd.DataFrame] = []
-    for number, (train_idx, test_idx) in enumerate(splitter.split(data, y)):
-        part = _fit(tunable, data.iloc[train_idx], settings, seed)
-        scored = score_rows(part.model, data.iloc[test_idx], y[test_idx])
-        held_out.append(scored.assign(held_out_pass=number // per_pass))
-    predictions = pd.concat(held_out, ignore_index=True)
+    parts = [_part(data.iloc[train], settings, seed, data.iloc[test], y[test])
+             for train, test in splitter.split(data, y)]
+    candidates = _candidates(tunable)
+    with Parallel(n_jobs=settings.n_jobs) as parallel:
+        scores, scored = _inner_scores(parallel, tunable, parts, settings, seed)
+        best = [_best(part_scores) for part_scores in scores]
+        chosen = _best(scores.mean(axis=0))
+        # The best out-of-bag fit is the part's model, unless a tuned cut must wrap it: then it is refitted.
+        reuse = scored is not None and settings.decision_threshold == "default"
+        refits = [] if reuse else list(zip(parts, best))
+        refits.append((_part(data, settings, seed), chosen))
+        fitted = parallel(delayed(_refit)(clone(tunable.pipeline).set_params(**candidates[index]), part, settings,
+                                          seed) for part, index in refits)
+    model = fitted.pop()[0]
+    held_out = [scored[i][index] for i, index in enumerate(best)] if reuse else [rows for _, rows in fitted]
+    predictions = pd.concat([rows.assign(held_out_pass=number // per_pass) for number, rows in enumerate(held_out)],
+                            ignore_index=True)
     per_pass_metrics = [scored_metrics(rows) for _, rows in predictions.groupby("held_out_pass")]
     metrics: dict[str, float] = {}
     for name in per_pass_metrics[0]:
         values = np.array([m[name] for m in per_pass_metrics])
         metrics[f"{name}_mean"] = float(values.mean())
         metrics[f"{name}_std"] = float(values.std())
-    final = _fit(tunable, data, settings, seed)
-    fitted = 2 * int(pd.Series(y).value_counts().min()) if settings.balance else len(data)
-    metrics.update(rows=float(len(data)), rows_fitted=float(fitted), passes=float(len(per_pass_metrics)),
-                   cv_best_score=float(final.search.best_score_))
-    if isinstance(final.model, FixedThresholdClassifier):
-        metrics["decision_threshold"] = float(final.model.threshold)
-    best = {k.removeprefix("classifier__"): v for k, v in final.search.best_params_.items()}
-    return TrainResult(final.model, metrics, best, predictions)
+    rows_fitted = 2 * int(pd.Series(y).value_counts().min()) if settings.balance else len(data)
+    metrics.update(rows=float(len(data)), rows_fitted=float(rows_fitted), passes=float(len(per_pass_metrics)),
+                   cv_best_score=float(scores.mean(axis=0)[chosen]))
+    if isinstance(model, FixedThresholdClassifier):
+        metrics["decision_threshold"] = float(model.threshold)
+    best_params = {key.removeprefix("classifier__"): value for key, value in candidates[chosen].items()}
+    return TrainResult(model, metrics, best_params, predictions)
 
 
 class ChoosingModel:
     """The classifier active sampling chooses each round's grasps with: tuned by its grid once, on the first
-    rows that can train it (the initial random grasps), as the train stage would tune it; then refitted with
-    those parameters every round (a search per round costs minutes for boosting, more than the round's
-    simulation). Called with the grasps so far; None while a label has too few usable rows to train on."""
+    rows that can train it (the initial random grasps), as the train stage tunes a training part; then
+    refitted with those parameters every round (a search per round costs minutes for boosting, more than the
+    round's simulation). Called with the grasps so far; None while a label has too few usable rows to train on."""
 
     def __init__(self, tunable: TunableClassifier, settings: TrainSettings, seed: int) -> None:
         self.tunable, self.settings, self.seed = tunable, settings, seed
@@ -210,9 +319,7 @@ class ChoosingModel:
         if rarest_label_count(df, self.settings) < min_per_label(self.settings):
             return None
         data = usable_rows(df)
-        if self.params is None:  # the search's refit is the first round's model
-            search = _fit(self.tunable, data, replace(self.settings, decision_threshold="default"), self.seed).search
-            self.params = search.best_params_
-            return search.best_estimator_
+        if self.params is None:
+            self.params = tuned_params(self.tunable, data, self.settings, self.seed)
         model = clone(self.tunable.pipeline).set_params(**self.params)
         return model.fit(*_training_rows(data, self.settings, self.seed))

@@ -14,11 +14,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from graspexp.core.errors import ConfigError
-from graspexp.dataset import load_dataset
+from graspexp.dataset import POSE_COLUMNS, load_dataset
 from graspexp.learn.classifiers import check_classifier
 from graspexp.learn.models import is_model_uri, load_model
-from graspexp.learn.registries import FEATURES
-from graspexp.learn.training import check_trainable
+from graspexp.learn.registries import CLASSIFIERS, FEATURES
+from graspexp.learn.training import check_trainable, out_of_bag
 from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
 from graspexp.stages.settings import Settings
 
@@ -29,6 +29,8 @@ def check(settings: Settings, run_dir: Path, stages: Sequence[str]) -> None:
                               (FEATURES, settings.features)):
         registry.build(section)  # a gripper or object checks its URDF as it is built
     check_classifier(settings.classifier, settings.seed)
+    out_of_bag(CLASSIFIERS.build(settings.classifier, features=list(POSE_COLUMNS), seed=settings.seed),
+               settings.train)  # train.tuning=oob needs a classifier that bags
     _check_output_dir(run_dir)
     _check_inputs(settings, run_dir, stages)
     _check_collection(settings, stages)
