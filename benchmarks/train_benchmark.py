@@ -22,10 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import resource
 import sys
-import time
 from datetime import datetime
 from pathlib import Path
 
@@ -37,50 +34,12 @@ FIGURES = ["accuracy", "balanced_accuracy", "roc_auc"]
 TARGET_WALL = 3.0  # s per 250-row dataset on 2 cores
 
 
-def _descendants(root: int) -> list[int]:
-    """Every live process under `root` (joblib's worker processes outlive a call, so getrusage misses them)."""
-    children: dict[int, list[int]] = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
-            except (OSError, IndexError, ValueError):  # the process ended while being read
-                continue
-            children.setdefault(ppid, []).append(int(entry.name))
-    found, todo = [], [root]
-    while todo:
-        for child in children.get(todo.pop(), []):
-            found.append(child)
-            todo.append(child)
-    return found
-
-
-def _process_cpu(pid: int) -> float:
-    try:
-        utime, stime = (Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split())[11:13]
-    except (OSError, ValueError):
-        return 0.0
-    return (int(utime) + int(stime)) / os.sysconf("SC_CLK_TCK")
-
-
-def tree_cpu() -> dict[int | str, float]:
-    """CPU seconds of this process, its reaped children, and each live descendant by pid."""
-    usages = map(resource.getrusage, (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
-    cpu: dict[int | str, float] = {"own": sum(u.ru_utime + u.ru_stime for u in usages)}
-    cpu.update({pid: _process_cpu(pid) for pid in _descendants(os.getpid())})
-    return cpu
-
-
-def cpu_between(start: dict[int | str, float], end: dict[int | str, float]) -> float:
-    """A worker that ended in between is in `own` (RUSAGE_CHILDREN) at the end; one started since counts whole."""
-    return sum(value - start.get(key, 0.0) for key, value in end.items())
-
-
 def train_once(dataset: Path, grid: str, overrides: list[str]) -> dict:
     """Train on one dataset as the train stage would: the timings, the held-out figures and the final choice."""
     import pandas as pd
 
     from graspexp.config import compose
+    from graspexp.core.clock import Clock
     from graspexp.learn.registries import CLASSIFIERS, FEATURES
     from graspexp.learn.training import train_classifier
     from graspexp.stages.settings import Settings
@@ -89,9 +48,9 @@ def train_once(dataset: Path, grid: str, overrides: list[str]) -> dict:
     settings = Settings.from_config(compose([*GRIDS[grid], f"gripper={gripper}", f"object={obj}", *overrides]))
     df = pd.read_parquet(dataset)
     tunable = CLASSIFIERS.build(settings.classifier, features=FEATURES.build(settings.features), seed=settings.seed)
-    start_cpu, start_wall = tree_cpu(), time.perf_counter()
-    result = train_classifier(df, tunable, settings.train, settings.seed)
-    timed = Timed(time.perf_counter() - start_wall, cpu_between(start_cpu, tree_cpu()))
+    with Clock() as clock:  # this process and its worker processes (joblib's outlive the call)
+        result = train_classifier(df, tunable, settings.train, settings.seed)
+    timed = Timed(clock.wall, clock.cpu)
     held_out = {f"{name}_{stat}": result.metrics[f"{name}_{stat}"] for name in FIGURES for stat in ("mean", "std")}
     return {"wall": timed.wall, "cpu": timed.cpu, "rows": int(result.metrics["rows"]), **held_out,
             "best_params": {key: str(value) for key, value in result.best_params.items()}}
