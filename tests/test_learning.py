@@ -20,10 +20,10 @@ from graspexp.core.errors import ConfigError
 from graspexp.core.geometry import quaternion_from_euler, rotation_matrices
 from graspexp.core.settings import plain
 from graspexp.dataset import MODEL_INPUT_COLUMNS, POSE_COLUMNS, QUATERNION_COLUMNS, usable_rows
-from graspexp.learn.evaluation import EvaluateSettings, evaluate_model, save_evaluation, score_rows
+from graspexp.learn.evaluation import EvaluateSettings, evaluate_model, feature_importance, save_evaluation, score_rows
 from graspexp.learn.features import approach_angles, approach_directions, input_columns
-from graspexp.learn.metrics import planning_metrics, top_k_success
-from graspexp.learn.models import load_model, save_model
+from graspexp.learn.metrics import planning_metrics, roc_auc, top_k_success
+from graspexp.learn.models import load_model, model_pipeline, save_model
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import TrainSettings, balance_classes, train_classifier, tuned_params
 from graspexp.sim.collection import ChunkStore, fingerprint, simulate_grasps
@@ -333,6 +333,28 @@ def test_planning_ranks_the_fresh_grasps_by_their_expected_poses(grasps) -> None
     assert planning["ranking_roc_auc"] != recorded.metrics["ranking_roc_auc"]
     unmoved = {key: value for key, value in recorded.metrics.items() if key not in planning}
     assert {key: value for key, value in moved.metrics.items() if key not in planning} == unmoved
+
+
+def test_permutation_importance_scores_every_shuffle_as_shuffling_one_feature_alone_would(grasps) -> None:
+    dataset, fresh = grasps
+    model = train_classifier(dataset, tunable("random_forest", "grasp"), FAST, seed=0).model
+    label = fresh["success"].to_numpy(dtype=bool)
+    found = feature_importance(model, fresh, label, repeats=3, seed=5).set_index("feature")
+    # One feature, one shuffle, one prediction at a time, with the orders the seed gives.
+    features, classifier = model_pipeline(model)[0], model_pipeline(model)[1:]
+    inputs = features.transform(fresh)
+    rng = np.random.default_rng(5)
+    orders = [rng.permutation(len(fresh)) for _ in range(3)]
+    baseline = roc_auc(label, classifier.predict_proba(inputs)[:, 1])
+    for j, name in enumerate(features.get_feature_names_out()):
+        drops = []
+        for order in orders:
+            shuffled = inputs.copy()
+            shuffled[:, j] = inputs[order, j]
+            drops.append(baseline - roc_auc(label, classifier.predict_proba(shuffled)[:, 1]))
+        assert found.loc[name, "importance_mean"] == pytest.approx(np.mean(drops), abs=1e-12)
+        assert found.loc[name, "importance_std"] == pytest.approx(np.std(drops), abs=1e-12)
+    assert found["importance_mean"].abs().max() > 0  # some feature matters to the forest
 
 
 def test_evaluation_files_are_pngs_and_a_table(grasps, tmp_path: Path) -> None:

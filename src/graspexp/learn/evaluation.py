@@ -13,12 +13,11 @@ from typing import Annotated, Any
 
 import numpy as np
 import pandas as pd
-from sklearn.inspection import permutation_importance
 from threadpoolctl import threadpool_limits
 
 from graspexp.core.files import atomic_write
 from graspexp.core.settings import Spec
-from graspexp.learn.metrics import binary_metrics, majority_baseline, planning_metrics
+from graspexp.learn.metrics import binary_metrics, majority_baseline, planning_metrics, roc_auc
 from graspexp.learn.models import model_pipeline
 from graspexp.learn.plots import (
     save_approach_map,
@@ -73,19 +72,33 @@ def scored_metrics(scored: pd.DataFrame) -> dict[str, float]:
 
 def feature_importance(model: Any, rows: pd.DataFrame, label: Any, repeats: int, seed: int) -> pd.DataFrame:
     """Drop in ROC AUC when one feature the classifier sees is shuffled, mean and std over `repeats`
-    seeded shuffles; NaN when `rows` hold one label only (no ranking to spoil). The features are the
-    feature set's outputs, not the raw columns, so a derived feature is judged as the classifier uses it."""
+    seeded shuffles (the same `repeats` orders for every feature); NaN when `rows` hold one label only (no
+    ranking to spoil). The features are the feature set's outputs, not the raw columns, so a derived feature
+    is judged as the classifier uses it. Every shuffled copy is scored in one prediction: a forest pays its
+    per-tree cost once, not once per feature and shuffle (scikit-learn's permutation_importance)."""
     pipeline = model_pipeline(model)  # the cut a tuned threshold adds does not move the ROC AUC
     features, classifier = pipeline[0], pipeline[1:]
     names = [str(name) for name in features.get_feature_names_out()]
     label = np.asarray(label, dtype=bool)
     if len(np.unique(label)) < 2:
         return pd.DataFrame({"feature": names, "importance_mean": np.nan, "importance_std": np.nan})
-    found = permutation_importance(classifier, features.transform(rows), label, scoring="roc_auc",
-                                   n_repeats=repeats, random_state=seed)
-    table = pd.DataFrame({"feature": names, "importance_mean": found.importances_mean,
-                          "importance_std": found.importances_std})
-    return table.sort_values("importance_mean", ascending=False, ignore_index=True)
+    inputs = features.transform(rows)
+    table = np.asarray(inputs, dtype=float)
+    n, width = table.shape
+    rng = np.random.default_rng(seed)
+    orders = [rng.permutation(n) for _ in range(repeats)]
+    shuffled = np.repeat(table[None], width * repeats, axis=0)  # copy j * repeats + r: feature j in order r
+    for j in range(width):
+        for r, order in enumerate(orders):
+            shuffled[j * repeats + r, :, j] = table[order, j]
+    stacked = shuffled.reshape(-1, width)
+    if isinstance(inputs, pd.DataFrame):  # a classifier fitted on named columns is given named columns
+        stacked = pd.DataFrame(stacked, columns=inputs.columns)
+    probabilities = success_probability(classifier, stacked).reshape(width, repeats, n)
+    drops = roc_auc(label, success_probability(classifier, inputs)) - np.array(
+        [[roc_auc(label, p) for p in per_feature] for per_feature in probabilities])
+    found = pd.DataFrame({"feature": names, "importance_mean": drops.mean(axis=1), "importance_std": drops.std(axis=1)})
+    return found.sort_values("importance_mean", ascending=False, ignore_index=True)
 
 
 @single_threaded
