@@ -3,7 +3,7 @@ whether making them cheaper moved the figures.
 
 For each dataset (`G-O/dataset.parquet` under `--datasets`: 250 grasps collected by `python run.py
 stage=collect gripper=G object=O tracking.enabled=false hydra.run.dir=outputs/seed_datasets/G-O`) and each
-grid (`seed_report`: experiment=seed_report's four forest settings; `quickstart`: the default classifier's
+grid (`seed_report`: the report's four forest settings, classifier=random_forest_report; `quickstart`: the default classifier's
 grid), it trains as the train stage does (`train_classifier` with the composed config's settings) and prints
 the wall and CPU seconds (this process and its worker processes; the first dataset's include starting the
 pool, as a job's first training does) and the held-out accuracy, balanced accuracy and ROC AUC (mean +- std
@@ -28,7 +28,7 @@ from pathlib import Path
 
 from machine import Load, Timed, print_machine
 
-GRIDS = {"seed_report": ["experiment=seed_report"], "quickstart": []}
+GRIDS = {"seed_report": ["classifier=random_forest_report"], "quickstart": []}
 COMBOS = ["two-cube", "two-duck", "three-cube", "three-duck"]
 FIGURES = ["accuracy", "balanced_accuracy", "roc_auc"]
 TARGET_WALL = 3.0  # s per 250-row dataset on 2 cores

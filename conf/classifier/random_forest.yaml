@@ -1,6 +1,6 @@
-# scikit-learn RandomForestClassifier, tuned by GridSearchCV. The grid's candidates are the four tree
+# scikit-learn RandomForestClassifier, tuned by its out-of-bag votes (train.tuning). The grid's candidates are the four tree
 # shapes the report tuned (its table 1), each with 100 trees: the report's 300 and 500 gave the same
-# held-out figures on 250 grasps at 3-5 times the cost (experiment=seed_report uses them exactly).
+# held-out figures on 250 grasps at 3-5 times the cost (classifier=random_forest_report has them exactly).
 # Widen it with e.g. classifier.grid=[{n_estimators:[100,300],max_depth:[10,null]}].
 type: random_forest
 params:
