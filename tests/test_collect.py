@@ -2,18 +2,23 @@
 
 from __future__ import annotations
 
+import dataclasses
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import joblib
 import mlflow
 import pandas as pd
 import pytest
 
-from conftest import ROOT, compose_config, tracking_overrides
-from graspexp.core.errors import ConfigError
+from conftest import ROOT, compose_config, spec_of, tracking_overrides
+from dying_worker import die
+from graspexp.core.errors import ConfigError, WorkerFault
+from graspexp.sim.collection import ChunkStore, Pool, run_chunked, simulate_grasps
+from graspexp.sim.simulator import COLLECT_STREAM
 from graspexp.stages import run
 
 COLLECT = ["stage=collect", "gripper=two", "object=cube", "collect.num_grasps=60", "collect.progress=false",
@@ -140,3 +145,51 @@ def test_resuming_from_a_run_of_another_config_is_refused(small_cfg, tmp_path: P
     with pytest.raises(ConfigError, match=r"(?s)collect.resume=.*first.*with this config.*another config"):
         run(other, tmp_path / "second")
     assert not list((tmp_path / "second" / "chunks" / "collect").glob("chunk_*.parquet"))
+
+
+def test_a_pool_started_inside_a_joblib_worker_runs_every_grasp(small_cfg, tmp_path: Path) -> None:
+    """A joblib (loky) worker's start method is `loky`, which the fresh interpreters of its own pool do not know."""
+    spec, ids = spec_of(small_cfg()), list(range(12))
+    (inside,) = joblib.Parallel(n_jobs=2)(joblib.delayed(simulate_grasps)(
+        spec, ids, COLLECT_STREAM, ChunkStore(tmp_path / "inside", "f"), Pool(2)) for _ in range(1))
+    alone = simulate_grasps(spec, ids, COLLECT_STREAM, ChunkStore(tmp_path / "alone", "f"), Pool(1))
+    assert "failed" not in set(inside["outcome"])
+    pd.testing.assert_frame_equal(inside, alone, check_exact=True)
+
+
+def test_workers_that_cannot_start_are_a_worker_fault_not_failed_grasps(small_cfg, tmp_path: Path) -> None:
+    spec = spec_of(small_cfg())
+    broken = dataclasses.replace(spec, gripper={**spec.gripper, "urdf": str(tmp_path / "gone.urdf")})
+    store = ChunkStore(tmp_path / "chunks", "f")
+    with pytest.raises(WorkerFault, match="could not start.*collect.workers=1"):
+        simulate_grasps(broken, list(range(30)), COLLECT_STREAM, store, Pool(2))
+    assert store.files() == []  # no grasp is recorded `failed` for a pool that never ran one
+
+
+def test_workers_that_keep_dying_are_a_worker_fault_and_a_resume_runs_their_grasps(small_cfg, tmp_path: Path) -> None:
+    spec, ids, store = spec_of(small_cfg()), list(range(20)), ChunkStore(tmp_path / "chunks", "f")
+    with pytest.raises(WorkerFault, match="20 of 20 grasps could not be run"):
+        run_chunked(spec, die, ids, store, Pool(2))
+    assert len(store.files()) == 2  # recorded `failed`, for the record
+    resumed = simulate_grasps(spec, ids, COLLECT_STREAM, store, Pool(1))
+    alone = simulate_grasps(spec, ids, COLLECT_STREAM, ChunkStore(tmp_path / "alone", "f"), Pool(1))
+    pd.testing.assert_frame_equal(resumed, alone, check_exact=True)
+
+
+def test_a_collection_whose_workers_keep_being_killed_is_a_failed_job(tmp_path: Path) -> None:
+    """Not a FINISHED run of `failed` rows: exit status 71, one line saying how to resume, the MLflow run FAILED."""
+    run_dir = tmp_path / "run"
+    process = start(run_dir, "collect.workers=2", "collect.num_grasps=20", *tracking_overrides(tmp_path))
+    while process.poll() is None:
+        for pid in children(process.pid):
+            if is_pool_worker(pid):
+                subprocess.run(["kill", "-9", str(pid)], check=False)
+        time.sleep(0.02)
+    _, err = process.communicate()
+    assert process.returncode == WorkerFault.exit_status, err
+    assert "Traceback" not in err
+    (line,) = [text for text in err.splitlines() if text.startswith("error:")]
+    assert f"{run_dir}/chunks" in line and "collect.resume=true" in line
+    assert not (run_dir / "dataset.parquet").exists()
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
+    assert mlflow.search_runs(experiment_names=["graspexp"])["status"].tolist() == ["FAILED"]

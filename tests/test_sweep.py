@@ -100,17 +100,20 @@ def test_seed_report_preset_runs_the_four_jobs_and_logs_the_report_to_the_parent
 
 
 def test_joblib_sweep_runs_four_jobs_in_parallel_workers_and_the_report_stage_reads_them(tmp_path: Path) -> None:
+    # The default process counts: each job, itself in a joblib (loky) worker, starts its own collection pool.
     done = run_py(tmp_path, "-m", "gripper=two,three", "object=cube,duck", "hydra/launcher=joblib",
-                  "hydra.launcher.n_jobs=2", *SWEEP_SMALL)
+                  "hydra.launcher.n_jobs=2", *SWEEP_SMALL, "collect.workers=auto", "train.n_jobs=auto")
     assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr
     parent, children = sweep_runs(tmp_path)
     check_four_jobs(parent, children)
-    # Two workers ran four jobs, so each reused its process: every run holds its own job's dataset.
+    # Two workers ran four jobs, so each reused its process: every run holds its own job's dataset, all of it run.
     for child in children:
         path = client(tmp_path).download_artifacts(child.info.run_id, "dataset/dataset.parquet", str(tmp_path))
         dataset = pd.read_parquet(path)
         assert {(g, o) for g, o in zip(dataset["gripper"], dataset["object"])} == {
             (child.data.tags["gripper"], child.data.tags["object"])}
+        assert "failed" not in set(dataset["outcome"])
 
     metrics = run(compose_config([*tracking_overrides(tmp_path), "stage=report", f"report.sweep={parent.info.run_id}"]),
                   tmp_path / "report")

@@ -2,8 +2,10 @@
 
 Grasp ids are cut into chunks; each finished chunk is written at once (a temp file, then a rename),
 so an interrupted collection loses at most the chunks in flight, and a re-run in the same folder
-only simulates the ids that are missing. A worker process that dies has its chunks retried once in
-a fresh pool; a chunk that fails twice is recorded as `failed` rows and the run goes on.
+only simulates the ids that are missing (and those recorded `failed`). A worker process that dies has
+its chunks retried once in a fresh pool; a chunk that fails twice is recorded as `failed` rows and the
+run goes on, unless most grasps end that way: then the collection is a WorkerFault, as it is when two
+pools in a row never get a worker ready (no grasp is recorded `failed` for a pool that never ran one).
 """
 
 from __future__ import annotations
@@ -18,13 +20,14 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from functools import partial
+from multiprocessing.context import SpawnContext, SpawnProcess
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 from tqdm import tqdm
 
-from graspexp.core.errors import ConfigError, DiskFault
+from graspexp.core.errors import ConfigError, DiskFault, WorkerFault
 from graspexp.core.files import atomic_write
 from graspexp.dataset import GraspOutcome
 from graspexp.sim.simulator import SceneSpec, Simulator
@@ -76,6 +79,17 @@ class ChunkStore:
     def files(self) -> list[Path]:
         return sorted(self.folder.glob("chunk_*.parquet"))
 
+    def forget_failed(self) -> int:
+        """Remove the chunks recorded `failed` (a worker died on them twice: nothing was measured), so they
+        are run again; returns how many grasps they held. Such a chunk holds nothing else."""
+        forgotten = 0
+        for path in self.files():
+            outcome = pd.read_parquet(path)
+            if "outcome" in outcome and (outcome["outcome"] == GraspOutcome.FAILED.value).all():
+                forgotten += len(outcome)
+                path.unlink()
+        return forgotten
+
     def done_ids(self) -> set[int]:
         return {int(i) for path in self.files() for i in pd.read_parquet(path, columns=["grasp_id"])["grasp_id"]}
 
@@ -123,6 +137,9 @@ def run_chunked(
     fresh_processes: bool = False,
 ) -> pd.DataFrame:
     """Every id's rows, reusing finished chunks in `store` and writing each new chunk as it finishes."""
+    forgotten = store.forget_failed()
+    if forgotten:
+        log.info("running again %d grasps an earlier run recorded as failed", forgotten)
     done = store.done_ids()
     todo = [i for i in grasp_ids if i not in done]
     if len(todo) < len(grasp_ids):
@@ -138,7 +155,13 @@ def run_chunked(
             bar.update(len(rows))
     wanted = set(grasp_ids)
     frame = store.frame()
-    return frame[frame["grasp_id"].isin(wanted)].reset_index(drop=True)
+    frame = frame[frame["grasp_id"].isin(wanted)].reset_index(drop=True)
+    failed = int((frame["outcome"] == GraspOutcome.FAILED.value).sum()) if "outcome" in frame else 0
+    if 2 * failed > len(frame):
+        raise WorkerFault(f"{failed} of {len(frame)} grasps could not be run: the worker processes running them "
+                          "died twice each (the log names them; the kernel's log says whether it ran out of memory, "
+                          "then fewer collect.workers help)")
+    return frame
 
 
 def _in_process(spec: SceneSpec, task: Task, chunks: list[list[int]]) -> Iterator[list[dict[str, Any]]]:
@@ -149,13 +172,40 @@ def _in_process(spec: SceneSpec, task: Task, chunks: list[list[int]]) -> Iterato
             yield task(simulator, chunk)
 
 
+class _SpawnProcess(SpawnProcess):
+    """A spawned process told to use `spawn` itself. A child is told its parent's start method, and a joblib
+    (loky) worker's is `loky`, which a fresh interpreter does not know: its children died before their first
+    line. The global start method is swapped only while the child is launched, and only when it is foreign."""
+
+    @staticmethod
+    def _Popen(process_obj: Any) -> Any:
+        parent_method = mp.get_start_method(allow_none=True)
+        if parent_method in (None, *mp.get_all_start_methods()):
+            return SpawnProcess._Popen(process_obj)
+        mp.set_start_method("spawn", force=True)
+        try:
+            return SpawnProcess._Popen(process_obj)
+        finally:
+            mp.set_start_method(parent_method, force=True)
+
+
+class _SpawnContext(SpawnContext):
+    Process = _SpawnProcess
+
+
+SPAWN = _SpawnContext()  # every pool's processes, in any parent: run.py, a joblib worker, a notebook
+
+
 def _in_pool(spec: SceneSpec, task: Task, chunks: list[list[int]], workers: int) -> Iterator[list[dict[str, Any]]]:
-    """Chunks through a process pool, at most `workers` in flight so a dying worker takes few with it."""
+    """Chunks through a process pool, at most `workers` in flight so a dying worker takes few with it.
+    A pool that breaks before any worker is ready never ran a chunk: its chunks are not struck, and the
+    second such pool in a row is a WorkerFault."""
     pending = list(reversed(chunks))
     strikes: dict[int, int] = {}
+    unstarted = 0  # pools in a row that broke before a worker was ready
     while pending:
-        pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=init_worker,
-                                   initargs=(spec,))
+        ready = SPAWN.Event()
+        pool = ProcessPoolExecutor(workers, mp_context=SPAWN, initializer=init_worker, initargs=(spec, ready))
         running: dict[Future, list[int]] = {}
         try:
             while pending or running:
@@ -172,6 +222,16 @@ def _in_pool(spec: SceneSpec, task: Task, chunks: list[list[int]], workers: int)
                         raise
                     yield rows
         except BrokenProcessPool:
+            if not ready.is_set():
+                unstarted += 1
+                if unstarted == 2:
+                    raise WorkerFault("the collection's worker processes could not start: two pools in a row "
+                                      "exited before a worker was ready (killed, or their own output above says "
+                                      "why); collect.workers=1 runs the grasps in this process") from None
+                log.warning("the collection's worker processes exited before starting; trying a fresh pool once")
+                pending.extend(running.values())
+                continue
+            unstarted = 0
             for chunk in running.values():
                 strikes[chunk[0]] = strikes.get(chunk[0], 0) + 1
                 if strikes[chunk[0]] >= 2:
