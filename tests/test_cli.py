@@ -37,3 +37,11 @@ def test_unknown_type_is_one_line_without_traceback(tmp_path: Path) -> None:
     assert "Traceback" not in done.stderr
     (line,) = [line for line in done.stderr.splitlines() if line.startswith("error:")]
     assert "gripper.type" in line and "four_finger" in line and "urdf_gripper" in line
+
+
+def test_a_tracking_uri_mlflow_cannot_open_is_one_line_without_traceback(tmp_path: Path) -> None:
+    done = run_cli(*SMALL, "tracking.uri=ftp://example.invalid/x", f"hydra.run.dir={tmp_path}")
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    (line,) = [line for line in done.stderr.splitlines() if line.startswith("error:")]
+    assert line.startswith("error: tracking.uri='ftp://example.invalid/x' is not valid: expected sqlite:///")
+    assert not (tmp_path / "chunks").exists()

@@ -15,6 +15,7 @@ from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
 from graspexp.sim.world import World
+from graspexp.stages.settings import Settings
 
 
 @pytest.mark.parametrize("gripper", options("gripper"))
@@ -98,3 +99,29 @@ def test_auto_process_counts_are_the_cores_this_process_may_use() -> None:
     assert cfg.collect.workers == cfg.train.n_jobs == "auto"  # the defaults use the machine
     assert 1 <= train_settings(cfg).n_jobs == cores() <= (os.cpu_count() or 1)
     assert train_settings(compose_config(["train.n_jobs=1"])).n_jobs == 1
+
+
+@pytest.mark.parametrize(("uri", "words"), [
+    ("ftp://example.invalid/x", ["sqlite:///", "http(s)://", "postgresql"]),  # a scheme MLflow has no store for
+    ("file:///tmp/mlruns", ["file store", "sqlite:///"]),  # MLflow's file store, which graspexp never uses
+    ("outputs/mlruns", ["file store", "sqlite:///"]),  # a plain path is that file store too
+    ("sqlite://", ["sqlite:///"]),  # an in-memory database: every connection a new, empty one
+    ("sqlite:/outputs/mlflow.db", ["sqlite:///"]),
+    ("http://", ["http(s)://"]),  # no host
+    ("http://localhost:50oo", ["http(s)://"]),  # not a port
+    ("postgresql:///mlflow", ["postgresql"]),
+])
+def test_a_tracking_uri_mlflow_cannot_open_is_one_line_naming_the_schemes(uri: str, words: list[str]) -> None:
+    with pytest.raises(ConfigError) as error:
+        Settings.from_config(compose_config([f"tracking.uri={uri}"]))
+    line = str(error.value).splitlines()[0]
+    assert line.startswith(f"tracking.uri={uri!r} is not valid: expected ")
+    assert all(word in str(error.value) for word in words)
+
+
+@pytest.mark.parametrize("uri", ["sqlite:///outputs/mlflow.db", "sqlite:////tmp/mlflow.db", "http://127.0.0.1:5000",
+                                 "https://mlflow.example.org/", "postgresql+psycopg2://user:secret@db:5432/mlflow",
+                                 "mysql://db/mlflow", "mssql+pyodbc://db/mlflow", "databricks",
+                                 "databricks://profile"])
+def test_every_scheme_mlflow_stores_runs_in_is_accepted(uri: str) -> None:
+    assert Settings.from_config(compose_config([f"tracking.uri={uri}"])).tracking.uri == uri

@@ -22,6 +22,7 @@ from conftest import CONF, ROOT, SMALL, compose_config, tracking_overrides
 from graspexp.core.errors import ConfigError
 from graspexp.learn.models import load_model
 from graspexp.stages import run
+from graspexp.tracking.sweep import PARENT_FILE, MlflowSweep
 
 # 24 grasps: with 16 or 20 the two-finger gripper has fewer than the 4 failures on the duck that training needs.
 SWEEP_SMALL = [o for o in SMALL if not o.startswith(("gripper=", "object=", "collect.num_grasps="))]
@@ -216,3 +217,15 @@ def test_a_job_leaves_no_active_run_and_no_tracking_uri_behind(small_cfg, tmp_pa
     statuses = {r.data.tags["stage"]: r.info.status for r in client(tmp_path).search_runs(
         [client(tmp_path).get_experiment_by_name("graspexp").experiment_id])}
     assert statuses == {"collect": "FINISHED", "evaluate": "FAILED"}
+
+
+def test_a_sweep_with_a_tracking_uri_mlflow_cannot_open_stops_before_its_parent_run(tmp_path: Path, capsys) -> None:
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        overrides = ["tracking.uri=ftp://example.invalid/x", f"hydra.sweep.dir={tmp_path / 's'}"]
+        cfg = compose(config_name="config", overrides=overrides, return_hydra_config=True)
+    with pytest.raises(SystemExit) as stopped:
+        MlflowSweep().on_multirun_start(config=cfg)
+    assert stopped.value.code == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("error: tracking.uri='ftp://example.invalid/x' is not valid: expected sqlite:///")
+    assert not (tmp_path / "s" / PARENT_FILE).exists()

@@ -13,11 +13,10 @@ import urllib.error
 import urllib.request
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Annotated, Any, TypeVar
-
 from importlib.metadata import version
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
+from urllib.parse import urlsplit
 
 import mlflow
 import requests
@@ -34,15 +33,45 @@ if TYPE_CHECKING:  # the sweep callback imports this module: naming and parent r
 F = TypeVar("F", bound=Callable[..., Any])
 
 
+TRACKING_URIS = ("sqlite:///path/to/mlflow.db, http(s)://host[:port], postgresql, mysql or "
+                 "mssql[+driver]://host/database, or databricks[://profile]")
+DATABASES = ("postgresql", "mysql", "mssql")  # MLflow's SQLAlchemy stores besides SQLite; each needs a host
+
+
+def check_uri(uri: str) -> None:
+    """A ConfigError naming `tracking.uri` unless MLflow has a store for its scheme and the URI names one (MLflow's
+    own answer is a traceback at its first call). Its deprecated file store (a path, or file:) is not used."""
+    parts = urlsplit(uri)
+    scheme = "databricks" if uri == "databricks" else parts.scheme.split("+")[0]  # SQLAlchemy's <scheme>+<driver>
+    if scheme in ("", "file") or len(scheme) == 1:  # a path (one letter: a Windows drive), or a file: URI
+        raise ConfigError("tracking.uri", uri, TRACKING_URIS, "a path is MLflow's deprecated file store, which "
+                          "graspexp does not use; sqlite:///path/to/mlflow.db keeps the runs in one file")
+    try:
+        parts.port  # noqa: B018 - reading it parses it
+    except ValueError:  # a port that is not a number
+        raise ConfigError("tracking.uri", uri, TRACKING_URIS, f"the port of {parts.netloc!r} is not a number") from None
+    if scheme == "sqlite":  # sqlite:///<relative path> or sqlite:////<absolute path>; sqlite:// alone is in memory
+        usable = uri.split(":", 1)[1].startswith("///") and len(parts.path) > 1
+    elif scheme in ("http", "https", *DATABASES):
+        usable = bool(parts.hostname)
+    else:
+        usable = scheme == "databricks"
+    if not usable:
+        raise ConfigError("tracking.uri", uri, TRACKING_URIS)
+
+
 @dataclass(frozen=True)
 class TrackingSettings:
     """Where runs are logged. A local store is a SQLite file; a server is an http(s) URI."""
 
     enabled: Annotated[bool, Spec("log runs to MLflow")] = True
-    uri: Annotated[str, Spec("the tracking store: sqlite:///<path> or http(s)://<server>")] = \
-        "sqlite:///outputs/mlflow.db"
+    uri: Annotated[str, Spec("the tracking store: a SQLite file, a tracking server, a database",
+                             allowed=TRACKING_URIS)] = "sqlite:///outputs/mlflow.db"
     experiment: Annotated[str, Spec("the MLflow experiment runs are logged to")] = "graspexp"
     artifact_root: Annotated[str | None, Spec("where a new experiment on a local store keeps its artifacts")] = None
+
+    def __post_init__(self) -> None:
+        check_uri(self.uri)
 
 
 def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
