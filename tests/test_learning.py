@@ -12,7 +12,7 @@ import pandas as pd
 import pybullet as pb
 import pytest
 
-from conftest import SMALL, compose_config, options, spec_of
+from conftest import SMALL, compose_config, options, spec_of, validate
 from graspexp.core.errors import ConfigError
 from graspexp.core.geometry import quaternion_from_euler, rotation_matrices
 from graspexp.core.settings import plain
@@ -352,3 +352,41 @@ def test_a_dataset_without_the_quaternion_is_named_for_the_feature_sets_that_rea
     with pytest.raises(ConfigError, match=r"features=rotation reads; missing \['qx', 'qy', 'qz', 'qw'\]"):
         run(compose_config([*train, "features=rotation"]), tmp_path / "rotation")
     assert "train/roc_auc_mean" in run(compose_config([*train, "features=pose"]), tmp_path / "pose")
+
+
+def test_non_finite_features_of_usable_rows_are_named_before_anything_trains(grasps, tmp_path: Path) -> None:
+    """A random forest takes a NaN without a word: a dataset given to training must hold numbers."""
+    dataset = grasps[0].copy()
+    dataset.loc[[3, 7], "rel_x"] = np.nan
+    dataset.loc[5, "qw"] = np.inf
+    path = tmp_path / "edited.csv"
+    dataset.to_csv(path, index=False)
+    cfg = compose_config([*SMALL, "stage=train", f"train.dataset={path}", "tracking.enabled=false"])
+    with pytest.raises(ConfigError) as error:
+        validate(cfg, tmp_path / "given", ["train"])
+    ids = dataset["grasp_id"].tolist()
+    line = str(error.value).splitlines()[0]
+    assert line.startswith(f"train.dataset='{path} (")
+    assert f"rel_x in the rows of grasp_id {ids[3]}, {ids[7]}" in line and f"qw in the row of grasp_id {ids[5]}" in line
+
+    # The run's own dataset, read by the train stage, is checked the same way.
+    own = tmp_path / "own"
+    own.mkdir()
+    dataset.to_parquet(own / "dataset.parquet")
+    with pytest.raises(ConfigError, match=f"rel_x in the rows of grasp_id {ids[3]}, {ids[7]}"):
+        run(compose_config([*SMALL, "stage=train", "tracking.enabled=false"]), own)
+    assert not (own / "model.skops").exists()
+
+
+def test_rows_left_out_of_training_may_hold_nan(grasps, tmp_path: Path) -> None:
+    """An unstable trial may have NaN poses and a failed one measured nothing: neither is trained on."""
+    dataset = grasps[0].copy()
+    dataset.loc[[3, 7], "rel_x"] = np.nan
+    dataset.loc[[3, 7], "outcome"] = "unstable"
+    failed = pd.DataFrame([{"grasp_id": 1000, "gripper": "two", "object": "cube", "success": False,
+                            "outcome": "failed"}])
+    path = tmp_path / "kept.parquet"
+    pd.concat([dataset, failed], ignore_index=True).to_parquet(path)
+    metrics = run(compose_config([*SMALL, "stage=train", f"train.dataset={path}", "tracking.enabled=false"]),
+                  tmp_path / "run")
+    assert metrics["train/rows"] == len(dataset) - 2

@@ -49,6 +49,27 @@ def usable_rows(df: pd.DataFrame) -> pd.DataFrame:
     return df[~df["outcome"].isin(GraspOutcome.unusable())].reset_index(drop=True)
 
 
+def check_finite(df: pd.DataFrame, key: str, source: str) -> None:
+    """A ConfigError naming the columns and rows unless every column a feature set may read holds finite numbers
+    in every usable row: a random forest takes a NaN without a word. Unusable rows are never trained on or
+    scored, and may hold NaN: an unstable trial's numbers may have blown up, a failed one measured nothing."""
+    import numpy as np
+    import pandas as pd
+
+    rows = usable_rows(df)
+    found = []
+    for column in (name for name in MODEL_INPUT_COLUMNS if name in rows):
+        ids = rows.loc[~np.isfinite(pd.to_numeric(rows[column], errors="coerce")), "grasp_id"].tolist()
+        if ids:
+            shown = ", ".join(str(i) for i in ids[:10]) + (f" and {len(ids) - 10} more" if len(ids) > 10 else "")
+            found.append(f"{column} in the row{'s' if len(ids) > 1 else ''} of grasp_id {shown}")
+    if found:
+        raise ConfigError(key, f"{source} (not a finite number: {'; '.join(found)})",
+                          "finite numbers in the feature columns of every usable row",
+                          "fix or drop those rows; rows with outcome unstable or failed are not trained on and may "
+                          "hold NaN")
+
+
 def load_dataset(path: str | Path, key: str = "train.dataset") -> pd.DataFrame:
     """A dataset file (parquet, or csv) with at least the pose columns, `grasp_id` and `success`."""
     import pandas as pd

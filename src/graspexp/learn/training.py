@@ -35,7 +35,7 @@ from sklearn.pipeline import Pipeline
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import PROCESSES, Spec, cores, process_count
-from graspexp.dataset import usable_rows
+from graspexp.dataset import check_finite, usable_rows
 from graspexp.learn.classifiers import TunableClassifier
 from graspexp.learn.evaluation import score_rows, scored_metrics, single_threaded
 
@@ -112,7 +112,8 @@ def rarest_label_count(df: pd.DataFrame, settings: TrainSettings) -> int:
 
 
 def check_trainable(dataset: pd.DataFrame, settings: TrainSettings, source: str) -> None:
-    """Both labels, and enough of the rarer one for every split and fold to see it."""
+    """Finite features, both labels, and enough of the rarer one for every split and fold to see it."""
+    check_finite(dataset, "train.dataset", source)
     needed = min_per_label(settings)
     if rarest_label_count(dataset, settings) < needed:
         counts = labels_for(usable_rows(dataset), settings).value_counts()
