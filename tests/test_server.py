@@ -137,6 +137,26 @@ def test_sweep_against_unreachable_server_stops_before_any_job(tmp_path: Path, c
     assert not (tmp_path / "s" / PARENT_FILE).exists()
 
 
+def test_a_sweep_whose_server_is_gone_when_it_ends_exits_saying_how_to_resume(tmp_path: Path, capsys,
+                                                                              monkeypatch) -> None:
+    """Hydra turns a callback's exception into a warning: the sweep would exit 0 whatever its jobs did."""
+    monkeypatch.setenv("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
+    (tmp_path / "server").mkdir()
+    with serve(tmp_path / "server") as server:
+        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+            overrides = [f"tracking.uri={server.uri}", f"hydra.sweep.dir={tmp_path / 's'}"]
+            cfg = compose(config_name="config", overrides=overrides, return_hydra_config=True)
+        sweep = MlflowSweep()
+        sweep.on_multirun_start(config=cfg)
+        stop(server.process)
+        with pytest.raises(SystemExit) as stopped:
+            sweep.on_multirun_end(config=cfg)
+    assert stopped.value.code == TrackingFault.exit_status
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith(f"error: lost the tracking server at {server.uri} (")
+    assert sweep.parent_run_id in line and "collect.resume=true" in line
+
+
 def test_a_run_that_loses_its_server_keeps_every_finished_grasp(tmp_path: Path) -> None:
     """A tracking server that dies mid-collection costs no finished trial, and the user gets one line, not a
     traceback, that says where the grasps are and how to go on."""

@@ -5,7 +5,8 @@ launches the sweep, before any job: it creates the store, the experiment and the
 parallel jobs never race to create a fresh SQLite store, and writes the parent's id into the sweep
 directory, where every job finds it whatever the launcher and host. When the sweep ends it writes the
 report if asked (`report.after_sweep`) and closes the parent: FINISHED, or FAILED if a job failed
-(KILLED, by `record_interrupt`, when Ctrl-C or SIGTERM ends the sweep).
+(KILLED, by `record_interrupt`, when Ctrl-C or SIGTERM ends the sweep). A tracking server gone by then is one
+line and TrackingFault's exit status, not a warning Hydra would end the sweep with status 0 after.
 A failed job never stops the sweep: run.py logs it and `record_failure` makes sure it shows as a FAILED child.
 """
 
@@ -20,7 +21,7 @@ from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from graspexp.core.errors import ConfigError
+from graspexp.core.errors import ConfigError, TrackingFault
 from graspexp.core.settings import plain, settings_from
 from graspexp.tracking.naming import SweepJob, run_name, run_tags
 from graspexp.tracking.report import report_sweep
@@ -117,7 +118,15 @@ class MlflowSweep(Callback):
         if self.parent_run_id is None:
             return
         tracker = tracker_for(config)
-        children = tracker.search(self.experiment_id, f"tags.mlflow.parentRunId = '{self.parent_run_id}'")
+        try:
+            children = tracker.search(self.experiment_id, f"tags.mlflow.parentRunId = '{self.parent_run_id}'")
+        except TrackingFault as error:
+            message = (f"{error} as the sweep ended: its parent run {self.parent_run_id} stays RUNNING and the jobs' "
+                       f"logs under {sweep_dir(config.hydra)} say which failed; once the server is back, rerun the "
+                       "same command plus collect.resume=true (finished grasps are kept)")
+            log.error("%s", message)
+            print(f"error: {message}", file=sys.stderr)
+            raise SystemExit(error.exit_status) from error
         failed = sorted((int(run.data.tags.get("sweep.job", -1)), run.info.status)
                         for run in children if run.info.status != "FINISHED")
         try:
