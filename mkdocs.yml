@@ -59,3 +59,4 @@ nav:
       - Stages and files: reference/stages-and-files.md
   - Measured results: results.md
   - Benchmarks: benchmarks.md
+  - Reliability: reliability.md
