@@ -390,3 +390,29 @@ def test_rows_left_out_of_training_may_hold_nan(grasps, tmp_path: Path) -> None:
     metrics = run(compose_config([*SMALL, "stage=train", f"train.dataset={path}", "tracking.enabled=false"]),
                   tmp_path / "run")
     assert metrics["train/rows"] == len(dataset) - 2
+
+
+def test_non_finite_features_in_the_fresh_grasps_evaluate_reuses_are_named_before_scoring(tmp_path: Path) -> None:
+    """Evaluation reuses finished chunks of fresh grasps (this run directory's, or collect.resume's): one
+    edited or corrupted to hold a NaN must not be scored without a word."""
+    base = [*SMALL, "tracking.enabled=false"]
+    run(compose_config([*base, "stage=all"]), tmp_path / "run")
+    (chunk, *_) = sorted((tmp_path / "run" / "chunks" / "evaluate").glob("chunk_*.parquet"))
+    rows = pd.read_parquet(chunk)
+    usable = rows.index[~rows["outcome"].isin(["unstable", "failed"])][0]
+    rows.loc[usable, "rel_y"] = np.nan
+    rows.to_parquet(chunk)
+    (tmp_path / "run" / "evaluation.parquet").unlink()
+    evaluate = [*base, "stage=evaluate"]
+    with pytest.raises(ConfigError) as error:
+        run(compose_config(evaluate), tmp_path / "run")
+    assert str(error.value).splitlines()[0].startswith(
+        f"hydra.run.dir='{tmp_path / 'run' / 'chunks' / 'evaluate'} (not a finite number: rel_y in the row of "
+        f"grasp_id {rows.loc[usable, 'grasp_id']})")
+    assert not (tmp_path / "run" / "evaluation.parquet").exists()
+
+    # Taken into another run by collect.resume, the chunk is named under that key.
+    model = tmp_path / "run" / "model.skops"
+    with pytest.raises(ConfigError, match=rf"^collect.resume='.*evaluate \(not a finite number: rel_y"):
+        run(compose_config([*evaluate, f"collect.resume={tmp_path / 'run'}", f"evaluate.model={model}"]),
+            tmp_path / "other")

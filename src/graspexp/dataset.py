@@ -51,8 +51,9 @@ def usable_rows(df: pd.DataFrame) -> pd.DataFrame:
 
 def check_finite(df: pd.DataFrame, key: str, source: str) -> None:
     """A ConfigError naming the columns and rows unless every column a feature set may read holds finite numbers
-    in every usable row: a random forest takes a NaN without a word. Unusable rows are never trained on or
-    scored, and may hold NaN: an unstable trial's numbers may have blown up, a failed one measured nothing."""
+    in every usable row: a random forest takes a NaN without a word, in training and in scoring. Unusable rows
+    are never trained on or scored, and may hold NaN: an unstable trial's numbers may have blown up, a failed
+    one measured nothing."""
     import numpy as np
     import pandas as pd
 
@@ -66,8 +67,8 @@ def check_finite(df: pd.DataFrame, key: str, source: str) -> None:
     if found:
         raise ConfigError(key, f"{source} (not a finite number: {'; '.join(found)})",
                           "finite numbers in the feature columns of every usable row",
-                          "fix or drop those rows; rows with outcome unstable or failed are not trained on and may "
-                          "hold NaN")
+                          "fix or drop those rows; rows with outcome unstable or failed are neither trained on nor "
+                          "scored and may hold NaN")
 
 
 def load_dataset(path: str | Path, key: str = "train.dataset") -> pd.DataFrame:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from typing import Any
 
-from graspexp.dataset import usable_rows, write_dataset
+from graspexp.dataset import check_finite, usable_rows, write_dataset
 from graspexp.learn.evaluation import evaluate_model, save_evaluation
 from graspexp.learn.models import load_model
 from graspexp.learn.training import labels_for
@@ -27,8 +27,10 @@ def evaluate(job: Job) -> None:
     s = job.settings
     model = _model(job)
     ids = list(range(s.evaluate.num_grasps))
-    fresh = simulate_grasps(job.spec, ids, EVALUATE_STREAM, job.resumed_store("evaluate", EVALUATE_STREAM),
-                            s.collect.pool)
+    store = job.resumed_store("evaluate", EVALUATE_STREAM)
+    fresh = simulate_grasps(job.spec, ids, EVALUATE_STREAM, store, s.collect.pool)
+    # Finished chunks are reused (from collect.resume or this run directory): a NaN in one would be scored silently.
+    check_finite(fresh, "collect.resume" if s.collect.resume else "hydra.run.dir", str(store.folder))
     fresh = usable_rows(fresh)
     truth = labels_for(fresh, s.train)
     with Simulator(job.spec) as simulator:
