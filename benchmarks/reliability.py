@@ -103,8 +103,9 @@ def log_time(text: str) -> datetime:
 # -- many jobs at once -------------------------------------------------------------------------------
 def many_jobs(args: argparse.Namespace) -> None:
     tmp = Path(tempfile.mkdtemp(prefix="reliability-many-"))
-    sweep = [f"seed=range(0,{args.jobs})", "stage=collect", f"collect.num_grasps={args.grasps}",
-             "hydra/launcher=joblib", *([f"hydra.launcher.n_jobs={args.parallel}"] if args.parallel else [])]
+    sweep = [f"seed=range(0,{args.jobs})", "stage=collect", "debug=small", f"collect.num_grasps={args.grasps}",
+             f"collect.workers={args.workers}", "hydra/launcher=joblib",
+             *([f"hydra.launcher.n_jobs={args.parallel}"] if args.parallel else [])]
     print(f"command: python run.py -m {' '.join(sweep)} (tracking.uri=sqlite:///<fresh dir>/mlflow.db)")
     started = time.perf_counter()
     job = Job(tmp, ["-m", *sweep, "collect.progress=false", *tracking(tmp), f"paths.outputs={tmp}/outputs",
@@ -263,8 +264,8 @@ def grasps_on_disk(sweep: Path) -> int:
 def server(args: argparse.Namespace) -> None:
     tmp = Path(tempfile.mkdtemp(prefix="reliability-server-"))
     (tmp / "server").mkdir()
-    sweep = [f"seed=range(0,{args.jobs})", "stage=collect", "gripper=two", "object=cube",
-             f"collect.num_grasps={args.grasps}", "protocol.hold_duration=0.5", "collect.progress=false"]
+    sweep = [f"seed=range(0,{args.jobs})", "stage=collect", "debug=small", "gripper=two", "object=cube",
+             f"collect.num_grasps={args.grasps}"]
     total = args.jobs * args.grasps
     reference = tmp / "reference"
     if Job(reference, ["-m", *sweep, "tracking.enabled=false", f"hydra.sweep.dir={reference}"]).wait() != 0:
@@ -323,17 +324,19 @@ def main() -> None:
     many = commands.add_parser("many-jobs", help="a joblib sweep of many jobs into one fresh SQLite store")
     many.add_argument("--jobs", type=int, default=16)
     many.add_argument("--grasps", type=int, default=10, help="collect.num_grasps per job")
+    many.add_argument("--workers", type=int, default=2,
+                      help="collect.workers: each job's own pool, started inside a joblib worker")
     many.add_argument("--parallel", type=int, default=None,
                       help="hydra.launcher.n_jobs (default: the launcher's, one job per core)")
     kill = commands.add_parser("kills", help="SIGKILL at random points of collect, train and evaluate, then resume")
     kill.add_argument("--kills", type=int, default=10, help="kills (taking turns: collect, train, evaluate)")
-    kill.add_argument("--grasps", type=int, default=40, help="collect.num_grasps")
-    kill.add_argument("--fresh", type=int, default=20, help="evaluate.num_grasps")
-    kill.add_argument("--workers", type=int, default=2, help="collect.workers")
+    kill.add_argument("--grasps", type=int, default=30, help="collect.num_grasps")
+    kill.add_argument("--fresh", type=int, default=10, help="evaluate.num_grasps")
+    kill.add_argument("--workers", type=int, default=1, help="collect.workers")
     kill.add_argument("--seed", type=int, default=0, help="seeds the kill points")
     serve = commands.add_parser("server", help="the tracking server stopped mid-sweep, then restarted")
     serve.add_argument("--jobs", type=int, default=3)
-    serve.add_argument("--grasps", type=int, default=60, help="collect.num_grasps per job")
+    serve.add_argument("--grasps", type=int, default=40, help="collect.num_grasps per job")
     serve.add_argument("--stop-job", type=int, default=1, help="the server stops once this job has two chunks")
     serve.add_argument("--outage", type=float, default=20.0, help="seconds the server stays down")
     args = parser.parse_args()
