@@ -168,7 +168,8 @@ def kill_in(job: Job, log: Path, stage: str, delay: float, timeout: float = 900)
 def kills(args: argparse.Namespace) -> None:
     tmp = Path(tempfile.mkdtemp(prefix="reliability-kills-"))
     config = ["stage=all", "debug=small", "gripper=two", "object=cube", f"collect.num_grasps={args.grasps}",
-              f"evaluate.num_grasps={args.fresh}", f"collect.workers={args.workers}", *tracking(tmp)]
+              f"evaluate.num_grasps={args.fresh}", f"collect.workers={args.workers}", "train.repeats=1",
+              "classifier.grid=[{n_estimators:[20]}]", "evaluate.importance_repeats=2", *tracking(tmp)]
     print(f"run: python run.py {' '.join(config[:-2])} (one SQLite store for every run); killed with SIGKILL to "
           "its process group, then resumed with the same command plus collect.resume=true")
     reference = tmp / "reference" / "runs" / "whole"
