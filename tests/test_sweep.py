@@ -22,6 +22,7 @@ from conftest import CONF, ROOT, SMALL, compose_config, tracking_overrides
 from graspexp.core.errors import ConfigError
 from graspexp.learn.models import load_model
 from graspexp.stages import run
+from graspexp.tracking.sweep import PARENT_FILE, MlflowSweep
 
 # 24 grasps: with 16 or 20 the two-finger gripper has fewer than the 4 failures on the duck that training needs.
 SWEEP_SMALL = [o for o in SMALL if not o.startswith(("gripper=", "object=", "collect.num_grasps="))]
@@ -100,17 +101,20 @@ def test_seed_report_preset_runs_the_four_jobs_and_logs_the_report_to_the_parent
 
 
 def test_joblib_sweep_runs_four_jobs_in_parallel_workers_and_the_report_stage_reads_them(tmp_path: Path) -> None:
+    # The default process counts: each job, itself in a joblib (loky) worker, starts its own collection pool.
     done = run_py(tmp_path, "-m", "gripper=two,three", "object=cube,duck", "hydra/launcher=joblib",
-                  "hydra.launcher.n_jobs=2", *SWEEP_SMALL)
+                  "hydra.launcher.n_jobs=2", *SWEEP_SMALL, "collect.workers=auto", "train.n_jobs=auto")
     assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr
     parent, children = sweep_runs(tmp_path)
     check_four_jobs(parent, children)
-    # Two workers ran four jobs, so each reused its process: every run holds its own job's dataset.
+    # Two workers ran four jobs, so each reused its process: every run holds its own job's dataset, all of it run.
     for child in children:
         path = client(tmp_path).download_artifacts(child.info.run_id, "dataset/dataset.parquet", str(tmp_path))
         dataset = pd.read_parquet(path)
         assert {(g, o) for g, o in zip(dataset["gripper"], dataset["object"])} == {
             (child.data.tags["gripper"], child.data.tags["object"])}
+        assert "failed" not in set(dataset["outcome"])
 
     metrics = run(compose_config([*tracking_overrides(tmp_path), "stage=report", f"report.sweep={parent.info.run_id}"]),
                   tmp_path / "report")
@@ -213,3 +217,15 @@ def test_a_job_leaves_no_active_run_and_no_tracking_uri_behind(small_cfg, tmp_pa
     statuses = {r.data.tags["stage"]: r.info.status for r in client(tmp_path).search_runs(
         [client(tmp_path).get_experiment_by_name("graspexp").experiment_id])}
     assert statuses == {"collect": "FINISHED", "evaluate": "FAILED"}
+
+
+def test_a_sweep_with_a_tracking_uri_mlflow_cannot_open_stops_before_its_parent_run(tmp_path: Path, capsys) -> None:
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        overrides = ["tracking.uri=ftp://example.invalid/x", f"hydra.sweep.dir={tmp_path / 's'}"]
+        cfg = compose(config_name="config", overrides=overrides, return_hydra_config=True)
+    with pytest.raises(SystemExit) as stopped:
+        MlflowSweep().on_multirun_start(config=cfg)
+    assert stopped.value.code == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("error: tracking.uri='ftp://example.invalid/x' is not valid: expected sqlite:///")
+    assert not (tmp_path / "s" / PARENT_FILE).exists()
