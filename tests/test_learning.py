@@ -490,6 +490,6 @@ def test_non_finite_features_in_the_fresh_grasps_evaluate_reuses_are_named_befor
 
     # Taken into another run by collect.resume, the chunk is named under that key.
     model = tmp_path / "run" / "model.skops"
-    with pytest.raises(ConfigError, match=rf"^collect.resume='.*evaluate \(not a finite number: rel_y"):
+    with pytest.raises(ConfigError, match=r"^collect.resume='.*evaluate \(not a finite number: rel_y"):
         run(compose_config([*evaluate, f"collect.resume={tmp_path / 'run'}", f"evaluate.model={model}"]),
             tmp_path / "other")
