@@ -64,6 +64,11 @@ class HandGeometry:
         return cls(float(max_opening), float(finger_depth), axis)
 
 
+# Bullet removes ERP = 0.2 of a constraint's position error per step, so a hand carried at constant speed settles
+# (1 - 0.2) / 0.2 = 4 steps of travel behind its target (measured: 4.000 to 1e-3 for both hands, any direction).
+CRUISE_LAG_STEPS = 4.0
+
+
 @dataclass(frozen=True)
 class Motion:
     """A planned motion: per step, the TCP target and where the constraint puts the hand's base for it
@@ -232,14 +237,38 @@ class Gripper:
                                                             self._com_in_tcp.orientation)
         return Motion(positions, orientations, com_positions.tolist(), com_orientations.tolist(), goal)
 
-    def follow(self, motion: Motion) -> Iterator[int]:
-        """Drive the base along `motion`, yielding the step number after each target is set (the caller
-        steps the world). `target` follows along: the motion's goal once it is followed to the end."""
+    def follow(self, motion: Motion, first: int = 1) -> Iterator[int]:
+        """Drive the base along `motion` from its step `first`, yielding the step number after each target is set
+        (the caller steps the world). `target` follows along: the motion's goal once it is followed to the end."""
         change, constraint, force = self.client.changeConstraint, self._constraint, self.base_force
-        for step, (position, orientation) in enumerate(zip(motion.com_positions, motion.com_orientations), start=1):
+        targets = zip(motion.com_positions[first - 1:], motion.com_orientations[first - 1:])
+        for step, (position, orientation) in enumerate(targets, start=first):
             change(constraint, position, jointChildFrameOrientation=orientation, maxForce=force)
             self._following, self._driven = motion, step
             yield step
+
+    def clearance(self, motion: Motion, step: int, bodies: tuple[int, ...], within: float) -> float:
+        """The open hand's distance (m) to the nearest of `bodies` with its base put at `motion`'s target of `step`,
+        without simulating; `within` when none is nearer. It leaves the hand there: reset the world after."""
+        c = self.client
+        c.resetBasePositionAndOrientation(self.body, motion.com_positions[step - 1], motion.com_orientations[step - 1])
+        return min((point[8] for body in bodies for point in c.getClosestPoints(self.body, body, within)),
+                   default=within)
+
+    def skip_to(self, motion: Motion, step: int, time_step: float) -> None:
+        """Put the hand where following `motion` at constant speed up to `step` leaves it, without simulating the
+        way: the constraint at that step's target, the base `CRUISE_LAG_STEPS` of travel behind it and moving with
+        it, the fingers open and still. Only for a step at cruise speed of a motion that does not turn."""
+        c = self.client
+        target = np.asarray(motion.com_positions[step - 1])
+        travel = target - np.asarray(motion.com_positions[step - 2])
+        orientation = motion.com_orientations[step - 1]
+        c.resetBasePositionAndOrientation(self.body, (target - CRUISE_LAG_STEPS * travel).tolist(), orientation)
+        c.resetBaseVelocity(self.body, (travel / time_step).tolist(), (0.0, 0.0, 0.0))
+        self._open_joints()
+        c.changeConstraint(self._constraint, motion.com_positions[step - 1], jointChildFrameOrientation=orientation,
+                           maxForce=self.base_force)
+        self._following, self._driven = motion, step
 
     def set_target(self, tcp: Pose) -> None:
         """Drive the TCP to one pose: the start, a guarded stop, a shake step (motions use follow())."""
