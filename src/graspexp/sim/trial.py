@@ -11,6 +11,7 @@ import numpy as np
 
 from graspexp.core.settings import Spec
 from graspexp.dataset import GraspOutcome
+from graspexp.sim.grippers import Motion
 from graspexp.sim.pose import Pose
 from graspexp.sim.samplers import GraspCandidate
 from graspexp.sim.world import World
@@ -30,6 +31,12 @@ class GraspProtocol:
     axis, both at `shake_frequency` (Hz). With `stop_at_ground` the approach halts where the hand
     touches the ground; a `collision` is the object pushed more than `collision_displacement` or the
     hand pressed into the ground deeper than `collision_depth` before closing.
+
+    Two shortcuts save simulation steps (measured against the full protocol in docs/results.md):
+    `quiescent_hold` ends the hold once the object has stayed within `quiescent_speed` x `quiescent_window` (m)
+    and `quiescent_angular_speed` x `quiescent_window` (rad) of one pose in the hand for that window;
+    `free_space_approach` puts the hand, unsimulated, where the approach would carry it at cruise speed up to
+    the last step before it comes within `free_space_margin` of the object or the ground.
     """
 
     approach_depth: Annotated[float | None, Spec("where the TCP stops past the object centre (negative: short "
@@ -59,6 +66,18 @@ class GraspProtocol:
     max_object_speed: Annotated[float, Spec("faster means the simulation misbehaved (unstable)", "m/s",
                                             gt=0)] = 5.0
     max_penetration: Annotated[float, Spec("deeper contact means the same", "m", gt=0)] = 0.01
+    quiescent_hold: Annotated[bool, Spec("end the hold once the object has been at rest relative to the hand for "
+                                         "quiescent_window")] = False
+    quiescent_window: Annotated[float, Spec("time the object must stay at rest in the hand to end the hold", "s",
+                                            ge=STEP)] = 0.5
+    quiescent_speed: Annotated[float, Spec("at rest: the object moves less than this times the window in the hand",
+                                           "m/s", gt=0)] = 0.0002
+    quiescent_angular_speed: Annotated[float, Spec("... and turns less than this times the window", "rad/s",
+                                                   gt=0)] = 0.005
+    free_space_approach: Annotated[bool, Spec("move the hand through the free-space part of the approach without "
+                                              "simulating it")] = False
+    free_space_margin: Annotated[float, Spec("clearance to the object and the ground within which the approach is "
+                                             "simulated", "m", gt=0)] = 0.02
 
 
 @dataclass(frozen=True)
@@ -77,6 +96,26 @@ class TrialResult:
     @property
     def success(self) -> bool:
         return self.outcome is GraspOutcome.SUCCESS
+
+
+class _Rest:
+    """How many steps the object has stayed within `distance` (m) and `angle` (rad) of one pose in the hand: Bullet's
+    test for a sleeping body (speeds under thresholds for a time) with the speeds taken from its motion over the
+    window, not from its velocity, which in a grasp that chatters in place stays high while it goes nowhere."""
+
+    def __init__(self, distance: float, angle: float) -> None:
+        self.distance, self.min_cos = distance, math.cos(angle / 2.0)  # |q . q0| = cos(turn / 2)
+        self.anchor: Pose | None = None
+        self.steps = 0
+
+    def update(self, pose: Pose) -> None:
+        """The pose of this step; a pose outside the bounds of the anchor starts a new count from itself."""
+        anchor = self.anchor
+        if anchor is not None and math.dist(pose.position, anchor.position) <= self.distance and \
+                abs(sum(a * b for a, b in zip(pose.orientation, anchor.orientation))) >= self.min_cos:
+            self.steps += 1
+        else:
+            self.anchor, self.steps = pose, 0
 
 
 class _Ended(Exception):
@@ -117,7 +156,7 @@ def run_trial(world: World, candidate: GraspCandidate, protocol: GraspProtocol) 
     world.reset(start)
     trial = _Trial(world, protocol)
     try:
-        trial.approach(grasp)
+        trial.approach(start, grasp)
         trial.close()
         trial.lift(Pose((grasp.position[0], grasp.position[1], protocol.lift_height), grasp.orientation))
         trial.hold()
@@ -144,12 +183,14 @@ class _Trial:
     def _object_in_tcp(self) -> Pose:
         return self.gripper.tcp_pose().inverse() * self.world.object.frame(self.client)
 
-    def _move(self, goal: Pose, speed: float, guarded: bool = False, lost: GraspOutcome | None = None) -> None:
-        """Follow a bounded-speed path to `goal`; a guarded move stops where the hand touches the ground,
+    def _plan(self, goal: Pose, speed: float) -> Motion:
+        return self.gripper.plan_motion(goal, speed, self.protocol.angular_speed, self.dt, self.protocol.ramp_duration)
+
+    def _follow(self, motion: Motion, first: int = 1, guarded: bool = False, lost: GraspOutcome | None = None) -> None:
+        """Follow a planned motion from its step `first`; a guarded move stops where the hand touches the ground,
         as a robot with a force-torque sensor would, instead of pressing into it. With `lost`, the
         object must stay held, checked every interval: the trial ends with that outcome when it is not."""
-        motion = self.gripper.plan_motion(goal, speed, self.protocol.angular_speed, self.dt, self.protocol.ramp_duration)
-        for step in self.gripper.follow(motion):
+        for step in self.gripper.follow(motion, first):
             self.world.step()
             if guarded and self.client.getContactPoints(self.gripper.body, self.world.plane):
                 self.gripper.set_target(self.gripper.tcp_pose())
@@ -172,8 +213,38 @@ class _Trial:
                 or deepest < -self.protocol.max_penetration:
             raise _Ended(GraspOutcome.UNSTABLE)
 
-    def approach(self, grasp: Pose) -> None:
-        self._move(grasp, self.protocol.approach_speed, guarded=self.protocol.stop_at_ground)
+    def _free_steps(self, motion: Motion, translation: bool) -> int:
+        """How many steps of `motion` need no simulation: those up to the last step at cruise speed before the first
+        whose target brings the open hand within `free_space_margin` of the object or the ground (0: none, or not
+        at cruise speed). Only a motion that does not turn is searched: every point of the hand then moves as the
+        TCP does, so a clearance d leaves the next d - margin of travel free, and few poses are queried."""
+        if not translation or len(motion.com_positions) < 2:
+            return 0
+        travelled = np.linalg.norm(motion.tcp_positions - motion.tcp_positions[0], axis=1)  # along its line
+        per_step = np.diff(travelled)
+        cruise = np.flatnonzero(per_step >= per_step.max() * (1.0 - 1e-9)) + 2  # step numbers at top speed
+        margin, last = self.protocol.free_space_margin, int(cruise[-1])
+        bodies, reach = (self.world.object.body, self.world.plane), float(travelled[-1]) + margin
+        step = 1
+        while step <= last:
+            clearance = self.gripper.clearance(motion, step, bodies, reach)
+            if clearance < margin:
+                break
+            step = int(np.searchsorted(travelled, travelled[step - 1] + clearance - margin, side="right")) + 1
+        free = min(step - 1, last)
+        return free if free >= cruise[0] else 0
+
+    def approach(self, start: Pose, grasp: Pose) -> None:
+        """From `start` (where the world was reset) to `grasp`; with `free_space_approach` the hand is put, not
+        simulated, where it would be at the last step from which nothing can touch it."""
+        motion = self._plan(grasp, self.protocol.approach_speed)
+        skipped = 0
+        if self.protocol.free_space_approach:
+            skipped = self._free_steps(motion, start.orientation == grasp.orientation)
+            self.world.reset(start)  # the search moved the hand about: nothing of it stays behind
+            if skipped:
+                self.gripper.skip_to(motion, skipped, self.dt)
+        self._follow(motion, skipped + 1, guarded=self.protocol.stop_at_ground)
         frame = self.world.object.frame(self.client)
         self.grasp_in_object = frame.inverse() * self.gripper.tcp_pose()
         pushed = math.dist(frame.position, self.world.rest_pose.position)
@@ -190,11 +261,11 @@ class _Trial:
             raise _Ended(GraspOutcome.NO_CONTACT)
 
     def lift(self, lifted: Pose) -> None:
-        self._move(lifted, self.protocol.lift_speed, lost=GraspOutcome.SLIPPED)
+        self._follow(self._plan(lifted, self.protocol.lift_speed), lost=GraspOutcome.SLIPPED)
 
     def hold(self) -> None:
         self.held_at = self._object_in_tcp()
-        self._hold_for(self.protocol.hold_duration)
+        self._hold_for(self.protocol.hold_duration, quiescent=self.protocol.quiescent_hold)
 
     def shake(self) -> None:
         p = self.protocol
@@ -211,17 +282,33 @@ class _Trial:
 
         self._hold_for(p.shake_duration, target)
 
-    def _hold_for(self, duration: float, target_at: Callable[[float], Pose] | None = None) -> None:
-        """Step for `duration`, moving the hand along `target_at(t)` if given; checked every interval."""
+    def _hold_for(self, duration: float, target_at: Callable[[float], Pose] | None = None,
+                  quiescent: bool = False) -> None:
+        """Step for `duration`, moving the hand along `target_at(t)` if given; checked every interval. With
+        `quiescent`, a check that finds the object at rest in the hand for the last `quiescent_window` ends it
+        early: every check until then is the full hold's own, so only a later drop would be labelled otherwise."""
+        p = self.protocol
         steps = max(1, round(duration / self.dt))
+        window = max(1, round(p.quiescent_window / self.dt))
+        rest = _Rest(p.quiescent_speed * p.quiescent_window, p.quiescent_angular_speed * p.quiescent_window)
         for step in range(1, steps + 1):
             if target_at is not None:
                 self.gripper.set_target(target_at(step * self.dt))
             self.world.step()
+            if quiescent:
+                rest.update(self._object_in_hand())
             if step % self.check_every == 0 or step == steps:
                 self._check_stable()
                 if not self.holding():
                     raise _Ended(GraspOutcome.DROPPED)
+                if rest.steps >= window:
+                    return
+
+    def _object_in_hand(self) -> Pose:
+        """The object's centre of mass frame in the hand's base frame."""
+        c = self.client
+        return Pose(*c.getBasePositionAndOrientation(self.gripper.body)).inverse() * \
+            Pose(*c.getBasePositionAndOrientation(self.world.object.body))
 
     def judge_contacts(self) -> None:
         if self.finger_contacts() < self.protocol.min_contacts:
