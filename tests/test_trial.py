@@ -16,7 +16,7 @@ from graspexp.sim.grippers import _trapezoid
 from graspexp.sim.pose import Pose
 from graspexp.sim.samplers import GraspCandidate
 from graspexp.sim.simulator import Simulator
-from graspexp.sim.trial import run_trial
+from graspexp.sim.trial import GraspProtocol, TrialResult, run_trial
 
 
 def top_down(roll: float = 0.0) -> GraspCandidate:
@@ -141,3 +141,71 @@ def test_a_planned_motion_carries_the_tcp_along_a_line_turning_the_short_way(two
     assert 0.0 < math.dist(gripper.target.position, start.position) < math.dist(goal.position, start.position)
     assert list(gripper.follow(motion)) == list(range(1, len(fractions) + 1))
     assert gripper.target == goal
+
+
+# -- the protocol's shortcuts ----------------------------------------------------------------------------------------
+def counted(sim: Simulator, candidate: GraspCandidate, protocol: GraspProtocol) -> tuple[TrialResult, int]:
+    """A trial's result and the simulation steps it took."""
+    before = sim.world.steps
+    result = run_trial(sim.world, candidate, protocol)
+    return result, sim.world.steps - before
+
+
+def test_a_quiescent_hold_ends_early_with_the_full_hold_s_label() -> None:
+    # The three-finger hand's top-down grasp: the cube settles in the fingers soon after the lift (it chatters in
+    # place by micrometres), and the hold stops there; the full hold's 3 s leave it where it was.
+    spec = spec_of(compose_config(["gripper=three", "object=cube"]))
+    with Simulator(spec) as three_cube:
+        full, full_steps = counted(three_cube, top_down(), spec.protocol)
+        quick, quick_steps = counted(three_cube, top_down(), replace(spec.protocol, quiescent_hold=True))
+    assert full.outcome is quick.outcome is GraspOutcome.SUCCESS
+    assert full_steps - quick_steps > 240  # at least 1 of the 3 s not simulated
+    assert quick.hold_displacement == pytest.approx(full.hold_displacement, abs=1e-4)
+
+
+def test_a_quiescent_hold_still_sees_a_creeping_object_fall() -> None:
+    # Unanchored, a cube across the pads creeps out and falls within the hold (see the friction anchor test):
+    # it never rests in the hand, so the quiescent hold runs until the fall and labels it as the full one.
+    spec = spec_of(compose_config(["gripper=two", "object=cube", "protocol.hold_duration=1.0", "sim.friction_anchors=false",
+                                   "protocol.quiescent_hold=true"]))
+    with Simulator(spec) as loose:
+        result = run_trial(loose.world, top_down(roll=0.52), spec.protocol)
+    assert result.outcome is GraspOutcome.DROPPED
+
+
+def test_a_free_space_approach_skips_the_free_steps_and_grasps_as_the_full_one(two_cube: Simulator) -> None:
+    protocol = two_cube.spec.protocol
+    shortcut = replace(protocol, free_space_approach=True)
+    full, full_steps = counted(two_cube, top_down(), protocol)
+    quick, quick_steps = counted(two_cube, top_down(), shortcut)
+    assert full.outcome is quick.outcome is GraspOutcome.SUCCESS
+    assert full_steps - quick_steps > 100  # of the approach's 285 steps
+    # The grasp the fingers close on: the hand arrived where the simulated approach would have had it.
+    np.testing.assert_allclose(quick.grasp_in_object.position, full.grasp_in_object.position, atol=1e-6)
+    # Closing on air, 10 cm above the cube: the same failure.
+    short = replace(shortcut, approach_depth=-0.10)
+    assert run_trial(two_cube.world, top_down(), short).outcome is GraspOutcome.NO_CONTACT
+    assert run_trial(two_cube.world, top_down(), replace(protocol, approach_depth=-0.10)).outcome \
+        is GraspOutcome.NO_CONTACT
+
+
+def test_an_approach_that_starts_near_the_object_is_simulated_whole(two_cube: Simulator) -> None:
+    # Starting 4 cm above the cube's centre, the fingertips are within the margin from the first step: nothing is
+    # skipped, and the search for free steps leaves nothing behind: the trial ends bit for bit as the full one.
+    near = GraspCandidate(top_down().direction, top_down().orientation, 0.04)
+    protocol = two_cube.spec.protocol
+    full, full_steps = counted(two_cube, near, protocol)
+    quick, quick_steps = counted(two_cube, near, replace(protocol, free_space_approach=True))
+    assert quick_steps == full_steps
+    assert quick.object_pose == full.object_pose and quick.grasp_in_object == full.grasp_in_object
+
+
+def test_shortcut_trials_do_not_depend_on_history(two_cube: Simulator) -> None:
+    protocol = replace(two_cube.spec.protocol, quiescent_hold=True, free_space_approach=True)
+    candidates = [two_cube.candidate(0, grasp_id) for grasp_id in range(4)]
+    in_order = [run_trial(two_cube.world, c, protocol) for c in candidates]
+    reversed_order = [run_trial(two_cube.world, c, protocol) for c in reversed(candidates)][::-1]
+    with Simulator(two_cube.spec) as fresh:
+        first = [run_trial(fresh.world, candidates[-1], protocol)]
+    assert [r.object_pose for r in in_order] == [r.object_pose for r in reversed_order]
+    assert in_order[-1].object_pose == first[0].object_pose
