@@ -23,7 +23,7 @@ max_penetration: 0.01   # m; deeper contact means the same
 # Shortcuts (measured against the full protocol: docs/results.md, "Protocol shortcuts").
 quiescent_hold: false   # true: end the hold once the object has been at rest in the hand for quiescent_window
 quiescent_window: 0.5   # s
-quiescent_speed: 0.0002 # m/s: at rest = moved less than this x the window (0.1 mm) in the hand ...
-quiescent_angular_speed: 0.005  # rad/s: ... and turned less than this x the window (2.5 mrad)
+quiescent_speed: 0.01   # m/s: at rest = moved less than this x the window (5 mm) in the hand ...
+quiescent_angular_speed: 0.2  # rad/s: ... and turned less than this x the window (0.1 rad)
 free_space_approach: false  # true: put the hand, unsimulated, through the approach where nothing is within the margin
 free_space_margin: 0.02 # m of clearance to the object and the ground from which the approach is simulated

@@ -71,9 +71,9 @@ class GraspProtocol:
     quiescent_window: Annotated[float, Spec("time the object must stay at rest in the hand to end the hold", "s",
                                             ge=STEP)] = 0.5
     quiescent_speed: Annotated[float, Spec("at rest: the object moves less than this times the window in the hand",
-                                           "m/s", gt=0)] = 0.0002
+                                           "m/s", gt=0)] = 0.01
     quiescent_angular_speed: Annotated[float, Spec("... and turns less than this times the window", "rad/s",
-                                                   gt=0)] = 0.005
+                                                   gt=0)] = 0.2
     free_space_approach: Annotated[bool, Spec("move the hand through the free-space part of the approach without "
                                               "simulating it")] = False
     free_space_margin: Annotated[float, Spec("clearance to the object and the ground within which the approach is "
