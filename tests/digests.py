@@ -24,7 +24,9 @@ CONFIGS = {
     "three-duck-shake": ["gripper=three", "object=duck", "seed=3", "collect.num_grasps=10", "collect.perturbations=2",
                          "protocol=shake"],
 }
-COMMON = ["stage=collect", "tracking.enabled=false", "collect.workers=1", "collect.progress=false"]
+# The protocol's shortcuts explicitly off: the digests are of the full protocol, whatever the defaults become.
+COMMON = ["stage=collect", "tracking.enabled=false", "collect.workers=1", "collect.progress=false",
+          "protocol.quiescent_hold=false", "protocol.free_space_approach=false"]
 
 
 def column_digest(values: pd.Series) -> str:
