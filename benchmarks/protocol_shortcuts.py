@@ -129,11 +129,11 @@ class Combination:
         chaos = pd.concat(self.audits) if self.audits else pd.DataFrame(columns=[f"flips_{LEVEL}", f"judged_{LEVEL}"])
         suspects = pd.concat(self.suspects) if self.suspects else None
         rate = flip_rate(chaos)
-        lines = [f"{self.name}: {grasps} grasps, success {full['success'].mean():.1%}; 0.01 mm flip rate {rate:.2%} "
-                 f"({chaos[f'flips_{LEVEL}'].sum()} of {chaos[f'judged_{LEVEL}'].sum()} nudged runs of {len(chaos)} "
-                 f"usable grasps)",
-                 "| variant | labels differing | disagreement | within the flip rate | steps/grasp | steps saved | "
-                 "wall s | CPU s | of the differing, flip at 0.01 mm | their flip rate |",
+        lines = [(f"{self.name}: {grasps} grasps, success {full['success'].mean():.1%}; 0.01 mm flip rate {rate:.2%} "
+                  f"({chaos[f'flips_{LEVEL}'].sum()} of {chaos[f'judged_{LEVEL}'].sum()} nudged runs of {len(chaos)} "
+                  f"usable grasps)"),
+                 ("| variant | labels differing | disagreement | within the flip rate | steps/grasp | steps saved | "
+                  "wall s | CPU s | of the differing, flip at 0.01 mm | their flip rate |"),
                  "|---|---|---|---|---|---|---|---|---|---|"]
         full_steps = full["steps"].mean()
         for variant, frame in self.frames.items():
