@@ -111,16 +111,24 @@ def expected_grasp(world: World, candidate: GraspCandidate, protocol: GraspProto
     return Pose(tuple(np.asarray(grasp.position) - back * np.asarray(candidate.direction)), grasp.orientation)
 
 
-def run_trial(world: World, candidate: GraspCandidate, protocol: GraspProtocol) -> TrialResult:
-    """Execute one grasp from a freshly reset world, so the result depends only on the candidate."""
+def run_trial(world: World, candidate: GraspCandidate, protocol: GraspProtocol,
+              observe: Callable[[str], None] | None = None) -> TrialResult:
+    """Execute one grasp from a freshly reset world, so the result depends only on the candidate.
+    `observe(phase)` is called after each of approach, close, lift and hold that the trial gets through
+    (pictures of it; an observer that steps or moves nothing leaves every float as it is)."""
     start, grasp = planned_grasp(world, candidate, protocol)
     world.reset(start)
     trial = _Trial(world, protocol)
+    notify = observe or (lambda phase: None)
     try:
         trial.approach(grasp)
+        notify("approach")
         trial.close()
+        notify("close")
         trial.lift(Pose((grasp.position[0], grasp.position[1], protocol.lift_height), grasp.orientation))
+        notify("lift")
         trial.hold()
+        notify("hold")
         trial.shake()
         trial.judge_contacts()
         outcome = GraspOutcome.SUCCESS
