@@ -15,7 +15,7 @@ defaults:
   - override hydra/callbacks: mlflow_sweep   # a multirun = one MLflow parent run, its jobs children
 
 seed: 0
-stage: all            # all | collect | train | evaluate | audit | report
+stage: all            # all | collect | train | evaluate | audit | report | replay
 
 collect:
   num_grasps: 250     # the report's dataset size per combination
@@ -63,6 +63,18 @@ audit:                # stage=audit: re-execute a sample of a dataset's grasps i
   levels:             # Gaussian std of the nudge: 1 mm / 1 degree, and 0.01 mm / 0.01 degree (pure chaos)
     - {position_std: 0.001, rotation_std: 0.017453}
     - {position_std: 0.00001, rotation_std: 0.00017453}
+
+render:               # pictures of trials, rendered in this process after the collection (TinyRenderer, no GPU)
+  enabled: true       # false: no grasps_eval.png, grasps_3d_train.png, grasps_3d_eval.png
+  width: 320          # px per frame
+  height: 240
+  grasps: 4           # grasps_eval.png: the k fresh grasps ranked most likely to succeed, the k most confidently wrong
+
+replay:               # stage=replay: one stored grasp again, in the GUI (sim.gui=true) or filmed into grasp_<id>.gif
+  dataset: null       # a run's dataset.parquet (collected grasps) or evaluation.parquet (fresh ones)
+  grasp_id: null      # its grasp_id there
+  format: gif         # gif | mp4 (needs imageio's ffmpeg plugin: pip install imageio-ffmpeg)
+  fps: 15             # film frames per simulated second, played back in real time
 
 tracking:
   enabled: true

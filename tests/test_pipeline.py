@@ -13,6 +13,7 @@ from graspexp.core.errors import ConfigError
 from graspexp.dataset import POSE_COLUMNS
 from graspexp.stages import run
 
+PICTURES = ("grasps_eval.png", "grasps_3d_train.png", "grasps_3d_eval.png")  # render.enabled=true, the default
 EXPECTED_COLUMNS = {"grasp_id", "gripper", "object", "rel_x", "rel_y", "rel_z", "roll", "pitch", "yaw", "success"}
 
 
@@ -46,7 +47,8 @@ def test_all_stages_write_files_and_log_to_mlflow(small_cfg, tmp_path: Path) -> 
     assert row["tags.gripper"] == "two" and row["params.collect.num_grasps"] == "16"
     assert row["metrics.eval/accuracy"] == pytest.approx(metrics["eval/accuracy"])
     artifacts = {a.path for a in mlflow.MlflowClient().list_artifacts(row["run_id"])}
-    assert {"dataset", "model.skops", "confusion_matrix_train.png", "metrics.json"} <= artifacts
+    assert {"dataset", "model.skops", "confusion_matrix_train.png", "metrics.json", *PICTURES} <= artifacts
+    assert all((run_dir / name).stat().st_size > 10_000 for name in PICTURES)
     # The model logged through mlflow.sklearn loads back and takes the dataset's raw columns.
     model_uri = mlflow.search_logged_models(experiment_ids=[row["experiment_id"]], output_format="list")[0].model_uri
     assert len(mlflow.sklearn.load_model(model_uri).predict(dataset)) == 16
@@ -58,12 +60,15 @@ def test_stages_run_one_at_a_time_from_files(small_cfg, tmp_path: Path) -> None:
     assert (first / "dataset.parquet").is_file() and not (first / "model.skops").exists()
 
     second = tmp_path / "train"
-    metrics = run(small_cfg("stage=train", f"train.dataset={first / 'dataset.parquet'}", "tracking.enabled=false"), second)
+    metrics = run(small_cfg("stage=train", f"train.dataset={first / 'dataset.parquet'}", "tracking.enabled=false",
+                            "render.enabled=false"), second)
     assert set(metrics) and all(name.startswith("train/") for name in metrics)
 
     third = tmp_path / "evaluate"
-    metrics = run(small_cfg("stage=evaluate", f"evaluate.model={second / 'model.skops'}", "tracking.enabled=false"), third)
+    metrics = run(small_cfg("stage=evaluate", f"evaluate.model={second / 'model.skops'}", "tracking.enabled=false",
+                            "render.enabled=false"), third)
     assert metrics["eval/grasps"] == 6
+    assert not [path for folder in (second, third) for path in folder.glob("grasps*.png")]  # render.enabled=false
 
 
 def test_failed_stage_marks_the_mlflow_run_failed(small_cfg, tmp_path: Path) -> None:

@@ -56,3 +56,10 @@ class WorkerFault(RunFault):
     """Collection workers could not start or kept dying, so most grasps could not be run. sysexits' EX_OSERR."""
 
     exit_status = 71
+
+
+class ReplayMismatch(GraspexpError):
+    """A stored grasp, executed again, ended otherwise than its row says: the trial did not reproduce (the row
+    came from other code or another pybullet, or determinism is broken). sysexits' EX_SOFTWARE."""
+
+    exit_status = 70

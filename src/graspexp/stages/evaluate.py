@@ -12,6 +12,7 @@ from graspexp.learn.training import labels_for
 from graspexp.sim.collection import simulate_grasps
 from graspexp.sim.simulator import EVALUATE_STREAM, Simulator
 from graspexp.stages.job import Job, Stage, expected_poses
+from graspexp.stages.pictures import save_grasp_snapshots, save_grasp_views_of
 
 log = logging.getLogger("graspexp")
 
@@ -33,11 +34,20 @@ def evaluate(job: Job) -> None:
     truth = labels_for(fresh, s.train)
     with Simulator(job.spec) as simulator:
         expected = expected_poses(simulator, EVALUATE_STREAM, fresh["grasp_id"].tolist())
-    evaluation = evaluate_model(model, fresh, truth, expected, s.evaluate, s.seed)
-    path = write_dataset(evaluation.scored, job.run_dir, "evaluation")
-    job.log_metrics("eval", evaluation.metrics)
-    files = save_evaluation(evaluation, job.rest_rpy, f"{job.name}: fresh grasps", job.run_dir)
-    job.log_artifacts(path, *files)
+        evaluation = evaluate_model(model, fresh, truth, expected, s.evaluate, s.seed)
+        path = write_dataset(evaluation.scored, job.run_dir, "evaluation")
+        job.log_metrics("eval", evaluation.metrics)
+        title = f"{job.name}: fresh grasps"
+        files = save_evaluation(evaluation, job.rest_rpy, title, job.run_dir)
+        job.log_artifacts(path, *files)
+        if s.render.enabled:  # after the collection, in this process: the workers never render
+            job.log_artifacts(save_grasp_views_of(simulator, evaluation.scored, s.render, title,
+                                                  job.run_dir / "grasps_3d_eval.png"))
+            snapshots = job.run_dir / "grasps_eval.png"
+            try:
+                save_grasp_snapshots(simulator, evaluation.scored, EVALUATE_STREAM, s.render, title, snapshots)
+            finally:  # a grasp that did not reproduce is shown in it
+                job.log_artifacts(snapshots)
     found = evaluation.metrics
     log.info("eval accuracy %.3f (majority baseline %.3f), balanced %.3f, ROC AUC %.3f; top %d success %.3f "
              "(all %.3f, lift %.2f)", found["accuracy"], found["majority_baseline"], found["balanced_accuracy"],

@@ -21,11 +21,13 @@ from graspexp.core.settings import PROCESSES, Spec, check_value, cores, declared
     settings_from
 from graspexp.learn.active import SAMPLINGS, ActiveSampling
 from graspexp.learn.evaluation import EvaluateSettings
+from graspexp.learn.plots import FILM_FORMATS
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import TrainSettings
 from graspexp.sim.audit import AuditSettings
 from graspexp.sim.collection import Pool
 from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
+from graspexp.sim.render import RenderSettings
 from graspexp.sim.simulator import Perturbations
 from graspexp.sim.trial import GraspProtocol
 from graspexp.sim.world import PhysicsSettings
@@ -102,12 +104,26 @@ class AuditStageSettings(AuditSettings):
 
 
 @dataclass(frozen=True)
+class ReplaySettings:
+    """stage=replay: one stored grasp executed again, in the GUI (sim.gui=true) or filmed into grasp_<id>.gif."""
+
+    dataset: Annotated[str | None, Spec("a run's dataset.parquet (collected grasps) or evaluation.parquet (fresh "
+                                        "ones); the scene is that run's own",
+                                        allowed="the path of a run's dataset.parquet or evaluation.parquet")] = None
+    grasp_id: Annotated[int | None, Spec("the grasp to replay: its grasp_id in that file", ge=0,
+                                         allowed="a grasp_id of replay.dataset")] = None
+    format: Annotated[str, Spec("the film's format (mp4 needs imageio's ffmpeg plugin: pip install imageio-ffmpeg)",
+                                choices=FILM_FORMATS)] = "gif"
+    fps: Annotated[float, Spec("film frames per simulated second, played back in real time", gt=0, le=240)] = 15.0
+
+
+@dataclass(frozen=True)
 class Settings:
     """One job's settings. `config`: the resolved config as composed (without `hydra`), for the record."""
 
     seed: Annotated[int, Spec("every random draw flows from it", ge=0, le=2**32 - 1)]
     stage: Annotated[str, Spec("what the job runs: all (collect, train, evaluate), collect, train, evaluate, "
-                               "audit or report")]
+                               "audit, report or replay")]
     gripper: Annotated[dict[str, Any], Spec("a registered gripper type and its parameters")]
     object: Annotated[dict[str, Any], Spec("a registered object type and its parameters")]
     sampler: Annotated[dict[str, Any], Spec("a registered sampler type and its parameters")]
@@ -120,6 +136,8 @@ class Settings:
     train: TrainStageSettings
     evaluate: EvaluateStageSettings
     audit: AuditStageSettings
+    render: RenderSettings
+    replay: ReplaySettings
     tracking: TrackingSettings
     report: ReportSettings
     paths: PathSettings

@@ -12,7 +12,9 @@ from graspexp.learn.models import model_features, save_model
 from graspexp.learn.plots import save_approach_map, save_confusion_matrix
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import check_trainable, train_classifier
+from graspexp.sim.simulator import Simulator
 from graspexp.stages.job import Job, Stage
+from graspexp.stages.pictures import of_scene, save_grasp_views_of
 
 log = logging.getLogger("graspexp")
 
@@ -38,6 +40,12 @@ def train(job: Job) -> None:
     best_path = atomic_write(job.run_dir / "best_params.json", lambda tmp: tmp.write_text(best))
     approach = save_approach_map(result.held_out, job.rest_rpy, title, job.run_dir / "approach_map_train.png")
     job.log_artifacts(plot, model_path, best_path, approach)
+    if s.render.enabled and of_scene(dataset, job.spec):
+        with Simulator(job.spec) as simulator:
+            job.log_artifacts(save_grasp_views_of(simulator, result.held_out, s.render, title,
+                                                  job.run_dir / "grasps_3d_train.png"))
+    elif s.render.enabled:
+        log.warning("no grasps_3d_train.png: the dataset's grasps were collected with another gripper or object")
     job.tracker.log_model(result.model, dataset[model_features(result.model)].head(20))
     log.info("train accuracy %.3f +- %.3f, ROC AUC %.3f +- %.3f, best %s", result.metrics["accuracy_mean"],
              result.metrics["accuracy_std"], result.metrics["roc_auc_mean"], result.metrics["roc_auc_std"],

@@ -1,0 +1,90 @@
+"""Pictures of a job's grasps: scenes rendered by graspexp.sim.render, drawn by graspexp.learn.plots.
+
+They are made in the job's own process after the grasps were collected, never inside collection workers.
+A grasp pictured in action is executed again, and must end as its stored row says (the trial is
+deterministic): another ending is a ReplayMismatch, raised once its pictures are written.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from graspexp.core.errors import ReplayMismatch
+from graspexp.dataset import QUATERNION_COLUMNS
+from graspexp.learn.plots import Picture, save_grasp_views, save_picture_grid
+from graspexp.sim.render import RenderSettings, mark_grasps, replay_grasp
+from graspexp.sim.simulator import SceneSpec, Simulator
+
+TCP_COLUMNS = ["rel_x", "rel_y", "rel_z"]
+
+
+def scene_names(dataset: pd.DataFrame) -> set[tuple[str, str]]:
+    """The (gripper, object) names a dataset's rows were collected with."""
+    return {(str(g), str(o)) for g, o in dataset[["gripper", "object"]].drop_duplicates().itertuples(index=False)}
+
+
+def of_scene(dataset: pd.DataFrame, spec: SceneSpec) -> bool:
+    """The rows were collected in this scene's gripper and object (a dataset without the names is taken as is)."""
+    if not {"gripper", "object"} <= set(dataset.columns):
+        return True
+    return scene_names(dataset) == {(str(spec.gripper.get("name")), str(spec.object.get("name")))}
+
+
+def check_replayed(stored: Mapping[str, Any], again: Mapping[str, Any], where: str) -> None:
+    """ReplayMismatch unless the grasp executed `again` ended as its `stored` row says it did."""
+    if again["outcome"] != stored["outcome"]:
+        raise ReplayMismatch(f"grasp {again['grasp_id']} of {where} ended {again['outcome']} when "
+                             f"executed again, but its row says {stored['outcome']}: the trial did not reproduce "
+                             "(collected with other code or another pybullet?)")
+
+
+def save_grasp_views_of(simulator: Simulator, scored: pd.DataFrame, render: RenderSettings, title: str,
+                        path: Path) -> Path:
+    """Where the scored grasps are around the object, coloured by label and by predicted probability (a grasp
+    scored more than once, in several repeats of the held-out folds, with its mean probability)."""
+    grasps = scored.groupby("grasp_id", sort=True).agg(
+        {**{column: "first" for column in [*TCP_COLUMNS, *QUATERNION_COLUMNS, "label"]},
+         "predicted_probability": "mean"})
+    marks = mark_grasps(simulator, grasps[TCP_COLUMNS].to_numpy(), grasps[QUATERNION_COLUMNS].to_numpy(),
+                        render.width, render.height)
+    return save_grasp_views(marks, grasps["label"].to_numpy(), grasps["predicted_probability"].to_numpy(), title,
+                            path)
+
+
+def save_grasp_snapshots(simulator: Simulator, scored: pd.DataFrame, stream: int, render: RenderSettings,
+                         title: str, path: Path) -> Path:
+    """grasps_eval.png: the k grasps planning ranks most likely to succeed and the k most confidently wrong,
+    each executed again and pictured when the fingers have closed and when the trial ends."""
+    k = render.grasps
+    best = scored.sort_values(["expected_probability", "grasp_id"], ascending=[False, True]).head(k)
+    mistaken = scored[scored["predicted"] != scored["label"]]
+    mistaken = mistaken.assign(error=(mistaken["label"].astype(float) - mistaken["predicted_probability"]).abs())
+    wrong = mistaken.sort_values(["error", "grasp_id"], ascending=[False, True]).head(k)
+    replayed = {int(i): replay_grasp(simulator, stream, int(i), render.width, render.height)
+                for i in pd.concat([best, wrong])["grasp_id"].unique()}
+
+    def pictures(rows: pd.DataFrame, probability: str) -> tuple[list[Picture], list[Picture]]:
+        closed, ended = [], []
+        for row in rows.itertuples(index=False):
+            shot = replayed[int(row.grasp_id)]
+            caption = f"grasp {row.grasp_id}: {row.outcome}, p {getattr(row, probability):.2f}"
+            closed.append(Picture(shot.frames[0].rgb if len(shot.frames) > 1 else None, caption))
+            ended.append(Picture(shot.frames[-1].rgb, shot.captions[-1]))
+        return closed, ended
+
+    best_closed, best_ended = pictures(best, "expected_probability")
+    wrong_closed, wrong_ended = pictures(wrong, "predicted_probability")
+    rows = [(f"the {k} ranked most likely to succeed (p of the expected pose): fingers closed", best_closed),
+            ("... when the trial ended", best_ended)]
+    if len(wrong):
+        rows += [(f"the {len(wrong)} most confidently wrong (p of the recorded pose): fingers closed", wrong_closed),
+                 ("... when the trial ended", wrong_ended)]
+    written = save_picture_grid(rows, f"{title}: {len(mistaken)} of {len(scored)} predicted wrong",
+                                path)
+    for row in pd.concat([best, wrong]).itertuples(index=False):
+        check_replayed(row._asdict(), replayed[int(row.grasp_id)].row, "the fresh grasps")
+    return written
