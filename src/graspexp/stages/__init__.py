@@ -1,4 +1,5 @@
-"""Stages: the job composes simulation, learning and tracking into collect, train, evaluate, audit and report.
+"""Stages: the job composes simulation, learning and tracking into collect, train, evaluate, audit, report and
+replay.
 
 `run` checks the whole config first (graspexp.stages.settings and .checks), so nothing is simulated, logged
 or written for a config that cannot finish; then runs the stages `stage` names, one after another.
@@ -12,7 +13,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from graspexp.core.errors import ConfigError
-from graspexp.stages import audit, collect, evaluate, report, train
+from graspexp.stages import audit, collect, evaluate, replay, report, train
 from graspexp.stages.checks import check
 from graspexp.stages.job import Job, Stage
 from graspexp.stages.settings import Settings
@@ -27,6 +28,7 @@ STAGES: dict[str, tuple[Stage, ...]] = {
     "evaluate": (evaluate.STAGE,),
     "audit": (audit.STAGE,),
     "report": (report.STAGE,),
+    "replay": (replay.STAGE,),
 }
 
 

@@ -20,6 +20,7 @@ from graspexp.learn.models import is_model_uri, load_model
 from graspexp.learn.registries import FEATURES
 from graspexp.learn.training import check_trainable
 from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
+from graspexp.stages.replay import stored_grasp
 from graspexp.stages.settings import Settings
 
 
@@ -32,6 +33,8 @@ def check(settings: Settings, run_dir: Path, stages: Sequence[str]) -> None:
     _check_output_dir(run_dir)
     _check_inputs(settings, run_dir, stages)
     _check_collection(settings, stages)
+    if "replay" in stages:
+        stored_grasp(settings)  # the file, the grasp, its scene and the film's format
 
 
 def _check_output_dir(run_dir: Path) -> None:
