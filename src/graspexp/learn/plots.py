@@ -19,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from sklearn.calibration import CalibrationDisplay  # noqa: E402
 from sklearn.metrics import ConfusionMatrixDisplay, RocCurveDisplay, confusion_matrix  # noqa: E402
@@ -174,9 +175,8 @@ def save_grasp_views(views: Sequence[MarkedView], label: np.ndarray, probability
             ax.imshow(view.image)
             for shown in (view.hidden, ~view.hidden):  # the faint ones first, under the others
                 alpha = 0.25 if shown is view.hidden else 0.9
-                for index in np.flatnonzero(shown):
-                    ax.plot([view.tcp[index, 0], view.outer[index, 0]], [view.tcp[index, 1], view.outer[index, 1]],
-                            color=colours[index], alpha=alpha * 0.7, linewidth=0.8)
+                spines = np.stack([view.tcp[shown], view.outer[shown]], axis=1)
+                ax.add_collection(LineCollection(spines, colors=colours[shown], alpha=alpha * 0.7, linewidths=0.8))
                 ax.scatter(view.outer[shown, 0], view.outer[shown, 1], s=12, c=colours[shown], alpha=alpha,
                            edgecolors="black", linewidths=0.3)
             ax.set_xlim(0, view.image.shape[1])
