@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import time
 from typing import Any
 
 from graspexp.dataset import usable_rows, write_dataset
@@ -41,6 +42,7 @@ def evaluate(job: Job) -> None:
         files = save_evaluation(evaluation, job.rest_rpy, title, job.run_dir)
         job.log_artifacts(path, *files)
         if s.render.enabled:  # after the collection, in this process: the workers never render
+            started = time.perf_counter()
             job.log_artifacts(save_grasp_views_of(simulator, evaluation.scored, s.render, title,
                                                   job.run_dir / "grasps_3d_eval.png"))
             snapshots = job.run_dir / "grasps_eval.png"
@@ -48,6 +50,7 @@ def evaluate(job: Job) -> None:
                 save_grasp_snapshots(simulator, evaluation.scored, EVALUATE_STREAM, s.render, title, snapshots)
             finally:  # a grasp that did not reproduce is shown in it
                 job.log_artifacts(snapshots)
+            log.info("pictures of the fresh grasps in %.1f s", time.perf_counter() - started)
     found = evaluation.metrics
     log.info("eval accuracy %.3f (majority baseline %.3f), balanced %.3f, ROC AUC %.3f; top %d success %.3f "
              "(all %.3f, lift %.2f)", found["accuracy"], found["majority_baseline"], found["balanced_accuracy"],

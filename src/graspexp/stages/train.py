@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import time
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.files import atomic_write
@@ -41,9 +42,11 @@ def train(job: Job) -> None:
     approach = save_approach_map(result.held_out, job.rest_rpy, title, job.run_dir / "approach_map_train.png")
     job.log_artifacts(plot, model_path, best_path, approach)
     if s.render.enabled and of_scene(dataset, job.spec):
+        started = time.perf_counter()
         with Simulator(job.spec) as simulator:
             job.log_artifacts(save_grasp_views_of(simulator, result.held_out, s.render, title,
                                                   job.run_dir / "grasps_3d_train.png"))
+        log.info("pictures of the training grasps in %.1f s", time.perf_counter() - started)
     elif s.render.enabled:
         log.warning("no grasps_3d_train.png: the dataset's grasps were collected with another gripper or object")
     job.tracker.log_model(result.model, dataset[model_features(result.model)].head(20))
