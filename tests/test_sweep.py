@@ -60,6 +60,23 @@ def check_four_jobs(parent: Run, children: list[Run]) -> None:
                 "eval/accuracy", "eval/majority_baseline"} <= set(child.data.metrics)
 
 
+def check_at_a_glance(tmp_path: Path, parent: Run, children: list[Run]) -> None:
+    """What the MLflow UI shows first: the jobs' varied overrides as `Sweep.*` params, their headline metrics
+    again under `Headline/`, the parent's means of those, its job count and the report's tables as its note."""
+    assert parent.data.tags["sweep.varied"] == "gripper object"
+    for child, (gripper, obj) in zip(children, FOUR):
+        assert {k: v for k, v in child.data.params.items() if k.startswith("Sweep.")} == {
+            "Sweep.gripper": gripper, "Sweep.object": obj}
+        assert child.data.tags["sweep.varied"] == f"gripper={gripper} object={obj}"
+        assert child.data.metrics["Headline/eval_accuracy"] == child.data.metrics["eval/accuracy"]
+    accuracies = [child.data.metrics["eval/accuracy"] for child in children]
+    assert parent.data.metrics["Headline/eval_accuracy"] == pytest.approx(sum(accuracies) / 4)
+    assert parent.data.metrics["Sweep/eval_accuracy_max"] == max(accuracies)
+    assert parent.data.metrics["Sweep/jobs"] == parent.data.metrics["Sweep/jobs_finished"] == 4
+    check_report(parent_report(tmp_path, parent), children)  # report.after_sweep: on by default
+    assert "| Gripper | Object |" in parent.data.tags["mlflow.note.content"]
+
+
 def tables(markdown: str) -> list[dict[tuple[str, ...], list[str]]]:
     """The report's tables, each {(gripper, object[, variant]): the other cells}."""
     found = []
@@ -105,6 +122,7 @@ def test_joblib_sweep_runs_four_jobs_in_parallel_workers_and_the_report_stage_re
     assert done.returncode == 0, done.stderr
     parent, children = sweep_runs(tmp_path)
     check_four_jobs(parent, children)
+    check_at_a_glance(tmp_path, parent, children)
     # Two workers ran four jobs, so each reused its process: every run holds its own job's dataset.
     for child in children:
         path = client(tmp_path).download_artifacts(child.info.run_id, "dataset/dataset.parquet", str(tmp_path))

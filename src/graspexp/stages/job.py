@@ -21,7 +21,8 @@ from graspexp.sim.registries import OBJECTS
 from graspexp.sim.simulator import SceneSpec, Simulator
 from graspexp.sim.world import rest_orientation
 from graspexp.stages.settings import Settings
-from graspexp.tracking.naming import SweepJob, run_name, run_tags
+from graspexp.tracking.report import HEADLINE, HEADLINE_SECTION
+from graspexp.tracking.naming import SWEPT_PARAMS, SweepJob, run_name, run_tags
 from graspexp.tracking.tracker import Tracker
 
 log = logging.getLogger("graspexp")
@@ -48,7 +49,7 @@ class Job:
 
     @property
     def name(self) -> str:
-        return run_name(self.settings.config)
+        return run_name(self.settings.config, self.sweep)
 
     @cached_property
     def rest_rpy(self) -> tuple[float, float, float]:
@@ -64,13 +65,20 @@ class Job:
             yield
             return
         parent = self.sweep.parent_run_id if self.sweep else None
-        with self.tracker.start(self.name, run_tags(self.settings.config, self.sweep), self.settings.config, parent):
+        params = {**self.settings.config, **({SWEPT_PARAMS: dict(self.sweep.varied)} if self.sweep else {})}
+        with self.tracker.start(self.name, run_tags(self.settings.config, self.sweep), params, parent):
             yield
             for artifact in ("metrics.json", ".hydra", "run.log"):
                 self.tracker.log_artifact(self.run_dir / artifact, "hydra" if artifact == ".hydra" else None)
 
     def log_metrics(self, stage: str, found: dict[str, float]) -> None:
-        self.metrics.update(self.tracker.log_metrics(stage, found))
+        """Log `found` as `stage/name`, the HEADLINE ones also as `Headline/stage_name`: the first section of
+        MLflow's chart view (graspexp.tracking.report). metrics.json holds `stage/name` only."""
+        logged = self.tracker.log_metrics(stage, found)
+        self.metrics.update(logged)
+        headline = {name.replace("/", "_"): value for name, value in logged.items() if name in HEADLINE}
+        if headline:
+            self.tracker.log_metrics(HEADLINE_SECTION, headline)
 
     def log_artifacts(self, *paths: Path, folder: str | None = None) -> None:
         for path in paths:

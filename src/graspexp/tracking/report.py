@@ -17,15 +17,24 @@ import numpy as np
 from matplotlib.figure import Figure
 from mlflow.entities import Run
 from mlflow.exceptions import MlflowException
+from mlflow.utils.validation import MAX_TAG_VAL_LENGTH
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
+from graspexp.tracking.naming import SWEPT_PARAMS
 from graspexp.tracking.tracker import Tracker, check_reachable
 
 SPLIT_METRICS = {"Accuracy": "train/accuracy", "Precision": "train/precision", "Recall": "train/recall"}
 FRESH_METRICS = {"Grasps": "eval/grasps", "Accuracy": "eval/accuracy", "Majority baseline": "eval/majority_baseline",
                  "Balanced accuracy": "eval/balanced_accuracy"}
 MISSING = "n/a"
+# What a person looks at first: each job logs these again as `Headline/<stage>_<name>`, and a sweep's parent their
+# means over its finished jobs. MLflow's chart view orders its sections by code point, upper case first: this
+# section opens it, for the jobs and (folded or not) for the sweep.
+HEADLINE = ("eval/balanced_accuracy", "eval/accuracy", "eval/majority_baseline", "eval/roc_auc", "eval/top_k_success",
+            "train/accuracy_mean")
+HEADLINE_SECTION = "Headline"
+NOTE_TAG = "mlflow.note.content"  # a run's description on its page in the MLflow UI
 
 
 @dataclass(frozen=True)
@@ -34,7 +43,8 @@ class ReportSettings:
 
     sweep: Annotated[str | None, Spec("a sweep's parent run id: its jobs, the report logged to the parent; null: "
                                       "the whole experiment")] = None
-    after_sweep: Annotated[bool, Spec("a multirun writes its report when its last job ends")] = False
+    after_sweep: Annotated[bool, Spec("a multirun writes its report when its last job ends, onto its parent "
+                                      "run")] = True
 
 
 @dataclass(frozen=True)
@@ -71,7 +81,8 @@ def _variant(run: Run, group: Sequence[Run]) -> str:
     """The params in which `run` differs from the other runs of its combination (a sweep's swept values)."""
     if len(group) == 1:
         return ""
-    keys = sorted(set().union(*(other.data.params for other in group)))
+    keys = sorted(key for key in set().union(*(other.data.params for other in group))
+                  if not key.startswith(f"{SWEPT_PARAMS}."))  # copies of the swept config keys
     differing = [key for key in keys if len({other.data.params.get(key) for other in group}) > 1]
     return ", ".join(f"{key}={run.data.params.get(key)}" for key in differing) or f"run {run.info.run_id[:8]}"
 
@@ -194,7 +205,33 @@ def write_report(tracker: Tracker, sweep: str | None, out_dir: Path) -> Report:
 
 
 def report_sweep(tracker: Tracker, parent_run_id: str, out_dir: Path) -> Report:
-    """Write the sweep's report and log it as artifacts (`report/`) of its parent run."""
+    """Write the sweep's report and log it as artifacts (`report/`) of its parent run, its tables also as the
+    parent's description: the run's page in the MLflow UI opens on them."""
     report = write_report(tracker, parent_run_id, out_dir)
     tracker.log_files_to(parent_run_id, report.files, "report")
+    tables = "\n".join(line for line in report.markdown.read_text().splitlines() if not line.startswith("!["))
+    note = f"{tables}\nThe chart: artifact report/report.png.\n"
+    tracker.client.set_tag(parent_run_id, NOTE_TAG, note if len(note) <= MAX_TAG_VAL_LENGTH else
+                           f"{note[:MAX_TAG_VAL_LENGTH - 60]}\n\n(cut: the whole report is artifact report/report.md)")
     return report
+
+
+def sweep_summary(runs: Sequence[Run]) -> dict[str, float]:
+    """The sweep at a glance: per HEADLINE metric its mean over the finished jobs (`Headline/...`, beside the jobs'
+    own in the chart view) and its max (`Sweep/..._max`); how many jobs there were and how many finished."""
+    finished = [run for run in runs if run.info.status == "FINISHED"]
+    summary = {"Sweep/jobs": float(len(runs)), "Sweep/jobs_finished": float(len(finished))}
+    for name in HEADLINE:
+        values = [run.data.metrics[name] for run in finished if not math.isnan(run.data.metrics.get(name, math.nan))]
+        if values:
+            key = name.replace("/", "_")
+            summary.update({f"{HEADLINE_SECTION}/{key}": float(np.mean(values)), f"Sweep/{key}_max": max(values)})
+    return summary
+
+
+def summarise_sweep(tracker: Tracker, parent_run_id: str, runs: Sequence[Run]) -> dict[str, float]:
+    """Log `sweep_summary(runs)` to the sweep's parent run: the UI's chart view shows top-level runs, and a
+    folded sweep is only its parent there."""
+    summary = sweep_summary(runs)
+    tracker.log_metrics_to(parent_run_id, summary)
+    return summary

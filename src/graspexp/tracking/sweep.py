@@ -3,9 +3,11 @@
 `MlflowSweep` is a Hydra callback (conf/hydra/callbacks/mlflow_sweep.yaml). It runs in the process that
 launches the sweep, before any job: it creates the store, the experiment and the parent run there once, so
 parallel jobs never race to create a fresh SQLite store, and writes the parent's id into the sweep
-directory, where every job finds it whatever the launcher and host. When the sweep ends it writes the
-report if asked (`report.after_sweep`) and closes the parent: FINISHED, or FAILED if a job failed
-(KILLED, by `record_interrupt`, when Ctrl-C or SIGTERM ends the sweep).
+directory, where every job finds it whatever the launcher and host, beside the config keys the sweep varies
+(each job logs its values of them as `Sweep.<key>` params and names its run by them). When the sweep ends the
+parent gets the sweep's summary metrics (`sweep/...`), the report and, as its description, the report's tables
+(`report.after_sweep`), so the MLflow UI shows the sweep at a glance; then it is closed: FINISHED, or FAILED if a
+job failed (KILLED, by `record_interrupt`, when Ctrl-C or SIGTERM ends the sweep).
 A failed job never stops the sweep: run.py logs it and `record_failure` makes sure it shows as a FAILED child.
 """
 
@@ -16,6 +18,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.core.override_parser.types import Override
 from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig
@@ -23,12 +27,13 @@ from omegaconf import DictConfig
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import plain, settings_from
 from graspexp.tracking.naming import SweepJob, run_name, run_tags
-from graspexp.tracking.report import report_sweep
+from graspexp.tracking.report import compared_rows, report_sweep, summarise_sweep
 from graspexp.tracking.tracker import Tracker, TrackingSettings
 
 log = logging.getLogger("graspexp")
 
 PARENT_FILE = "mlflow_parent_run_id"
+VARIED_FILE = "sweep_varied_keys"  # the config keys the sweep varies, one a line, for every job to read
 
 
 def tracker_for(config: DictConfig) -> Tracker:
@@ -42,13 +47,28 @@ def sweep_dir(hydra_cfg: DictConfig) -> Path:
     return Path(hydra_cfg.runtime.cwd, hydra_cfg.sweep.dir)
 
 
+def _parsed(overrides: list[str]) -> list[Override]:
+    return OverridesParser.create().parse_overrides(overrides)
+
+
+def varied_keys(config: DictConfig) -> list[str]:
+    """The config keys a sweep gives more than one value: its command line's sweeps (a,b; range; choice) and its
+    sweeper's params (a preset's `hydra.sweeper.params`)."""
+    params = config.hydra.sweeper.get("params") or {}
+    overrides = [*config.hydra.overrides.task, *(f"{key}={value}" for key, value in params.items())]
+    return list(dict.fromkeys(o.key_or_group for o in _parsed(overrides) if o.is_sweep_override()))
+
+
 def sweep_job(hydra_cfg: DictConfig) -> SweepJob | None:
     """The multirun job this process runs, from its Hydra config; None for a single run."""
     if hydra_cfg.mode != RunMode.MULTIRUN:
         return None
-    pointer = sweep_dir(hydra_cfg) / PARENT_FILE
+    pointer, varied = sweep_dir(hydra_cfg) / PARENT_FILE, sweep_dir(hydra_cfg) / VARIED_FILE
     parent = pointer.read_text().strip() if pointer.is_file() else None
-    return SweepJob(int(hydra_cfg.job.num), tuple(hydra_cfg.overrides.task), parent)
+    keys = varied.read_text().split() if varied.is_file() else []
+    own = {o.key_or_group: o.get_value_element_as_str() for o in _parsed(list(hydra_cfg.overrides.task))}
+    return SweepJob(int(hydra_cfg.job.num), tuple(hydra_cfg.overrides.task), parent,
+                    tuple((key, own[key]) for key in keys if key in own))
 
 
 def _tracked(cfg: DictConfig, job: SweepJob) -> bool:
@@ -67,7 +87,7 @@ def record_failure(cfg: DictConfig, job: SweepJob, error: BaseException) -> None
         if tracker.search(experiment_id, own):
             return  # it opened, and its `with` block marked it FAILED
         tags = {**run_tags(cfg, job), "mlflow.parentRunId": job.parent_run_id, "error": str(error)}
-        run = tracker.client.create_run(experiment_id, run_name=run_name(cfg), tags=tags)
+        run = tracker.client.create_run(experiment_id, run_name=run_name(cfg, job), tags=tags)
         tracker.client.set_terminated(run.info.run_id, "FAILED")
     except Exception:  # noqa: BLE001 - the job has failed already; its log says why
         log.warning("sweep job %d: could not record its failure in MLflow", job.number, exc_info=True)
@@ -95,7 +115,8 @@ class MlflowSweep(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         directory = sweep_dir(config.hydra)
-        (directory / PARENT_FILE).unlink(missing_ok=True)  # an earlier sweep's, in a reused directory
+        for stale in (PARENT_FILE, VARIED_FILE):  # an earlier sweep's, in a reused directory
+            (directory / stale).unlink(missing_ok=True)
         try:
             tracker = tracker_for(config)
             if not tracker.enabled:
@@ -105,10 +126,13 @@ class MlflowSweep(Callback):
             log.error("%s", error)
             print(f"error: {error}", file=sys.stderr)
             raise SystemExit(2) from error
-        tags = {"sweep.dir": str(directory), "sweep.overrides": " ".join(config.hydra.overrides.task)}
+        varied = varied_keys(config)
+        tags = {"sweep.dir": str(directory), "sweep.overrides": " ".join(config.hydra.overrides.task),
+                "sweep.varied": " ".join(varied)}
         run = tracker.client.create_run(self.experiment_id, run_name=f"sweep-{directory.name}", tags=tags)
         self.parent_run_id = run.info.run_id
         directory.mkdir(parents=True, exist_ok=True)
+        (directory / VARIED_FILE).write_text("".join(f"{key}\n" for key in varied))
         (directory / PARENT_FILE).write_text(self.parent_run_id)
         log.info("MLflow parent run %s; its report: python run.py stage=report report.sweep=%s",
                  self.parent_run_id, self.parent_run_id)
@@ -121,7 +145,8 @@ class MlflowSweep(Callback):
         failed = sorted((int(run.data.tags.get("sweep.job", -1)), run.info.status)
                         for run in children if run.info.status != "FINISHED")
         try:
-            if config.report.after_sweep and len(children) > len(failed):
+            summarise_sweep(tracker, self.parent_run_id, children)
+            if config.report.after_sweep and compared_rows(children):
                 report = report_sweep(tracker, self.parent_run_id, sweep_dir(config.hydra) / "report")
                 log.info("sweep report: %s", report.markdown)
         finally:

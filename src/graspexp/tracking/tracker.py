@@ -9,6 +9,7 @@ worker runs one job after another in the same process.
 from __future__ import annotations
 
 import functools
+import time
 import urllib.error
 import urllib.request
 from collections.abc import Callable, Iterable, Mapping
@@ -21,7 +22,7 @@ from typing import TYPE_CHECKING
 
 import mlflow
 import requests
-from mlflow.entities import Run
+from mlflow.entities import Metric, Run
 from mlflow.environment_variables import MLFLOW_TRACKING_URI
 from mlflow.exceptions import MlflowException
 
@@ -198,6 +199,12 @@ class Tracker:
         client = self.client
         for path in paths:
             client.log_artifact(run_id, str(path), artifact_path=folder)
+
+    @_server_call
+    def log_metrics_to(self, run_id: str, metrics: Mapping[str, float]) -> None:
+        """Log metrics to another run (a sweep's parent) without making it active or changing its status."""
+        stamp = int(time.time() * 1000)
+        self.client.log_batch(run_id, metrics=[Metric(key, float(value), stamp, 0) for key, value in metrics.items()])
 
     @_server_call
     def search(self, experiment_id: str, filter_string: str = "") -> list[Run]:
