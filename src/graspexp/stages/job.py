@@ -74,11 +74,10 @@ class Job:
     def log_metrics(self, stage: str, found: dict[str, float]) -> None:
         """Log `found` as `stage/name`, the HEADLINE ones also as `Headline/stage_name`: the first section of
         MLflow's chart view (graspexp.tracking.report). metrics.json holds `stage/name` only."""
-        logged = self.tracker.log_metrics(stage, found)
-        self.metrics.update(logged)
-        headline = {name.replace("/", "_"): value for name, value in logged.items() if name in HEADLINE}
-        if headline:
+        headline = {f"{stage}_{name}": value for name, value in found.items() if f"{stage}/{name}" in HEADLINE}
+        if headline:  # first: MLflow's compare view plots a run's first logged metric
             self.tracker.log_metrics(HEADLINE_SECTION, headline)
+        self.metrics.update(self.tracker.log_metrics(stage, found))
 
     def log_artifacts(self, *paths: Path, folder: str | None = None) -> None:
         for path in paths:

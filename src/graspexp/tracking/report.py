@@ -28,11 +28,12 @@ SPLIT_METRICS = {"Accuracy": "train/accuracy", "Precision": "train/precision", "
 FRESH_METRICS = {"Grasps": "eval/grasps", "Accuracy": "eval/accuracy", "Majority baseline": "eval/majority_baseline",
                  "Balanced accuracy": "eval/balanced_accuracy"}
 MISSING = "n/a"
-# What a person looks at first: each job logs these again as `Headline/<stage>_<name>`, and a sweep's parent their
-# means over its finished jobs. MLflow's chart view orders its sections by code point, upper case first: this
-# section opens it, for the jobs and (folded or not) for the sweep.
-HEADLINE = ("eval/balanced_accuracy", "eval/accuracy", "eval/majority_baseline", "eval/roc_auc", "eval/top_k_success",
-            "train/accuracy_mean")
+# What a person looks at first: each job logs these again as `Headline/<stage>_<name>` (before the stage's own: the
+# compare view's plot takes a run's first logged metric), and a sweep's parent their means over its finished jobs.
+# MLflow's chart view orders its sections by code point, upper case first: this section opens it, for the jobs and
+# (folded or not) for the sweep.
+HEADLINE = ("collect/success_rate", "train/accuracy_mean", "eval/balanced_accuracy", "eval/accuracy",
+            "eval/majority_baseline", "eval/roc_auc", "eval/top_k_success")
 HEADLINE_SECTION = "Headline"
 NOTE_TAG = "mlflow.note.content"  # a run's description on its page in the MLflow UI
 
