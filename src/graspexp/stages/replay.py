@@ -89,7 +89,6 @@ def _scene(settings: Settings, source: Path) -> SceneSpec:
     except ConfigError as error:
         raise ConfigError("replay.dataset", str(source), f"a dataset whose run config {run_config} this version "
                           f"of graspexp reads ({error})") from error
-    log.info("replay: the scene of %s", run_config)
     spec = scene_spec(run)
     return replace(spec, physics=replace(spec.physics, gui=settings.sim.gui))
 
@@ -109,8 +108,9 @@ def replay(job: Job) -> None:
                              1.0 / (every * grasp.spec.physics.time_step),
                              job.run_dir / f"grasp_{grasp_id}.{s.replay.format}")
             again = replayed.row
-    log.info("grasp %d of %s: stored outcome %s, replayed %s%s", grasp_id, grasp.source, stored, again["outcome"],
-             f" -> {film}" if film else "")
+    scene = "its run's scene" if (grasp.source.parent / RUN_CONFIG).is_file() else "the current config's scene"
+    log.info("grasp %d of %s (%s): stored outcome %s, replayed %s%s", grasp_id, grasp.source, scene, stored,
+             again["outcome"], f" -> {film}" if film else "")
     check_replayed(grasp.row, again, str(grasp.source))
 
 
