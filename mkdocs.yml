@@ -49,6 +49,7 @@ nav:
       - Learning and evaluation: concepts/learning.md
   - How-to:
       - Sweeps and the comparison report: how-to/sweeps.md
+      - Pictures, replays and the MLflow UI: how-to/pictures.md
       - A shared tracking server: how-to/tracking-server.md
       - Cluster sweeps (SLURM): how-to/slurm.md
       - Adding a component: how-to/extend.md
