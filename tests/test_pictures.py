@@ -13,7 +13,7 @@ from omegaconf import OmegaConf
 
 from conftest import compose_config, spec_of, validate
 from graspexp.core.errors import ConfigError, ReplayMismatch
-from graspexp.sim.render import FAR_AWAY, Camera, render
+from graspexp.sim.render import BACKDROP, FAR_AWAY, Camera, mark_grasps, render
 from graspexp.sim.simulator import Simulator
 from graspexp.stages import run
 
@@ -107,3 +107,16 @@ def test_bad_replay_input_is_one_config_error_before_anything_runs(
         validate(cfg, tmp_path / "run", ["replay"])
     assert error.value.key == key and says in str(error.value).splitlines()[0]
     assert not (tmp_path / "run" / "metrics.json").exists()
+
+
+def test_the_grasp_views_draw_the_objects_mesh_where_the_grasps_are_projected() -> None:
+    """Points on the object's surface mesh, placed as dataset rows place TCPs (object frame), land on the object
+    in both views of grasps_3d_*.png: the picture is of the mesh the grasps were sampled around."""
+    with Simulator(spec_of(compose_config([*SCENE[:2], "object=duck", "tracking.enabled=false"]))) as simulator:
+        surface = simulator.world.object.surface_mesh().sample(200, seed=0)
+        upright = np.tile([0.0, 0.0, 0.0, 1.0], (len(surface), 1))
+        for view in mark_grasps(simulator, surface, upright, 160, 120):
+            column, row = np.clip(view.tcp, 0, [159, 119]).astype(int).T
+            on_object = np.any(view.image[row, column] != BACKDROP, axis=1)
+            assert on_object.mean() > 0.9
+            assert (np.all(view.image == BACKDROP, axis=2)).mean() > 0.3  # and the backdrop is around it

@@ -175,9 +175,10 @@ def replay_grasp(simulator: Simulator, stream: int, grasp_id: int, width: int, h
 
 @dataclass(frozen=True)
 class GraspMarks:
-    """Grasps pictured around their object at rest (the background painted out): per grasp a spine from its TCP
-    (where closing began) out along its approach, back to where the hand came from. Pixel coordinates (n, 2)
-    of the TCP and the spine's outer end; `hidden`: that end is behind the object in this view."""
+    """Grasps pictured around their object at rest (its mesh as rendered, in grey; the background painted out):
+    per grasp a spine from its TCP (where closing began) out along its approach, back to where the hand came
+    from. Pixel coordinates (n, 2) of the TCP and the spine's outer end; `hidden`: that end is behind the object
+    in this view."""
 
     image: np.ndarray
     tcp: np.ndarray
@@ -216,6 +217,7 @@ def mark_grasps(simulator: Simulator, positions: np.ndarray, quaternions: np.nda
         outer_px, depth = camera.project(outer)
         column = np.clip(outer_px[:, 0].astype(int), 0, width - 1)
         row = np.clip(outer_px[:, 1].astype(int), 0, height - 1)
-        image = np.where(frame.body[:, :, None] == world.object.body, frame.rgb, BACKDROP).astype(np.uint8)
+        grey = frame.rgb.mean(axis=2, keepdims=True) * 0.7 + 50.0  # shaded: red and green spines read on any object
+        image = np.where(frame.body[:, :, None] == world.object.body, grey, BACKDROP).astype(np.uint8)
         marks.append(GraspMarks(image, tcp_px, outer_px, depth > frame.depth[row, column] + OCCLUSION_SLACK))
     return marks
