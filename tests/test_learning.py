@@ -34,6 +34,7 @@ from graspexp.stages import run
 # One candidate each, small enough for 40 grasps: the shipped grids are for a few hundred.
 TINY_GRIDS = {
     "random_forest": [{"n_estimators": [10]}],
+    "random_forest_report": [{"n_estimators": [10]}],
     "hist_gradient_boosting": [{"max_iter": [30], "min_samples_leaf": [3]}],
     "svm": [{"C": [1.0]}],
     "logistic_regression": [{"C": [1.0]}],
@@ -72,7 +73,9 @@ def tunable(classifier: str, features: str, seed: int = 0):
 
 
 def test_every_classifier_has_a_tiny_grid() -> None:
-    assert sorted(TINY_GRIDS) == options("classifier") == CLASSIFIERS.names()
+    assert sorted(TINY_GRIDS) == options("classifier")
+    shipped = {compose_config([f"classifier={name}"]).classifier.type for name in options("classifier")}
+    assert sorted(shipped) == CLASSIFIERS.names()  # every registered classifier has a YAML option
     assert sorted(FEATURE_COUNTS) == options("features") == FEATURES.names()
 
 

@@ -142,7 +142,9 @@ def test_joblib_sweep_runs_four_jobs_in_parallel_workers_and_the_report_stage_re
     assert client(tmp_path).get_run(parent.info.run_id).info.status == "FINISHED"  # logging the report kept it
 
     # The whole experiment's report: the same four runs (the parent has no metrics), in a run of its own.
-    assert run(compose_config([*tracking_overrides(tmp_path), "stage=report"]), tmp_path / "all") == metrics
+    again = run(compose_config([*tracking_overrides(tmp_path), "stage=report"]), tmp_path / "all")
+    assert {k: v for k, v in again.items() if not k.startswith("time/")} == \
+        {k: v for k, v in metrics.items() if not k.startswith("time/")}
     check_report((tmp_path / "all" / "report.md").read_text(), children)
     (own,) = client(tmp_path).search_runs([parent.info.experiment_id], "tags.stage = 'report'")
     assert own.info.status == "FINISHED" and own.info.run_name == "report-graspexp"

@@ -11,15 +11,17 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from graspexp.core.errors import ReplayMismatch
-from graspexp.dataset import QUATERNION_COLUMNS
+from graspexp.core.geometry import quaternion_from_euler
+from graspexp.dataset import POSE_COLUMNS, QUATERNION_COLUMNS
 from graspexp.learn.plots import Picture, save_grasp_views, save_picture_grid
 from graspexp.sim.render import RenderSettings, mark_grasps, replay_grasp
 from graspexp.sim.simulator import SceneSpec, Simulator
 
-TCP_COLUMNS = ["rel_x", "rel_y", "rel_z"]
+TCP_COLUMNS = POSE_COLUMNS[:3]
 
 
 def scene_names(dataset: pd.DataFrame) -> set[tuple[str, str]]:
@@ -47,10 +49,13 @@ def save_grasp_views_of(simulator: Simulator, scored: pd.DataFrame, render: Rend
     """Where the scored grasps are around the object, coloured by label and by predicted probability (a grasp
     scored more than once, in several repeats of the held-out folds, with its mean probability)."""
     grasps = scored.groupby("grasp_id", sort=True).agg(
-        {**{column: "first" for column in [*TCP_COLUMNS, *QUATERNION_COLUMNS, "label"]},
+        {**{column: "first" for column in [*POSE_COLUMNS, *QUATERNION_COLUMNS, "label"] if column in scored},
          "predicted_probability": "mean"})
-    marks = mark_grasps(simulator, grasps[TCP_COLUMNS].to_numpy(), grasps[QUATERNION_COLUMNS].to_numpy(),
-                        render.width, render.height)
+    if set(QUATERNION_COLUMNS) <= set(grasps.columns):
+        orientations = grasps[QUATERNION_COLUMNS].to_numpy()
+    else:  # a dataset from before the quaternion columns: its angles say the same
+        orientations = np.array([quaternion_from_euler(tuple(rpy)) for rpy in grasps[POSE_COLUMNS[3:]].to_numpy()])
+    marks = mark_grasps(simulator, grasps[TCP_COLUMNS].to_numpy(), orientations, render.width, render.height)
     return save_grasp_views(marks, grasps["label"].to_numpy(), grasps["predicted_probability"].to_numpy(), title,
                             path)
 
