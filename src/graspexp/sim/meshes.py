@@ -235,3 +235,29 @@ def _geometry(shape: ET.Element, urdf: Path) -> trimesh.Trimesh:
 
 def _floats(text: str | None, count: int, default: float) -> list[float]:
     return [float(v) for v in text.split()] if text else [default] * count
+
+
+
+def first_hits(triangles: np.ndarray, origins: np.ndarray, directions: np.ndarray,
+               min_distance: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """Per ray (origins and unit directions, (n, 3), m): the distance to the first of `triangles` (a mesh's (f, 3, 3)
+    corners) it crosses farther than `min_distance` (so a ray leaving a surface point misses its own triangle), and
+    that triangle's index; inf and -1 for a ray that crosses none. Moller-Trumbore over every triangle at once,
+    component by component: trimesh's own caster looks up candidate triangles per ray in an r-tree and takes
+    2 ms a ray on the duck's 4212 triangles."""
+    v0 = triangles[:, 0].T[:, None, :]  # (3, 1, f): x, y, z rows broadcast over the rays
+    e1, e2 = (triangles[:, 1].T - triangles[:, 0].T)[:, None, :], (triangles[:, 2].T - triangles[:, 0].T)[:, None, :]
+    d, o = directions.T[:, :, None], origins.T[:, :, None]  # (3, n, 1)
+    p = (d[1] * e2[2] - d[2] * e2[1], d[2] * e2[0] - d[0] * e2[2], d[0] * e2[1] - d[1] * e2[0])
+    det = e1[0] * p[0] + e1[1] * p[1] + e1[2] * p[2]
+    crossing = np.abs(det) > 1e-15  # a ray in the triangle's plane crosses nothing
+    inverse = np.where(crossing, 1.0 / np.where(crossing, det, 1.0), 0.0)
+    s = (o[0] - v0[0], o[1] - v0[1], o[2] - v0[2])
+    u = (s[0] * p[0] + s[1] * p[1] + s[2] * p[2]) * inverse
+    q = (s[1] * e1[2] - s[2] * e1[1], s[2] * e1[0] - s[0] * e1[2], s[0] * e1[1] - s[1] * e1[0])
+    v = (d[0] * q[0] + d[1] * q[1] + d[2] * q[2]) * inverse
+    t = (e2[0] * q[0] + e2[1] * q[1] + e2[2] * q[2]) * inverse
+    t = np.where(crossing & (u >= 0.0) & (v >= 0.0) & (u + v <= 1.0) & (t > min_distance), t, np.inf)
+    face = np.argmin(t, axis=1)
+    distance = t[np.arange(len(t)), face]
+    return distance, np.where(np.isfinite(distance), face, -1)

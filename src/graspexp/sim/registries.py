@@ -6,4 +6,5 @@ from graspexp.core.registry import Registry
 
 GRIPPERS = Registry("gripper", ["graspexp.sim.grippers"])
 OBJECTS = Registry("object", ["graspexp.sim.objects"])
-SAMPLERS = Registry("sampler", ["graspexp.sim.samplers"])
+# A sampler may take the hand's geometry and the object's surface at rest (graspexp.sim.samplers.build_sampler).
+SAMPLERS = Registry("sampler", ["graspexp.sim.samplers"], runtime=("surface", "hand"))

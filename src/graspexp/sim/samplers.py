@@ -1,29 +1,46 @@
-"""Grasp candidate samplers: where the gripper comes from and how it is turned."""
+"""Grasp candidate samplers: where the gripper comes from and how it is turned.
+
+`hemisphere` aims every candidate at the object's centre and knows nothing of its surface. `antipodal` (Dex-Net,
+GPD, the BURG toolkit) and `surface_normal` (VGN) sample the object's surface mesh where the trial finds it, at
+rest in the world, and take the hand's geometry: the runtime inputs `surface` and `hand` (build_sampler gives a
+sampler those it declares). Every draw comes from the grasp's own random stream, so a candidate depends on
+(seed, stream, grasp id) alone, in any worker.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import pybullet as pb
+import trimesh
 
-from graspexp.core.geometry import quaternion_facing, quaternion_product
-from graspexp.core.settings import Spec
+from graspexp.core.errors import ConfigError
+from graspexp.core.geometry import matrix_to_quaternion, quaternion_facing, quaternion_product, rotation_matrices
+from graspexp.core.settings import Spec, declared_fields
+from graspexp.sim.grippers import HandGeometry
+from graspexp.sim.meshes import first_hits
+from graspexp.sim.objects import GraspObject
+from graspexp.sim.pose import Pose
 from graspexp.sim.registries import SAMPLERS
 
 
 @dataclass(frozen=True)
 class GraspCandidate:
     """An approach `direction` (unit vector, gripper towards object), the TCP `orientation`
-    (quaternion x, y, z, w), the start `distance` (m) of the TCP from the object centre, and an
-    `offset` (m) of the grasp point from where the approach aims (non-zero for perturbed grasps)."""
+    (quaternion x, y, z, w), the start `distance` (m) of the TCP from the aim point, the `offset` (m, world axes)
+    of the aim point from the object centre (a surface sampler's grasp point; a perturbed grasp's nudge), and the
+    `depth` (m) past the aim point where the approach stops (None: the protocol's or the object's approach depth,
+    measured from the centre)."""
 
     direction: tuple[float, float, float]
     orientation: tuple[float, float, float, float]
     distance: float
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    depth: float | None = None
 
 
 def perturb(candidate: GraspCandidate, rng: np.random.Generator, position_std: float, rotation_std: float) -> GraspCandidate:
@@ -66,3 +83,212 @@ class HemisphereSampler:
         noise = pb.getQuaternionFromEuler(rng.normal(0.0, self.orientation_noise, size=3).tolist())
         orientation = pb.multiplyTransforms((0, 0, 0), facing, (0, 0, 0), noise)[1]
         return GraspCandidate(tuple((-outward).tolist()), tuple(orientation), self.distance)
+
+
+ORIGIN = Pose((0.0, 0.0, 0.0))
+
+
+@dataclass(frozen=True)
+class RestingSurface:
+    """The object's surface mesh where a trial finds it (m, world frame: the ground is z = 0, the object at rest)
+    and the `centre` candidates' offsets are measured from (the world's object centre)."""
+
+    mesh: trimesh.Trimesh
+    centre: tuple[float, float, float]
+
+    @classmethod
+    def of(cls, obj: GraspObject, sampler: str, rest: Pose = ORIGIN,
+           centre: tuple[float, float, float] | None = None) -> RestingSurface:
+        """`obj`'s surface with its frame at `rest`, aimed at `centre` (None: its bounding box's centre); an
+        object without a surface mesh is a config mistake for a `sampler` that needs one."""
+        mesh = obj.surface_mesh()
+        if len(mesh.faces) == 0:
+            raise ConfigError("sampler.type", sampler, f"a sampler that needs no surface mesh (hemisphere) for "
+                              f"object {obj.name!r}", f"{obj.urdf} has no visual geometry to sample")
+        transform = np.eye(4)
+        transform[:3, :3] = rotation_matrices(np.array([rest.orientation]))[0]
+        transform[:3, 3] = rest.position
+        mesh.apply_transform(transform)
+        return cls(mesh, tuple(mesh.bounds.mean(axis=0).tolist()) if centre is None else tuple(centre))
+
+
+def build_sampler(cfg: Mapping[str, Any], hand: HandGeometry, surface: Callable[[], RestingSurface]) -> Any:
+    """The sampler `cfg` names, given the runtime inputs it declares: the hand's geometry, and the object's surface
+    at rest (made only for a sampler that takes it: hemisphere never loads a mesh)."""
+    declared = declared_fields(SAMPLERS.check(cfg))
+    inputs: dict[str, Any] = {}
+    if "hand" in declared:
+        inputs["hand"] = hand
+    if "surface" in declared:
+        inputs["surface"] = surface()
+    return SAMPLERS.build(cfg, **inputs)
+
+
+MAX_DRAWS = 1000  # draws of `tries` pairs before a surface sampler gives up: no candidate exists
+
+
+class _Faces:
+    """A mesh's triangles (f, 3, 3), outward normals and area shares, read once: trimesh checks its caches on
+    every property access."""
+
+    def __init__(self, mesh: trimesh.Trimesh) -> None:
+        self.triangles = np.asarray(mesh.triangles)
+        self.normals = np.asarray(mesh.face_normals)
+        self.shares = np.asarray(mesh.area_faces) / mesh.area
+
+    def points(self, rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """`count` points uniform over the surface (by area) and the outward normals of their triangles."""
+        faces = rng.choice(len(self.triangles), size=count, p=self.shares)
+        r1, r2 = np.sqrt(rng.uniform(size=(count, 1))), rng.uniform(size=(count, 1))
+        corners = self.triangles[faces]
+        points = (1.0 - r1) * corners[:, 0] + r1 * (1.0 - r2) * corners[:, 1] + r1 * r2 * corners[:, 2]
+        return points, self.normals[faces]
+
+
+def _perpendiculars(axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per unit axis (n, 3): the unit vector perpendicular to it that points most steeply down (any perpendicular
+    for a vertical axis), and the axis crossed with it; together they span the plane about the axis."""
+    down = np.array([0.0, 0.0, -1.0]) + axes[:, 2:3] * axes  # -z minus its component along the axis
+    vertical = np.linalg.norm(down, axis=1) < 1e-9
+    down[vertical] = np.cross(axes[vertical], [1.0, 0.0, 0.0])
+    down /= np.linalg.norm(down, axis=1, keepdims=True)
+    return down, np.cross(axes, down)
+
+
+def _in_cone(axes: np.ndarray, half_angle: float, rng: np.random.Generator) -> np.ndarray:
+    """Unit directions uniform over the cone of `half_angle` (rad) about each unit axis (n, 3)."""
+    cos_angle = rng.uniform(math.cos(half_angle), 1.0, size=(len(axes), 1))
+    turn = rng.uniform(-math.pi, math.pi, size=(len(axes), 1))
+    side, other = _perpendiculars(axes)
+    sin_angle = np.sqrt(1.0 - cos_angle**2)
+    return cos_angle * axes + sin_angle * (np.cos(turn) * side + np.sin(turn) * other)
+
+
+def _facing_with_axis(direction: np.ndarray, axis: np.ndarray, closing_axis: tuple[float, float, float]) \
+        -> tuple[float, float, float, float]:
+    """The TCP orientation whose z points along `direction` and whose `closing_axis` (TCP frame, perpendicular to
+    its z) lies along `axis` (world; perpendicular to `direction`)."""
+    closing = np.asarray(closing_axis)
+    tcp_frame = np.column_stack([closing, np.array([0.0, 0.0, 1.0]), np.cross(closing, [0.0, 0.0, 1.0])])
+    world_frame = np.column_stack([axis, direction, np.cross(axis, direction)])
+    return matrix_to_quaternion(world_frame @ tcp_frame.T)
+
+
+def _checked_hand(hand: HandGeometry, sampler: str) -> tuple[float, float, float] | None:
+    """The closing axis of a hand an antipodal sampler can use (None: no single axis): it must open, and close
+    across its approach."""
+    if not hand.max_opening or hand.max_opening <= 0.0:
+        raise ConfigError("gripper.max_opening", hand.max_opening, f"a positive opening (m) for sampler={sampler}",
+                          "state the distance between the open pads in the gripper's YAML")
+    if hand.closing_axis is not None and abs(hand.closing_axis[2]) > 1e-6:
+        raise ConfigError("gripper.closing_axis", list(hand.closing_axis), f"an axis across the approach (z = 0 in "
+                          f"the TCP frame) for sampler={sampler}")
+    return hand.closing_axis
+
+
+@SAMPLERS.register("antipodal")
+class AntipodalSampler:
+    """Antipodal pairs: a surface point uniform by area, a ray from it into the object inside the friction cone
+    (half-angle atan(mu) about the inward normal) to where it leaves, kept when the normal there also lies in the
+    cone about the ray, the pair fits the open hand (narrower than max_opening) and both contacts are at least
+    `min_contact_height` above the ground. The hand closes along the contact axis with its TCP at the contacts'
+    midpoint, approaching at an angle about that axis measured from the steepest downward approach (0 = as
+    steep as the axis allows), never from more than `polar_max_deg` off straight down; a hand without a closing
+    axis (three fingers) takes a uniform roll about the approach. `tries` pairs are drawn at once; a draw that
+    keeps none draws again from the same stream."""
+
+    def __init__(
+        self,
+        friction_coefficient: Annotated[float, Spec("mu of the friction cone: half-angle atan(mu)", gt=0, le=2)],
+        approach_min_deg: Annotated[float, Spec("smallest approach angle about the contact axis, 0 = the steepest "
+                                                "downward one", "deg", ge=-180, le="sampler.approach_max_deg")],
+        approach_max_deg: Annotated[float, Spec("largest approach angle about the contact axis", "deg", ge=-180,
+                                                le=180)],
+        polar_max_deg: Annotated[float, Spec("largest angle of an approach from straight down (90: from the side, "
+                                             "never from under the ground)", "deg", ge=0, le=180)],
+        distance: Annotated[float, Spec("TCP start distance from the contacts' midpoint (the standoff)", "m", gt=0)],
+        min_contact_height: Annotated[float, Spec("lowest contact height above the ground a finger can reach",
+                                                  "m", ge=0)],
+        tries: Annotated[int, Spec("pairs tried per draw", ge=1)],
+        surface: RestingSurface,
+        hand: HandGeometry,
+    ) -> None:
+        self.closing_axis = _checked_hand(hand, "antipodal")
+        self.half_angle = math.atan(friction_coefficient)
+        self.cos_cone = math.cos(self.half_angle)
+        self.approach_range = (math.radians(approach_min_deg), math.radians(approach_max_deg))
+        self.min_down = math.cos(math.radians(polar_max_deg))  # an approach's -z component at least this
+        self.distance = float(distance)
+        self.min_height = float(min_contact_height)
+        self.tries = int(tries)
+        self.surface, self.faces = surface, _Faces(surface.mesh)
+        self.max_opening = hand.max_opening
+
+    def pairs(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One draw of `tries` pairs: first contacts, second contacts (the first again where the ray left through
+        nothing), the contact axes (unit, first to second: the rays) and whether each pair is kept."""
+        points, normals = self.faces.points(rng, self.tries)
+        rays = _in_cone(-normals, self.half_angle, rng)
+        width, face = first_hits(self.faces.triangles, points, rays)
+        hit = face >= 0
+        exits = points + np.where(hit, width, 0.0)[:, None] * rays
+        leaving = np.einsum("ij,ij->i", self.faces.normals[np.maximum(face, 0)], rays) >= self.cos_cone
+        kept = hit & leaving & (width < self.max_opening) & (np.minimum(points[:, 2], exits[:, 2]) >= self.min_height)
+        return points, exits, rays, kept
+
+    def sample(self, rng: np.random.Generator) -> GraspCandidate:
+        for _ in range(MAX_DRAWS):
+            first, second, axes, kept = self.pairs(rng)
+            down, side = _perpendiculars(axes)
+            angles = rng.uniform(*self.approach_range, size=(self.tries, 1))
+            rolls = rng.uniform(-math.pi, math.pi, size=self.tries)
+            directions = np.cos(angles) * down + np.sin(angles) * side
+            kept &= -directions[:, 2] >= self.min_down - 1e-12
+            if kept.any():
+                k = int(np.argmax(kept))
+                orientation = quaternion_facing(directions[k], rolls[k]) if self.closing_axis is None else \
+                    _facing_with_axis(directions[k], axes[k], self.closing_axis)
+                midpoint = (first[k] + second[k]) / 2.0
+                return GraspCandidate(tuple(directions[k].tolist()), orientation, self.distance,
+                                      tuple((midpoint - np.asarray(self.surface.centre)).tolist()), 0.0)
+        raise ConfigError("sampler.friction_coefficient", math.tan(self.half_angle), "a sampler that finds an "
+                          f"antipodal pair on this object ({MAX_DRAWS * self.tries} tried)",
+                          "raise it, or use a gripper that opens wider")
+
+
+@SAMPLERS.register("surface_normal")
+class SurfaceNormalSampler:
+    """VGN-style approaches: a surface point uniform by area, approached along its inward normal with a uniform
+    roll, the TCP stopping `depth_min` to `depth_max` past the point; points whose approach would come from more
+    than `polar_max_deg` off straight down are drawn again."""
+
+    def __init__(
+        self,
+        depth_min: Annotated[float, Spec("smallest depth of the TCP past the surface point (negative: short of it)",
+                                         "m", le="sampler.depth_max")],
+        depth_max: Annotated[float, Spec("largest depth of the TCP past the surface point", "m")],
+        polar_max_deg: Annotated[float, Spec("largest angle of an approach from straight down (90: from the side, "
+                                             "never from under the ground)", "deg", ge=0, le=180)],
+        distance: Annotated[float, Spec("TCP start distance from the surface point (the standoff)", "m", gt=0)],
+        tries: Annotated[int, Spec("surface points drawn at once", ge=1)],
+        surface: RestingSurface,
+    ) -> None:
+        self.depths = (float(depth_min), float(depth_max))
+        self.min_down = math.cos(math.radians(polar_max_deg))
+        self.distance = float(distance)
+        self.tries = int(tries)
+        self.surface, self.faces = surface, _Faces(surface.mesh)
+
+    def sample(self, rng: np.random.Generator) -> GraspCandidate:
+        for _ in range(MAX_DRAWS):
+            points, normals = self.faces.points(rng, self.tries)
+            rolls = rng.uniform(-math.pi, math.pi, size=self.tries)
+            depths = rng.uniform(*self.depths, size=self.tries)
+            kept = normals[:, 2] >= self.min_down - 1e-12  # the approach -normal points down at least this much
+            if kept.any():
+                k = int(np.argmax(kept))
+                direction = -normals[k]
+                return GraspCandidate(tuple(direction.tolist()), quaternion_facing(direction, rolls[k]), self.distance,
+                                      tuple((points[k] - np.asarray(self.surface.centre)).tolist()), float(depths[k]))
+        raise ConfigError("sampler.polar_max_deg", math.degrees(math.acos(self.min_down)),
+                          "an angle some of the object's surface faces", "raise it")

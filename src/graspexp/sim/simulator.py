@@ -15,8 +15,8 @@ import numpy as np
 
 from graspexp.dataset import POSE_COLUMNS, QUATERNION_COLUMNS, GraspOutcome
 from graspexp.sim.pose import Pose
-from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
-from graspexp.sim.samplers import GraspCandidate, perturb
+from graspexp.sim.registries import GRIPPERS, OBJECTS
+from graspexp.sim.samplers import GraspCandidate, RestingSurface, build_sampler, perturb
 from graspexp.sim.trial import GraspProtocol, TrialResult, expected_grasp, run_trial
 from graspexp.sim.world import PhysicsSettings, World
 
@@ -56,8 +56,9 @@ class Simulator:
         self.spec = spec
         self.gripper = GRIPPERS.build(spec.gripper)
         self.object = OBJECTS.build(spec.object)
-        self.sampler = SAMPLERS.build(spec.sampler)
         self.world = World(spec.physics, self.object, self.gripper)
+        self.sampler = build_sampler(spec.sampler, self.gripper.geometry, lambda: RestingSurface.of(
+            self.object, spec.sampler["type"], self.world.rest_pose, self.world.object_centre))
 
     def rng(self, stream: int, grasp_id: int, *keys: int) -> np.random.Generator:
         return np.random.default_rng([self.spec.seed, stream, grasp_id, *keys])

@@ -87,10 +87,13 @@ class _Ended(Exception):
 
 
 def planned_grasp(world: World, candidate: GraspCandidate, protocol: GraspProtocol) -> tuple[Pose, Pose]:
-    """Where the TCP starts and where the approach means to stop, in the world, before anything moves."""
+    """Where the TCP starts and where the approach means to stop, in the world, before anything moves: the
+    candidate's own depth past its aim point when it has one (a surface sampler's), else the protocol's or the
+    object's past the centre."""
     direction = np.asarray(candidate.direction)
     aim = np.asarray(world.object_centre) + np.asarray(candidate.offset)
-    depth = world.object.approach_depth if protocol.approach_depth is None else protocol.approach_depth
+    depth = candidate.depth if candidate.depth is not None else \
+        world.object.approach_depth if protocol.approach_depth is None else protocol.approach_depth
     return (Pose(tuple(aim - candidate.distance * direction), candidate.orientation),
             Pose(tuple(aim + depth * direction), candidate.orientation))
 

@@ -19,15 +19,17 @@ from graspexp.learn.classifiers import check_classifier
 from graspexp.learn.models import is_model_uri, load_model
 from graspexp.learn.registries import FEATURES
 from graspexp.learn.training import check_trainable
-from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
+from graspexp.sim.registries import GRIPPERS, OBJECTS
+from graspexp.sim.samplers import RestingSurface, build_sampler
 from graspexp.stages.settings import Settings
 
 
 def check(settings: Settings, run_dir: Path, stages: Sequence[str]) -> None:
     """Raise ConfigError for the first problem of a job running `stages` into `run_dir`."""
-    for registry, section in ((GRIPPERS, settings.gripper), (OBJECTS, settings.object), (SAMPLERS, settings.sampler),
-                              (FEATURES, settings.features)):
-        registry.build(section)  # a gripper or object checks its URDF as it is built
+    gripper, obj = GRIPPERS.build(settings.gripper), OBJECTS.build(settings.object)  # each checks its URDF
+    # the sampler checks the hand and the surface it needs; the object's own frame will do, nothing settles here
+    build_sampler(settings.sampler, gripper.geometry, lambda: RestingSurface.of(obj, settings.sampler["type"]))
+    FEATURES.build(settings.features)
     check_classifier(settings.classifier, settings.seed)
     _check_output_dir(run_dir)
     _check_inputs(settings, run_dir, stages)

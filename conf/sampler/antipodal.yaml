@@ -1,0 +1,12 @@
+# Antipodal pairs (Dex-Net, GPD, the BURG toolkit): a surface point, a ray into the object inside the friction
+# cone to the opposite contact, kept when both normals lie in the cone and the pair fits the open hand; the hand
+# closes along the contact axis, its TCP at the contacts' midpoint. Reads the gripper's max_opening and
+# closing_axis and the object's surface mesh at rest.
+type: antipodal
+friction_coefficient: 0.5   # mu: a cone of atan(0.5) = 26.6 degrees half-angle
+approach_min_deg: -60.0     # deg about the contact axis from the steepest downward approach
+approach_max_deg: 60.0
+polar_max_deg: 90.0         # no approach from under the ground
+distance: 0.15              # m, TCP start distance from the contacts' midpoint
+min_contact_height: 0.005   # m: contacts lower than this are under a finger's reach above the ground
+tries: 8                    # pairs per draw (about a third are kept on the duck); a draw that keeps none draws again
