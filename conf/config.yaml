@@ -28,6 +28,8 @@ collect:
   perturb_rotation_std: 0.05    # rad
   sampling: random    # random: grasp ids 0 to num_grasps-1 | active: rounds spend num_grasps where the classifier
                       # is least sure (see active:); fresh evaluation grasps are random either way
+  coverage_reference: null  # a dataset file or a folder of them (e.g. other samplers' runs): collect/coverage is the
+                      # share of its successful grasps (this gripper and object) within 15 mm-or-degrees of one of ours
 
 active:               # collect.sampling=active
   initial: 400        # random grasps (ids 0 to initial-1) before the first model

@@ -123,6 +123,19 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["gripper=wsg50", "gripper.sdf={broken_urdf}"], ["gripper.sdf", "broken.urdf", "parses as XML"]),
     (["gripper=panda", "gripper.closing_axis=[0,2,0]"], ["gripper.closing_axis", "[0, 2, 0]", "unit vector"]),
     (["gripper=panda", "gripper.max_opening=-0.08"], ["gripper.max_opening", "-0.08", "> 0"]),
+    (["sampler=antipodal", "sampler.friction_coefficient=3"], ["sampler.friction_coefficient", "=3", "<= 2"]),
+    (["sampler=antipodal", "sampler.friction_coefficient=0"], ["sampler.friction_coefficient", "=0", "> 0"]),
+    (["sampler=antipodal", "sampler.approach_min_deg=70"], ["sampler.approach_min_deg", "70",
+                                                            "sampler.approach_max_deg"]),
+    (["sampler=antipodal", "gripper.max_opening=0"], ["gripper.max_opening", "=0", "> 0"]),
+    (["sampler=antipodal", "gripper=panda", "gripper.closing_axis=[0,0,1]"], ["gripper.closing_axis", "[0.0, 0.0, 1.0]",
+                                                                             "across the approach"]),
+    (["sampler=antipodal", "object.urdf={visualless_urdf}"], ["sampler.type", "antipodal", "no surface mesh",
+                                                              "no visual geometry"]),
+    (["sampler=surface_normal", "object.urdf={visualless_urdf}"], ["sampler.type", "surface_normal",
+                                                                   "no visual geometry"]),
+    (["sampler=surface_normal", "sampler.depth_min=0.05"], ["sampler.depth_min", "0.05", "sampler.depth_max"]),
+    (["collect.coverage_reference={missing_file}"], ["collect.coverage_reference", "missing.parquet", "existing"]),
     (["classifier.type=svm"], ["classifier.type", "'svm'", "random_forest"]),
     (["classifier.type=svn"], ["classifier.type", "'svn'", "hist_gradient_boosting", "svm"]),
     (["+classifier.params.n_trees=5"], ["classifier.params", "n_trees", "RandomForestClassifier"]),
@@ -194,6 +207,10 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
                                      '<mesh filename="lost_mesh.obj"/></geometry></visual></link></robot>')
     trimesh.creation.box(extents=(0.04, 0.05, 0.06)).export(d / "box.obj")
     (d / "box.urdf").write_text('<robot name="box"><link name="base"/></robot>')
+    (d / "visualless.urdf").write_text('<robot name="block"><link name="base"><inertial><mass value="0.1"/>'
+                                       '<inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>'
+                                       '<collision><geometry><box size="0.05 0.05 0.05"/></geometry></collision>'
+                                       '</link></robot>')
     (d / "garbage.stl").write_bytes(b"solid nothing\nthis is not an STL file at all\n" * 3)
     opened = trimesh.creation.box(extents=(0.04, 0.05, 0.06))
     trimesh.Trimesh(opened.vertices, opened.faces[:-2]).export(d / "open.obj")
@@ -215,7 +232,7 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
             "meshless_urdf": "meshless.urdf", "model": "model.skops", "other_features_model": "other_features.skops",
             "bare_model": "bare.skops", "damaged_model": "damaged.skops", "tampered_model": "tampered.skops",
             "box_mesh": "box.obj", "box_urdf": "box.urdf", "garbage_mesh": "garbage.stl", "open_mesh": "open.obj",
-            "flat_mesh": "flat.obj", "jointless_sdf": "jointless.sdf"}
+            "flat_mesh": "flat.obj", "jointless_sdf": "jointless.sdf", "visualless_urdf": "visualless.urdf"}
     assert all((d / name).is_file() for name in made.values())
     return {"missing_file": str(d / "missing.parquet"), "executed": str(d / "executed"),
             **{key: str(d / name) for key, name in made.items()}}

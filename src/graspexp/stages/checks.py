@@ -21,6 +21,7 @@ from graspexp.learn.registries import FEATURES
 from graspexp.learn.training import check_trainable
 from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import RestingSurface, build_sampler
+from graspexp.stages.collect import reference_grasps
 from graspexp.stages.settings import Settings
 
 
@@ -66,6 +67,8 @@ def _check_inputs(settings: Settings, run_dir: Path, stages: Sequence[str]) -> N
                           "e.g. evaluate.model=outputs/runs/<run>/model.skops or models:/<model id>")
     if "evaluate" in stages and model is not None and not is_model_uri(model):
         load_model(model)
+    if "collect" in stages and settings.collect.coverage_reference is not None:
+        reference_grasps(settings.collect.coverage_reference)  # every file there loads
     resume = settings.collect.resume
     if "collect" in stages and isinstance(resume, str) and not Path(resume).is_dir():
         raise ConfigError("collect.resume", resume, "true, false or the run directory of an earlier collection")

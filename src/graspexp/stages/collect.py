@@ -10,8 +10,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from graspexp.dataset import GraspOutcome, write_dataset
+from graspexp.core.errors import ConfigError
+from graspexp.dataset import GraspOutcome, load_dataset, write_dataset
 from graspexp.learn.active import collect_actively
+from graspexp.learn.coverage import coverage
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import ChoosingModel
 from graspexp.sim.collection import simulate_grasps
@@ -34,6 +36,9 @@ def collect(job: Job) -> None:
     found["unstable_rate"] = found["outcome_unstable"]
     if job.spec.robustness.count:
         found["robustness_mean"] = float(df["robustness"].mean())
+    if settings.coverage_reference is not None:
+        reference = reference_grasps(settings.coverage_reference, str(df["gripper"].iloc[0]), str(df["object"].iloc[0]))
+        found["coverage"] = coverage(df, reference)
     job.log_metrics("collect", found)
     job.log_artifacts(path, path.with_suffix(".csv"), folder="dataset")
     generated = GRIPPERS.build(job.spec.gripper).generated  # a hand made from dimensions: keep its URDF
@@ -41,6 +46,22 @@ def collect(job: Job) -> None:
         job.log_artifacts(Path(shutil.copyfile(generated, job.run_dir / "gripper.urdf")))
     log.info("collected %d grasps, success rate %.3f -> %s", len(df), found["success_rate"], path)
     job.dataset = df
+
+
+REFERENCE_KEY = "collect.coverage_reference"
+
+
+def reference_grasps(source: str, gripper: str | None = None, obj: str | None = None) -> pd.DataFrame:
+    """The grasps of a dataset file, or of every dataset.parquet under a folder (a sweep's, several samplers'
+    runs); with `gripper` and `obj`, only theirs."""
+    path = Path(source)
+    files = sorted(path.rglob("dataset.parquet")) if path.is_dir() else [path]
+    if not files:
+        raise ConfigError(REFERENCE_KEY, source, "a dataset file, or a folder holding dataset.parquet files")
+    rows = pd.concat([load_dataset(file, REFERENCE_KEY) for file in files], ignore_index=True)
+    if gripper is not None and {"gripper", "object"} <= set(rows.columns):
+        rows = rows[(rows["gripper"] == gripper) & (rows["object"] == obj)]
+    return rows
 
 
 def _collect_actively(job: Job, simulate: Callable[[list[int]], pd.DataFrame]) -> pd.DataFrame:

@@ -63,6 +63,10 @@ class CollectSettings:
     perturb_rotation_std: Annotated[float, Spec("std of their angle", "rad", ge=0)] = 0.05
     sampling: Annotated[str, Spec("random: grasp ids 0 to num_grasps-1; active: rounds spend num_grasps where "
                                   "the classifier is least sure (see active)", choices=SAMPLINGS)] = "random"
+    coverage_reference: Annotated[str | None, Spec(
+        "a dataset file, or a folder searched for dataset.parquet files: their successful grasps of this gripper and "
+        "object are the reference the collect/coverage metric measures against; null: no coverage",
+        allowed="a dataset file or folder, or null")] = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "workers", process_count(self.workers))  # `auto` read once, here

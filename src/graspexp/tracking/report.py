@@ -25,6 +25,8 @@ from graspexp.tracking.tracker import Tracker, check_reachable
 SPLIT_METRICS = {"Accuracy": "train/accuracy", "Precision": "train/precision", "Recall": "train/recall"}
 FRESH_METRICS = {"Grasps": "eval/grasps", "Accuracy": "eval/accuracy", "Majority baseline": "eval/majority_baseline",
                  "Balanced accuracy": "eval/balanced_accuracy"}
+COLLECT_METRICS = {"Grasps": "collect/grasps", "Success rate": "collect/success_rate",
+                   "Coverage": "collect/coverage"}  # shown when some run measured coverage (collect.coverage_reference)
 MISSING = "n/a"
 
 
@@ -130,6 +132,10 @@ def render_markdown(title: str, rows: Sequence[Row], left_out: Sequence[str], ch
         fresh,
         f"![train and fresh-grasp accuracy per run]({chart_name})",
     ]
+    if any("collect/coverage" in row.metrics for row in rows):
+        parts.insert(-1, "## The collected grasps: success rate, and coverage of the reference's successful grasps")
+        parts.insert(-1, _table([*keys, *COLLECT_METRICS], [[*key(row), *(_number(row.metrics.get(m), 0 if m ==
+                                "collect/grasps" else 3) for m in COLLECT_METRICS.values())] for row in rows]))
     if left_out:
         parts.append("Left out, did not finish:\n\n" + "\n".join(f"- {entry}" for entry in left_out))
     return "\n\n".join(parts) + "\n"
