@@ -42,6 +42,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Grippers and objects: components.md
+  - Grasp samplers and coverage: samplers.md
   - Concepts:
       - The grasp trial: concepts/trial.md
       - Outcomes and labels: concepts/labels.md
