@@ -2,10 +2,11 @@
 
 Each cell is a real `python run.py stage=all gripper=G object=O sampler=S` (250 grasps, seed 0, 400 fresh
 candidates of the same sampler, `collect.workers=1 train.n_jobs=1`, tracked to `--out`/mlflow.db), one at a
-time. The table reads the evaluation of the final model, which is the same whatever the held-out scheme, so each
-cell takes one held-out split (`train.scheme=splits train.splits=1`, 26 fits instead of 208). A cell whose
-metrics.json exists is read, not run again, and one whose collection was cut short resumes its chunks, so an
-interrupted table picks up where it stopped. Coverage is computed afterwards: the reference of a gripper and
+time: every cell's collection first (`stage=collect`: success rate and coverage), then its model (`stage=all`,
+the collection resumed from its chunks). The table reads the evaluation of the final model, which is the same
+whatever the held-out scheme, so each cell takes one held-out split (`train.scheme=splits train.splits=1`, 26
+fits instead of 208). A finished job is not run again and an unfinished one resumes its chunks, so an
+interrupted table picks up where it stopped; a cell without a model shows n/a. Coverage is computed afterwards: the reference of a gripper and
 object is the union of the successful grasps every sampler collected there (graspexp.learn.coverage, epsilon 15).
 
     nice -n 10 python benchmarks/samplers.py --out /work/scratch/samplers
@@ -32,14 +33,18 @@ PAIRS = [("two", "duck"), ("two", "mug"), ("panda", "duck"), ("panda", "mug"), (
          ("three", "bunny")]
 
 
-def run_cell(out: Path, sampler: str, gripper: str, obj: str) -> Path:
-    """The run directory of one cell, run first when it has no metrics.json. A failed job stops the table."""
+def run_cell(out: Path, stage: str, sampler: str, gripper: str, obj: str) -> None:
+    """One cell's job of `stage` (collect, or all), unless its run directory has what that stage leaves; the
+    chunks of an earlier job of the cell are resumed. A failed job stops the table."""
     run_dir = out / "runs" / f"{sampler}-{gripper}-{obj}"
-    if (run_dir / "metrics.json").is_file():
-        return run_dir
-    command = [sys.executable, "run.py", "stage=all", f"gripper={gripper}", f"object={obj}", f"sampler={sampler}",
-               "seed=0", "collect.num_grasps=250", "evaluate.num_grasps=400", "collect.workers=1", "train.n_jobs=1",
-               "train.scheme=splits", "train.splits=1", "collect.progress=false", f"paths.outputs={out / 'outputs'}",
+    metrics = run_dir / "metrics.json"
+    if (run_dir / "dataset.parquet").is_file() if stage == "collect" else \
+            metrics.is_file() and "eval/roc_auc" in json.loads(metrics.read_text()):
+        return
+    command = [sys.executable, "run.py", f"stage={stage}", f"gripper={gripper}", f"object={obj}",
+               f"sampler={sampler}", "seed=0", "collect.num_grasps=250", "evaluate.num_grasps=400",
+               "collect.workers=1", "train.n_jobs=1", "train.scheme=splits", "train.splits=1",
+               "collect.progress=false", f"paths.outputs={out / 'outputs'}",
                *([f"collect.resume={run_dir}"] if (run_dir / "chunks").is_dir() else []),
                f"tracking.uri=sqlite:///{out / 'mlflow.db'}", f"tracking.artifact_root={out / 'mlartifacts'}",
                "tracking.experiment=samplers", f"hydra.run.dir={run_dir}"]
@@ -47,8 +52,11 @@ def run_cell(out: Path, sampler: str, gripper: str, obj: str) -> Path:
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, check=False)
     if done.returncode != 0:
         sys.exit(f"{' '.join(command)} failed:\n{done.stderr[-3000:]}")
-    print(f"{sampler:>14} {gripper:>5} {obj:>5}: {time.perf_counter() - start:.0f} s", flush=True)
-    return run_dir
+    print(f"{stage:>7} {sampler:>14} {gripper:>5} {obj:>5}: {time.perf_counter() - start:.0f} s", flush=True)
+
+
+def figure(metrics: dict, key: str, digits: str) -> str:
+    return format(metrics[key], digits) if key in metrics else "n/a"
 
 
 def main() -> None:
@@ -65,26 +73,27 @@ def main() -> None:
     print_machine()
     args.out.mkdir(parents=True, exist_ok=True)
     pairs = [tuple(pair.split(":", 1)) for pair in args.pairs]
-    if not args.table:  # the hemisphere and antipodal on each pair first, then surface_normal: the comparison
-        # the issue asks about first when the table is cut short
+    if not args.table:  # every collection first (success and coverage), then the models, each in the order of
+        # PAIRS with the hemisphere and antipodal before surface_normal: what the issue asks first comes first
         first = [s for s in args.samplers if s != "surface_normal"]
-        for samplers in (first, [s for s in args.samplers if s not in first]):
-            for gripper, obj in pairs:
-                for sampler in samplers:
-                    run_cell(args.out, sampler, gripper, obj)
+        for stage in ("collect", "all"):
+            for samplers in (first, [s for s in args.samplers if s not in first]):
+                for gripper, obj in pairs:
+                    for sampler in samplers:
+                        run_cell(args.out, stage, sampler, gripper, obj)
     print("\n| gripper | object | sampler | success (250) | coverage | fresh success (400) | balanced accuracy | "
           "ROC AUC |")
     print("|---|---|---|---|---|---|---|---|")
     for gripper, obj in pairs:
         runs = {s: args.out / "runs" / f"{s}-{gripper}-{obj}" for s in args.samplers}
-        runs = {s: run_dir for s, run_dir in runs.items() if (run_dir / "metrics.json").is_file()}
+        runs = {s: run_dir for s, run_dir in runs.items() if (run_dir / "dataset.parquet").is_file()}
         datasets = {s: pd.read_parquet(run_dir / "dataset.parquet") for s, run_dir in runs.items()}
         reference = pd.concat(datasets.values(), ignore_index=True) if datasets else None  # the finished samplers'
         for sampler, run_dir in runs.items():
             m = json.loads((run_dir / "metrics.json").read_text())
             print(f"| {gripper} | {obj} | {sampler} | {m['collect/success_rate']:.1%} | "
-                  f"{coverage(datasets[sampler], reference):.1%} | {m['eval/success_rate']:.1%} | "
-                  f"{m['eval/balanced_accuracy']:.3f} | {m['eval/roc_auc']:.3f} |", flush=True)
+                  f"{coverage(datasets[sampler], reference):.1%} | {figure(m, 'eval/success_rate', '.1%')} | "
+                  f"{figure(m, 'eval/balanced_accuracy', '.3f')} | {figure(m, 'eval/roc_auc', '.3f')} |", flush=True)
 
 
 if __name__ == "__main__":

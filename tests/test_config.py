@@ -13,7 +13,8 @@ from graspexp.dataset import MODEL_INPUT_COLUMNS
 from graspexp.learn.features import input_columns
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.sim.pose import Pose
-from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
+from graspexp.sim.registries import GRIPPERS, OBJECTS
+from graspexp.sim.samplers import RestingSurface, build_sampler
 from graspexp.sim.world import World
 
 
@@ -37,7 +38,9 @@ def test_every_sampler_builds_and_samples_unit_directions(sampler: str) -> None:
     import numpy as np
 
     cfg = compose_config([f"sampler={sampler}"])
-    built = SAMPLERS.build(plain(cfg.sampler))
+    obj = OBJECTS.build(cfg.object)  # a surface sampler takes the duck's surface, in its own frame here
+    built = build_sampler(plain(cfg.sampler), GRIPPERS.build(cfg.gripper).geometry,
+                          lambda: RestingSurface.of(obj, sampler))
     candidate = built.sample(np.random.default_rng(0))
     assert np.linalg.norm(candidate.direction) == pytest.approx(1.0)
     assert candidate.direction[2] < 0  # approaches from above
