@@ -149,3 +149,16 @@ def test_coverage_counts_a_millimetre_as_a_degree() -> None:
     assert coverage(sampled, reference, epsilon=16.5) == 0.75
     assert coverage(sampled.assign(success=False), reference) == 0.0
     assert math.isnan(coverage(sampled, reference.assign(success=False)))
+
+
+def test_active_sampling_robustness_and_the_audit_run_with_a_surface_sampler(small_cfg, tmp_path: Path) -> None:
+    collect = ["stage=collect", "tracking.enabled=false", "sampler=antipodal", "collect.sampling=active",
+               "collect.num_grasps=14", "active.initial=10", "active.batch=2", "active.candidates=3",
+               "collect.perturbations=1"]
+    run(small_cfg(*collect), tmp_path / "data")
+    rows = dataset(tmp_path / "data")
+    assert len(rows) == 14 and rows["active_round"].max() == 2 and rows["robustness"].notna().any()
+    metrics = run(small_cfg("stage=audit", "tracking.enabled=false", "sampler=antipodal", "audit.grasps=3",
+                            "audit.perturbations=1", f"audit.dataset={tmp_path / 'data' / 'dataset.parquet'}"),
+                  tmp_path / "audit")
+    assert metrics["audit/grasps"] == 3 and metrics["audit/agreement"] == 1.0
