@@ -20,6 +20,7 @@ from graspexp.sim.samplers import AntipodalSampler, RestingSurface, build_sample
 from graspexp.stages import run
 from graspexp.stages.collect import reference_grasps
 from graspexp.stages.settings import Settings
+from graspexp.tracking.report import Row, render_markdown
 
 
 def sampler_for(gripper: str, obj: str, sampler: str, *overrides: str) -> tuple[object, RestingSurface, object]:
@@ -162,3 +163,13 @@ def test_active_sampling_robustness_and_the_audit_run_with_a_surface_sampler(sma
                             "audit.perturbations=1", f"audit.dataset={tmp_path / 'data' / 'dataset.parquet'}"),
                   tmp_path / "audit")
     assert metrics["audit/grasps"] == 3 and metrics["audit/agreement"] == 1.0
+
+
+def test_the_report_shows_coverage_when_a_run_measured_it() -> None:
+    measured = Row("two", "duck", "sampler=antipodal", {"eval/accuracy": 0.8, "collect/grasps": 250.0,
+                                                          "collect/success_rate": 0.8, "collect/coverage": 0.625})
+    plain = Row("two", "duck", "sampler=hemisphere", {"eval/accuracy": 0.9, "collect/success_rate": 0.9})
+    text = render_markdown("report", [measured, plain], [], "report.png")
+    assert "| two | duck | sampler=antipodal | 250 | 0.800 | 0.625 |" in text
+    assert "| two | duck | sampler=hemisphere | n/a | 0.900 | n/a |" in text
+    assert "Coverage" not in render_markdown("report", [plain], [], "report.png")
