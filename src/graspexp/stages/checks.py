@@ -19,16 +19,19 @@ from graspexp.learn.classifiers import check_classifier
 from graspexp.learn.models import is_model_uri, load_model
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import check_trainable, out_of_bag
-from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
+from graspexp.sim.registries import GRIPPERS, OBJECTS
+from graspexp.sim.samplers import RestingSurface, build_sampler
+from graspexp.stages.collect import reference_grasps
 from graspexp.stages.replay import stored_grasp
 from graspexp.stages.settings import Settings
 
 
 def check(settings: Settings, run_dir: Path, stages: Sequence[str]) -> None:
     """Raise ConfigError for the first problem of a job running `stages` into `run_dir`."""
-    for registry, section in ((GRIPPERS, settings.gripper), (OBJECTS, settings.object), (SAMPLERS, settings.sampler),
-                              (FEATURES, settings.features)):
-        registry.build(section)  # a gripper or object checks its URDF as it is built
+    gripper, obj = GRIPPERS.build(settings.gripper), OBJECTS.build(settings.object)  # each checks its URDF
+    # the sampler checks the hand and the surface it needs; the object's own frame will do, nothing settles here
+    build_sampler(settings.sampler, gripper.geometry, lambda: RestingSurface.of(obj, settings.sampler["type"]))
+    FEATURES.build(settings.features)
     check_classifier(settings.classifier, settings.seed)
     out_of_bag(CLASSIFIERS.build(settings.classifier, features=list(POSE_COLUMNS), seed=settings.seed),
                settings.train)  # train.tuning=oob needs a classifier that bags
@@ -69,6 +72,8 @@ def _check_inputs(settings: Settings, run_dir: Path, stages: Sequence[str]) -> N
                           "e.g. evaluate.model=outputs/runs/<run>/model.skops or models:/<model id>")
     if "evaluate" in stages and model is not None and not is_model_uri(model):
         load_model(model)
+    if "collect" in stages and settings.collect.coverage_reference is not None:
+        reference_grasps(settings.collect.coverage_reference)  # every file there loads
     resume = settings.collect.resume
     if "collect" in stages and isinstance(resume, str) and not Path(resume).is_dir():
         raise ConfigError("collect.resume", resume, "true, false or the run directory of an earlier collection")
