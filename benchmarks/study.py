@@ -47,6 +47,8 @@ def run_study(study: str, overrides: list[str], work: Path) -> tuple[Timed, dict
         raise SystemExit(f"python {' '.join(args[1:])} failed (exit {done.returncode}):\n{done.stderr[-3000:]}")
     jobs = {}
     for path in sorted((work / "outputs").glob("**/metrics.json")):
+        if "mlartifacts" in path.parts:  # the copy logged to MLflow
+            continue
         metrics = json.loads(path.read_text())
         if "time/collect_wall_s" in metrics:  # a job, not the sweep's report
             jobs[path.parent.name.rsplit("_", 1)[-1]] = metrics
