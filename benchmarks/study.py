@@ -16,14 +16,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from machine import Load, Timed, print_machine
+from machine import Load, Timed, own_cpu_seconds, print_machine
 from physics import instrumented_run, replay
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,18 +30,13 @@ STAGES = ("collect", "train", "evaluate")
 TARGETS = {"seed_report": 60.0, "quickstart": 25.0}  # s of wall time on a 2-core machine (issue 15)
 
 
-def children_cpu() -> float:
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
-
-
 def run_study(study: str, overrides: list[str], work: Path) -> tuple[Timed, dict[str, dict[str, float]]]:
     """One run of the command into `work`: its wall and CPU seconds, and each job's metrics by combination."""
     args = [sys.executable, "run.py", *(["experiment=seed_report"] if study == "seed_report" else []),
             f"paths.outputs={work}/outputs", "collect.progress=false", *overrides]
-    wall, cpu = time.perf_counter(), children_cpu()
+    wall, cpu = time.perf_counter(), own_cpu_seconds()
     done = subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
-    timed = Timed(time.perf_counter() - wall, children_cpu() - cpu)
+    timed = Timed(time.perf_counter() - wall, own_cpu_seconds() - cpu)
     if done.returncode != 0:
         raise SystemExit(f"python {' '.join(args[1:])} failed (exit {done.returncode}):\n{done.stderr[-3000:]}")
     jobs = {}

@@ -21,7 +21,7 @@ from graspexp.learn.plots import Picture, save_grasp_views, save_picture_grid
 from graspexp.sim.render import RenderSettings, mark_grasps, replay_grasp
 from graspexp.sim.simulator import SceneSpec, Simulator
 
-TCP_COLUMNS = POSE_COLUMNS[:3]
+POSITION_COLUMNS = POSE_COLUMNS[:3]  # the TCP's position in the object frame (m)
 
 
 def scene_names(dataset: pd.DataFrame) -> set[tuple[str, str]]:
@@ -55,7 +55,7 @@ def save_grasp_views_of(simulator: Simulator, scored: pd.DataFrame, render: Rend
         orientations = grasps[QUATERNION_COLUMNS].to_numpy()
     else:  # a dataset from before the quaternion columns: its angles say the same
         orientations = np.array([quaternion_from_euler(tuple(rpy)) for rpy in grasps[POSE_COLUMNS[3:]].to_numpy()])
-    marks = mark_grasps(simulator, grasps[TCP_COLUMNS].to_numpy(), orientations, render.width, render.height)
+    marks = mark_grasps(simulator, grasps[POSITION_COLUMNS].to_numpy(), orientations, render.width, render.height)
     return save_grasp_views(marks, grasps["label"].to_numpy(), grasps["predicted_probability"].to_numpy(), title,
                             path)
 
