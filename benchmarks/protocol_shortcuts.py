@@ -92,9 +92,13 @@ class Combination:
     name: str
     spec: SceneSpec
     frames: dict[str, pd.DataFrame] = field(default_factory=dict)
-    times: dict[str, Timed] = field(default_factory=lambda: {v: Timed(0.0, 0.0) for v in VARIANTS})
+    variants: list[str] = field(default_factory=lambda: list(VARIANTS)[1:])
+    times: dict[str, Timed] = field(init=False)
     audits: list[pd.DataFrame] = field(default_factory=list)
     suspects: list[pd.DataFrame] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.times = {variant: Timed(0.0, 0.0) for variant in ["full", *self.variants]}
 
     def differing(self, variant: str) -> pd.Index:
         full = self.frames["full"]
@@ -106,7 +110,7 @@ class Combination:
 
         from graspexp.dataset import usable_rows
 
-        for variant in VARIANTS:
+        for variant in self.times:
             self.frames[variant], took = collect(variant_spec(self.spec, variant), ids, folder / variant, args.workers)
             self.times[variant] += took
         full = self.frames["full"]
@@ -115,7 +119,7 @@ class Combination:
             self.audits.append(nudged(self.spec, usable, args.audit_grasps, args.nudges,
                                       folder / "audit" / str(round_), args.workers))
         done = set().union(*(table.index for table in self.suspects)) if self.suspects else set()
-        suspects = sorted(set().union(*(self.differing(v) for v in VARIANTS)) - done)
+        suspects = sorted(set().union(*(self.differing(v) for v in self.times)) - done)
         if suspects:
             self.suspects.append(nudged(self.spec, full.loc[suspects], len(suspects), args.disagree_nudges,
                                         folder / "suspects" / str(round_), args.workers))
@@ -148,7 +152,7 @@ class Combination:
             steps, took = frame["steps"].mean(), self.times[variant]
             lines.append(f"| {variant} | {len(differing)} | {share:.2%} | {rule} | {steps:.0f} | "
                          f"{1 - steps / full_steps:.1%} | {took.wall:.0f} | {took.cpu:.0f} | {flipping} | {their_rate} |")
-        for variant in VARIANTS:
+        for variant in self.times:
             if len(differing := self.differing(variant)):
                 changes = ", ".join(f"{i} {full.loc[i, 'outcome']} -> {self.frames[variant].loc[i, 'outcome']}"
                                     for i in differing)
@@ -163,6 +167,8 @@ def main() -> None:
     parser.add_argument("--first", type=int, default=10000,
                         help="the first collection-stream grasp id (10000: none the shortcuts were tuned on)")
     parser.add_argument("--combos", default=",".join(COMBOS), help="gripper-object combinations (all four)")
+    parser.add_argument("--variants", default=",".join(list(VARIANTS)[1:]),
+                        help="the variants measured against the full protocol (all three)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (2)")
     parser.add_argument("--audit-grasps", type=int, default=20,
                         help="usable grasps per round the flip rate is measured on (20)")
@@ -175,7 +181,7 @@ def main() -> None:
     load = Load()
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.out or Path(tmp)
-        combos = [Combination(name, scene(name)) for name in args.combos.split(",")]
+        combos = [Combination(name, scene(name), variants=args.variants.split(",")) for name in args.combos.split(",")]
         ends = [*range(args.round, args.grasps, args.round), args.grasps]
         for round_, (start, end) in enumerate(zip([0, *ends], ends)):
             ids = list(range(args.first, args.first + end))

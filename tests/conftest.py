@@ -20,7 +20,8 @@ CONF = ROOT / "conf"
 
 # Small but real: debug=small (the wide hemisphere, whose common failures give a handful of grasps both labels for
 # every gripper and object; a short hold, two folds, one process; the tests of parallel work ask for workers
-# themselves), 16 grasps and 6 fresh ones, a one-point grid with few trees.
+# themselves), 16 grasps and 6 fresh ones, a one-point grid with few trees, no pictures (the tests of pictures
+# turn them on: re-executing and rendering grasps costs a small job about as much as the rest of its stages).
 SMALL = [
     "debug=small",
     "gripper=two",
@@ -28,6 +29,7 @@ SMALL = [
     "collect.num_grasps=16",
     "evaluate.num_grasps=6",
     "classifier.grid=[{n_estimators:[10]}]",
+    "render.enabled=false",
 ]
 
 

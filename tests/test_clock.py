@@ -21,9 +21,11 @@ def test_the_cpu_of_finished_and_of_live_workers_is_counted() -> None:
         finished = ctx.Process(target=burn, args=(0.5,))
         finished.start()
         finished.join()
-        alive = ctx.Process(target=burn, args=(0.5, 60.0))  # a pool worker outliving the call
+        alive = ctx.Process(target=burn, args=(0.6, 60.0))  # a pool worker outliving the call
         alive.start()
+        # /proc counts CPU in sampled ticks, a little behind process_time(): wait for most of the 0.6 s
         while alive.is_alive() and tree_cpu().get(alive.pid, 0.0) < 0.5:
             time.sleep(0.05)
+        assert alive.is_alive()  # still running: its CPU is counted live, not as a waited-for child's
     alive.kill()
     assert clock.cpu >= 1.0 and clock.wall > 0

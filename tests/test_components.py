@@ -45,6 +45,28 @@ def test_every_gripper_closed_on_a_cube_holds_it(gripper: str) -> None:
     assert result.hold_displacement < 0.005  # held still, not sliding out
 
 
+@pytest.mark.parametrize("gripper", ["wsg50", "parallel_jaw"])
+@pytest.mark.parametrize("coupled", [True, False])
+def test_coupled_fingers_move_as_one(gripper: str, coupled: bool) -> None:
+    # One finger's motor off, the other closing: coupled, the free finger is carried along; not, it stays open.
+    spec = spec_of(compose_config([f"gripper={gripper}", "object=cube", f"gripper.couple_fingers={coupled}"]))
+    hand = GRIPPERS.build(spec.gripper)
+    with World(spec.physics, OBJECTS.build(spec.object), hand) as world:
+        world.reset(Pose((0.0, 0.0, 0.5)))
+        hand.command_fingers(closed=True)
+        free, driven = hand._joint_ids
+        world.client.setJointMotorControl2(hand.body, free, pb.VELOCITY_CONTROL, force=0.0)
+        for _ in range(60):
+            world.step()
+        (opened, closed), _ = hand.finger_joints.values()
+        moved = [abs(world.client.getJointState(hand.body, joint)[0] - opened) for joint in (free, driven)]
+    assert moved[1] > 0.2 * abs(closed - opened)  # the driven finger closed a good part of its way
+    if coupled:
+        assert moved[0] == pytest.approx(moved[1], rel=0.1)
+    else:
+        assert moved[0] < 0.1 * moved[1]
+
+
 def reach(world: World, direction: tuple[float, float, float]) -> float:
     """Distance from the TCP, along `direction` in the TCP frame, to the first hand surface a ray meets (m)."""
     tcp = world.gripper.tcp_pose()

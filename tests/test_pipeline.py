@@ -24,7 +24,7 @@ def runs(tmp_path: Path) -> pd.DataFrame:
 
 def test_all_stages_write_files_and_log_to_mlflow(small_cfg, tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
-    metrics = run(small_cfg(), run_dir)
+    metrics = run(small_cfg("render.enabled=true"), run_dir)  # the default, which SMALL turns off
 
     dataset = pd.read_parquet(run_dir / "dataset.parquet")
     assert EXPECTED_COLUMNS <= set(dataset.columns) and len(dataset) == 16

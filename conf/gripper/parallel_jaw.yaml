@@ -16,3 +16,4 @@ finger_speed: 0.1         # m/s
 base_force: 100.0         # N
 tcp_from_tip: null        # m; null: half the finger length
 cache_dir: ${paths.outputs}/assets
+couple_fingers: false               # true: the fingers move as one (a gear constraint), as a single motor drives them

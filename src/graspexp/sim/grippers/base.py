@@ -40,6 +40,8 @@ ClosingAxis = Annotated[tuple[float, float, float] | None, Spec(
     allowed="a unit vector [x, y, z] or null")]
 LateralFriction = Annotated[float, Spec("friction coefficient of every link", ge=0)]
 SpinningFriction = Annotated[float, Spec("torsional friction of every link", "m", ge=0)]
+CoupleFingers = Annotated[bool, Spec("the two finger joints move as one, as a single motor drives a real parallel "
+                                     "jaw (a gear constraint between them)")]
 Name = Annotated[str, Spec("the name runs and datasets use")]
 CacheDir = Annotated[str, Spec("folder of generated files (loadable URDF copies, generated hands), shared by "
                                "runs and workers; the YAML sets ${paths.outputs}/assets")]
@@ -114,6 +116,7 @@ class Gripper:
         closing_axis: ClosingAxis,
         lateral_friction: LateralFriction = 1.0,
         spinning_friction: SpinningFriction = 0.1,
+        couple_fingers: CoupleFingers = False,
         name: Name = "",
         cache_dir: CacheDir = DEFAULT_CACHE,
     ) -> None:
@@ -123,13 +126,18 @@ class Gripper:
         self._setup(materialize(path, Path(cache_dir).resolve()), name or path.stem, tcp_xyz, tcp_rpy, joints,
                     finger_force, finger_speed, base_force, HandGeometry.checked(max_opening, finger_depth,
                                                                                  closing_axis),
-                    lateral_friction, spinning_friction)
+                    lateral_friction, spinning_friction, couple_fingers)
 
     def _setup(self, model: Path, name: str, tcp_xyz: tuple[float, ...], tcp_rpy: tuple[float, ...],
                finger_joints: dict[str, tuple[float, float]], finger_force: float, finger_speed: float,
-               base_force: float, geometry: HandGeometry, lateral_friction: float, spinning_friction: float) -> None:
+               base_force: float, geometry: HandGeometry, lateral_friction: float, spinning_friction: float,
+               couple_fingers: bool = False) -> None:
         """What every gripper type sets up once its model file is checked and loadable."""
+        if couple_fingers and len(finger_joints) != 2:
+            raise ConfigError("gripper.couple_fingers", True, "true only for a hand with two driven finger joints",
+                              f"this one drives {len(finger_joints)}")
         self.model = model
+        self.coupled = bool(couple_fingers)
         self.name = name
         self.geometry = geometry
         self.tcp_in_link = Pose.from_xyz_rpy(tcp_xyz, tcp_rpy)
@@ -164,7 +172,19 @@ class Gripper:
         self._com_in_tcp = self._tcp_in_com.inverse()
         self._constraint = -1
         self._open_joints()
+        if self.coupled:
+            self._couple()
         return self.body
+
+    def _couple(self) -> None:
+        """A gear constraint that keeps the two finger joints' closing speeds equal (the ratio follows from
+        their open-to-closed ranges, so fingers closing with +q and with -q couple alike); its force limit is
+        the motors', so a blocked finger holds the other back as a single motor would."""
+        (first, (open_a, closed_a)), (second, (open_b, closed_b)) = zip(self._joint_ids, self.finger_joints.values())
+        gear = self.client.createConstraint(self.body, first, self.body, second, pb.JOINT_GEAR, [1, 0, 0],
+                                            [0, 0, 0], [0, 0, 0])
+        self.client.changeConstraint(gear, gearRatio=-(closed_b - open_b) / (closed_a - open_a),
+                                     maxForce=self.finger_force)
 
     def _load_body(self, client: BulletClient, link: Pose) -> int:
         """The hand's body, its base link frame at `link`."""

@@ -19,7 +19,15 @@ from typing import Annotated
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
 from graspexp.sim.assets import DEFAULT_CACHE, cached_file
-from graspexp.sim.grippers.base import BaseForce, CacheDir, Gripper, HandGeometry, Name, SpinningFriction
+from graspexp.sim.grippers.base import (
+    BaseForce,
+    CacheDir,
+    CoupleFingers,
+    Gripper,
+    HandGeometry,
+    Name,
+    SpinningFriction,
+)
 from graspexp.sim.registries import GRIPPERS
 
 SATURATION = 0.95  # measured ratio of a position motor's force ceiling to iterations x mass x speed / time step
@@ -56,6 +64,7 @@ class ParallelJaw(Gripper):
         finger_force: Annotated[float, Spec("motor force limit per finger", "N", gt=0)] = 20.0,
         finger_speed: Annotated[float, Spec("motor velocity limit", "m/s", gt=0)] = 0.1,
         base_force: BaseForce = 100.0,
+        couple_fingers: CoupleFingers = False,
         tcp_from_tip: Annotated[float | None, Spec("TCP distance from the fingertips; null: half the finger length",
                                                    "m", ge=0, le="gripper.finger_length")] = None,
         name: Name = "parallel_jaw",
@@ -77,7 +86,7 @@ class ParallelJaw(Gripper):
         self._setup(self.generated, name, (0.0, 0.0, palm[2] + finger_length - from_tip), (0.0, 0.0, 0.0), joints,
                     finger_force, finger_speed, base_force, HandGeometry(float(max_opening), float(finger_length),
                                                                          (0.0, 1.0, 0.0)),
-                    pad_friction, spinning_friction)
+                    pad_friction, spinning_friction, couple_fingers)
 
 
 def box_inertia(mass: float, size: tuple[float, float, float]) -> tuple[float, float, float]:

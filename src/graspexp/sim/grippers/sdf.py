@@ -13,6 +13,7 @@ from graspexp.sim.assets import check_joints, find_mesh, parse_model, resolve_as
 from graspexp.sim.grippers.base import (
     BaseForce,
     ClosingAxis,
+    CoupleFingers,
     FingerDepth,
     FingerForce,
     FingerJoints,
@@ -51,6 +52,7 @@ class SdfGripper(Gripper):
         closing_axis: ClosingAxis,
         lateral_friction: LateralFriction = 1.0,
         spinning_friction: SpinningFriction = 0.1,
+        couple_fingers: CoupleFingers = False,
         name: Name = "",
     ) -> None:
         path = resolve_asset(sdf, "gripper.sdf", "SDF")
@@ -58,7 +60,7 @@ class SdfGripper(Gripper):
         check_sdf(sdf, path, joints)
         self._setup(path, name or path.stem, tcp_xyz, tcp_rpy, joints, finger_force, finger_speed, base_force,
                     HandGeometry.checked(max_opening, finger_depth, closing_axis), lateral_friction,
-                    spinning_friction)
+                    spinning_friction, couple_fingers)
 
     def _load_body(self, client: BulletClient, link: Pose) -> int:
         (body,) = client.loadSDF(str(self.model))
