@@ -30,8 +30,9 @@ STAGES = ("collect", "train", "evaluate")
 TARGETS = {"seed_report": 60.0, "quickstart": 25.0}  # s of wall time on a 2-core machine (issue 15)
 
 
-def run_study(study: str, overrides: list[str], work: Path) -> tuple[Timed, dict[str, dict[str, float]]]:
-    """One run of the command into `work`: its wall and CPU seconds, and each job's metrics by combination."""
+def run_study(study: str, overrides: list[str], work: Path) -> tuple[Timed, dict[str, dict[str, float]], Timed | None]:
+    """One run of the command into `work`: its wall and CPU seconds, each job's metrics by combination, and the
+    time of the sweep's report (which the sweep's parent run holds), if it wrote one."""
     args = [sys.executable, "run.py", *(["experiment=seed_report"] if study == "seed_report" else []),
             f"paths.outputs={work}/outputs", "collect.progress=false", *overrides]
     wall, cpu = time.perf_counter(), own_cpu_seconds()
@@ -46,7 +47,17 @@ def run_study(study: str, overrides: list[str], work: Path) -> tuple[Timed, dict
         metrics = json.loads(path.read_text())
         if "time/collect_wall_s" in metrics:  # a job, not the sweep's report
             jobs[path.parent.name.rsplit("_", 1)[-1]] = metrics
-    return timed, jobs
+    return timed, jobs, report_time(work / "outputs" / "mlflow.db")
+
+
+def report_time(store: Path) -> Timed | None:
+    import mlflow
+
+    client = mlflow.MlflowClient(f"sqlite:///{store}")
+    for experiment in client.search_experiments():
+        for run in client.search_runs([experiment.experiment_id], "metrics.`time/report_wall_s` > 0"):
+            return Timed(run.data.metrics["time/report_wall_s"], run.data.metrics["time/report_cpu_s"])
+    return None
 
 
 def physics_only(combo: str, metrics: dict[str, float], overrides: list[str]) -> Timed:
@@ -79,7 +90,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory(prefix="graspexp-study-") as tmp:
             runs.append(run_study(study, args.overrides, Path(tmp)))
         print(f"run {number + 1}: {runs[-1][0].wall:.1f} s wall, {runs[-1][0].cpu:.1f} s CPU")
-    timed, jobs = min(runs, key=lambda found: found[0].wall)
+    timed, jobs, report = min(runs, key=lambda found: found[0].wall)
     command = "python run.py" + (" experiment=seed_report" if study == "seed_report" else "")
     print(f"\n{command} {' '.join(args.overrides)}: best of {args.repeat}, {timed.wall:.1f} s wall "
           f"(target {TARGETS[study]:.0f} s), {timed.cpu:.1f} s CPU")
@@ -93,8 +104,11 @@ def main() -> None:
             line += f"   {physics.wall:>13.1f} /{physics.cpu:>6.1f}"
         print(line)
     staged = sum(metrics[f"time/{stage}_wall_s"] for metrics in jobs.values() for stage in STAGES)
+    if report is not None:
+        print(f"{'report':<12}{report.wall:>14.1f} /{report.cpu:>6.1f}   (the sweep's, once)")
+        staged += report.wall
     print(f"{'the rest':<12}{timed.wall - staged:>14.1f} s wall: start-up, config checks, tracking, "
-          f"{'the sweep report, ' if study == 'seed_report' else ''}exit")
+          "exit")
     print(f"\nother processes used {100 * load.others_share():.0f} % of the machine's CPU time meanwhile "
           f"(load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at the end)")
 

@@ -110,7 +110,7 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["object=mesh", "object.mesh={flat_mesh}"], ["object.mesh", "flat.obj", "encloses a volume"]),
     (["object=mesh", "object.mesh={box_mesh}", "object.decomposition=vhacdd"], ["object.decomposition", "vhacdd",
                                                                                "coacd, vhacd, hull"]),
-    (["object=mesh", "object.mesh={box_mesh}", "+object.decomposition_options.depht=3"],
+    (["object=mesh", "object.mesh={box_mesh}", "object.decomposition_options={depht: 3}"],
      ["object.decomposition_options", "depht", "coacd takes"]),
     (["object=mesh", "object.mesh={box_mesh}", "object.mass=0"], ["object.mass", "=0", "> 0"]),
     (["object=random", "object.index=1000"], ["object.index", "1000", "<= 999"]),

@@ -115,6 +115,7 @@ def test_seed_report_preset_runs_the_four_jobs_and_logs_the_report_to_the_parent
     check_four_jobs(parent, children)
     assert (tmp_path / "sweep" / "report" / "report.png").stat().st_size > 0
     check_report(parent_report(tmp_path, parent), children)
+    assert parent.data.metrics["time/report_wall_s"] > 0  # the sweep's report timed like a stage
 
 
 def test_joblib_sweep_runs_four_jobs_in_parallel_workers_and_the_report_stage_reads_them(tmp_path: Path) -> None:

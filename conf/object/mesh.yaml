@@ -6,7 +6,8 @@ mesh: ???            # the mesh file: a path, or relative to assets/ or pybullet
 scale: 1.0           # the mesh's units to m
 mass: 0.1            # kg
 decomposition: coacd # coacd | vhacd (PyBullet's V-HACD) | hull (one convex hull)
-decomposition_options: {threshold: 0.1}   # coacd.run_coacd's keyword arguments (vhacd: pybullet.vhacd's)
+decomposition_options: null # the method's keyword arguments (coacd.run_coacd's, pybullet.vhacd's); null: coacd
+                             # with threshold 0.1, vhacd with its own defaults
 lateral_friction: 1.0
 spinning_friction: 0.1
 rest_rpy: null       # found: dropped in a random orientation from rest_seed, settled until at rest

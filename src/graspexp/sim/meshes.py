@@ -28,6 +28,9 @@ from graspexp.sim.assets import cache_path, content_hash, find_mesh
 
 MESH_SUFFIXES = (".obj", ".stl", ".ply")
 DECOMPOSITIONS = ("coacd", "vhacd", "hull")  # hull: the mesh as one convex hull, as PyBullet takes any mesh
+# Each method's options where a run gives none: CoACD with concavity threshold 0.1 (coarser than its own 0.05: fewer
+# hulls, decomposed sooner; docs/results.md compares it with V-HACD and a fine 0.03); V-HACD with its own defaults.
+DEFAULT_OPTIONS: dict[str, dict[str, Any]] = {"coacd": {"threshold": 0.1}, "vhacd": {}, "hull": {}}
 
 
 def read_mesh(path: Path, key: str, value: Any) -> trimesh.Trimesh:
@@ -85,11 +88,11 @@ def decompose(mesh: trimesh.Trimesh, source: bytes, stem: str, method: str, opti
     cache when an earlier run made it with the same method and options; and whether this call made it."""
     name = f"{stem}.{method}.{content_hash(source, method, json.dumps(dict(options), sort_keys=True))}.obj"
     made = not (cache_dir / name).is_file()
-    path = cache_path(cache_dir, name, lambda tmp: write_parts(tmp, _parts(mesh, method, options)))
+    path = cache_path(cache_dir, name, lambda tmp: write_parts(tmp, convex_parts(mesh, method, options)))
     return path, made
 
 
-def _parts(mesh: trimesh.Trimesh, method: str, options: Mapping[str, Any]) -> list[tuple[np.ndarray, np.ndarray]]:
+def convex_parts(mesh: trimesh.Trimesh, method: str, options: Mapping[str, Any]) -> list[tuple[np.ndarray, np.ndarray]]:
     """Convex parts (vertices, faces) of `mesh` by `method`, called with `options` as keyword arguments."""
     key = "object.decomposition_options"
     try:

@@ -25,6 +25,7 @@ from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
+from graspexp.core.clock import Clock
 from graspexp.core.errors import ConfigError, TrackingFault
 from graspexp.core.settings import plain, settings_from
 from graspexp.tracking.naming import SweepJob, run_name, run_tags
@@ -156,7 +157,10 @@ class MlflowSweep(Callback):
         try:
             summarise_sweep(tracker, self.parent_run_id, children)
             if config.report.after_sweep and compared_rows(children):
-                report = report_sweep(tracker, self.parent_run_id, sweep_dir(config.hydra) / "report")
+                with Clock() as clock:
+                    report = report_sweep(tracker, self.parent_run_id, sweep_dir(config.hydra) / "report")
+                tracker.log_metrics_to(self.parent_run_id, {"time/report_wall_s": clock.wall,
+                                                            "time/report_cpu_s": clock.cpu})  # as each stage's
                 log.info("sweep report: %s", report.markdown)
         finally:
             status = "FAILED" if failed or not children else "FINISHED"
