@@ -20,10 +20,12 @@ shake_angle: 0.075      # rad
 shake_frequency: 2.0    # Hz
 max_object_speed: 5.0   # m/s; faster means the simulation misbehaved (outcome unstable)
 max_penetration: 0.01   # m; deeper contact means the same
-# Shortcuts (measured against the full protocol: docs/results.md, "Protocol shortcuts").
-quiescent_hold: false   # true: end the hold once the object has been at rest in the hand for quiescent_window
+# Shortcuts, each on by default only where it changed no more labels than chaos does (2000 grasps per seed
+# combination against the full protocol: docs/results.md, "Protocol shortcuts").
+quiescent_hold: true    # end the hold once the object has been at rest in the hand for quiescent_window (false: hold it all)
 quiescent_window: 0.5   # s
 quiescent_speed: 0.01   # m/s: at rest = moved less than this x the window (5 mm) in the hand ...
 quiescent_angular_speed: 0.2  # rad/s: ... and turned less than this x the window (0.1 rad)
 free_space_approach: false  # true: put the hand, unsimulated, through the approach where nothing is within the margin
+                            # (off: it changes more labels than chaos and saves little CPU)
 free_space_margin: 0.02 # m of clearance to the object and the ground from which the approach is simulated

@@ -67,7 +67,7 @@ class GraspProtocol:
                                             gt=0)] = 5.0
     max_penetration: Annotated[float, Spec("deeper contact means the same", "m", gt=0)] = 0.01
     quiescent_hold: Annotated[bool, Spec("end the hold once the object has been at rest relative to the hand for "
-                                         "quiescent_window")] = False
+                                         "quiescent_window")] = True
     quiescent_window: Annotated[float, Spec("time the object must stay at rest in the hand to end the hold", "s",
                                             ge=STEP)] = 0.5
     quiescent_speed: Annotated[float, Spec("at rest: the object moves less than this times the window in the hand",
