@@ -9,7 +9,8 @@ only moved a coin that chaos tosses anyway. A shortcut meets the rule where its 
 than that flip rate.
 
     python benchmarks/protocol_shortcuts.py --grasps 40 --round 40 --combos two-cube   # a quick look
-    nice -n 10 python benchmarks/protocol_shortcuts.py --out /tmp/shortcuts            # the figures in docs/results.md
+    python benchmarks/protocol_shortcuts.py --round 500 --audit-grasps 100 \
+        --variants quiescent_hold,free_space_approach --out /tmp/shortcuts         # the figures in docs/results.md
 
 The grasps go in rounds of `--round` over all combinations, each round's table cumulative, so a run stopped
 early still covers every combination; with `--out` its chunks are kept there and a rerun resumes. Each variant

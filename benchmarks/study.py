@@ -107,8 +107,10 @@ def main() -> None:
     if report is not None:
         print(f"{'report':<12}{report.wall:>14.1f} /{report.cpu:>6.1f}   (the sweep's, once)")
         staged += report.wall
-    print(f"{'the rest':<12}{timed.wall - staged:>14.1f} s wall: start-up, config checks, tracking, "
-          "exit")
+    if timed.wall >= staged:
+        print(f"{'the rest':<12}{timed.wall - staged:>14.1f} s wall: start-up, config checks, tracking, exit")
+    else:  # a parallel launcher: the jobs' stages overlapped
+        print(f"{'the rest':<12}{'':>14} the jobs ran side by side: their stages add up to {staged:.1f} s of wall time")
     print(f"\nother processes used {100 * load.others_share():.0f} % of the machine's CPU time meanwhile "
           f"(load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at the end)")
 
