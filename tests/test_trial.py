@@ -156,8 +156,8 @@ def test_a_quiescent_hold_ends_early_with_the_full_hold_s_label() -> None:
     # place by micrometres), and the hold stops there; the full hold's 3 s leave it where it was.
     spec = spec_of(compose_config(["gripper=three", "object=cube"]))
     with Simulator(spec) as three_cube:
-        full, full_steps = counted(three_cube, top_down(), spec.protocol)
-        quick, quick_steps = counted(three_cube, top_down(), replace(spec.protocol, quiescent_hold=True))
+        full, full_steps = counted(three_cube, top_down(), replace(spec.protocol, quiescent_hold=False))
+        quick, quick_steps = counted(three_cube, top_down(), spec.protocol)  # the default: a quiescent hold
     assert full.outcome is quick.outcome is GraspOutcome.SUCCESS
     assert full_steps - quick_steps > 240  # at least 1 of the 3 s not simulated
     assert quick.hold_displacement == pytest.approx(full.hold_displacement, abs=1e-4)
