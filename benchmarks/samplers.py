@@ -35,7 +35,8 @@ PAIRS = [("two", "duck"), ("two", "mug"), ("panda", "duck"), ("panda", "mug"), (
 
 def run_cell(out: Path, stage: str, sampler: str, gripper: str, obj: str) -> None:
     """One cell's job of `stage` (collect, or all), unless its run directory has what that stage leaves; the
-    chunks of an earlier job of the cell are resumed. A failed job stops the table."""
+    chunks of an earlier job of the cell are resumed. A cell whose dataset cannot be trained on (too few grasps
+    of one label) gets no model; any other failure stops the table."""
     run_dir = out / "runs" / f"{sampler}-{gripper}-{obj}"
     metrics = run_dir / "metrics.json"
     if (run_dir / "dataset.parquet").is_file() if stage == "collect" else \
@@ -50,6 +51,10 @@ def run_cell(out: Path, stage: str, sampler: str, gripper: str, obj: str) -> Non
                "tracking.experiment=samplers", f"hydra.run.dir={run_dir}"]
     start = time.perf_counter()
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, check=False)
+    if done.returncode == 2 and stage == "all":  # a config error of this cell (one label too rare to train): n/a
+        print(f"{stage:>7} {sampler:>14} {gripper:>5} {obj:>5}: no model, {done.stderr.strip().splitlines()[-2]}",
+              flush=True)
+        return
     if done.returncode != 0:
         sys.exit(f"{' '.join(command)} failed:\n{done.stderr[-3000:]}")
     print(f"{stage:>7} {sampler:>14} {gripper:>5} {obj:>5}: {time.perf_counter() - start:.0f} s", flush=True)
