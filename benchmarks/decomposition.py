@@ -103,13 +103,14 @@ def main() -> None:
             if row["mesh"] == name and row["method"] != "reference":
                 own = labels[row["method"]]["success"]
                 row["agreement"] = float((own == reference.loc[own.index]).mean())
-    print("\n| mesh | method | hulls | decomposition s | surface gap mean / 95 % (mm) | success | unstable | collision | "
-          "labels as the reference's |")
+    print("\n| mesh | method | hulls | decomposition s | surface gap mean / 95 % (mm) | success | unstable | "
+          "collision | labels as the reference's |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         agreement = "" if r["method"] == "reference" else f"{r['agreement']:.1%}"
-        print(f"| {r['mesh']} | {r['method']} | {r['hulls']} | {r['seconds']:.1f} | {r['gap'][0]:.2f} / {r['gap'][1]:.2f} | "
-              f"{r['success']:.1%} | {r['unstable']:.1%} | {r['collision']:.1%} | {agreement} |")
+        print(f"| {r['mesh']} | {r['method']} | {r['hulls']} | {r['seconds']:.1f} | "
+              f"{r['gap'][0]:.2f} / {r['gap'][1]:.2f} | {r['success']:.1%} | {r['unstable']:.1%} | "
+              f"{r['collision']:.1%} | {agreement} |")
 
 
 if __name__ == "__main__":

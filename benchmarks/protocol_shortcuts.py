@@ -42,6 +42,7 @@ if TYPE_CHECKING:
 COMBOS = ["two-cube", "two-duck", "three-cube", "three-duck"]
 VARIANTS = {"full": (False, False), "quiescent_hold": (True, False), "free_space_approach": (False, True),
             "both": (True, True)}
+SHORTCUTS = [variant for variant in VARIANTS if variant != "full"]
 CHAOS = (0.00001, 0.00017453)  # the audit's 0.01 mm / 0.01 degree level
 LEVEL = f"{CHAOS[0] * 1000:g}mm"
 
@@ -93,7 +94,7 @@ class Combination:
     name: str
     spec: SceneSpec
     frames: dict[str, pd.DataFrame] = field(default_factory=dict)
-    variants: list[str] = field(default_factory=lambda: list(VARIANTS)[1:])
+    variants: list[str] = field(default_factory=lambda: list(SHORTCUTS))
     times: dict[str, Timed] = field(init=False)
     audits: list[pd.DataFrame] = field(default_factory=list)
     suspects: list[pd.DataFrame] = field(default_factory=list)
@@ -168,7 +169,7 @@ def main() -> None:
     parser.add_argument("--first", type=int, default=10000,
                         help="the first collection-stream grasp id (10000: none the shortcuts were tuned on)")
     parser.add_argument("--combos", default=",".join(COMBOS), help="gripper-object combinations (all four)")
-    parser.add_argument("--variants", default=",".join(list(VARIANTS)[1:]),
+    parser.add_argument("--variants", default=",".join(SHORTCUTS),
                         help="the variants measured against the full protocol (all three)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (2)")
     parser.add_argument("--audit-grasps", type=int, default=20,
@@ -182,7 +183,8 @@ def main() -> None:
     load = Load()
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.out or Path(tmp)
-        combos = [Combination(name, scene(name), variants=args.variants.split(",")) for name in args.combos.split(",")]
+        combos = [Combination(name, scene(name), variants=args.variants.split(","))
+                  for name in args.combos.split(",")]
         ends = [*range(args.round, args.grasps, args.round), args.grasps]
         for round_, (start, end) in enumerate(zip([0, *ends], ends)):
             ids = list(range(args.first, args.first + end))

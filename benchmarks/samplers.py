@@ -52,8 +52,8 @@ def run_cell(out: Path, stage: str, sampler: str, gripper: str, obj: str) -> Non
     start = time.perf_counter()
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, check=False)
     if done.returncode == 2 and stage == "all":  # a config error of this cell (one label too rare to train): n/a
-        print(f"{stage:>7} {sampler:>14} {gripper:>5} {obj:>5}: no model, {done.stderr.strip().splitlines()[-2]}",
-              flush=True)
+        error = next((line for line in done.stderr.splitlines() if line.startswith("error:")), done.stderr.strip())
+        print(f"{stage:>7} {sampler:>14} {gripper:>5} {obj:>5}: no model, {error}", flush=True)
         return
     if done.returncode != 0:
         sys.exit(f"{' '.join(command)} failed:\n{done.stderr[-3000:]}")

@@ -59,3 +59,7 @@ class Clock:
                  trace: TracebackType | None) -> None:
         self.wall = time.perf_counter() - self._wall
         self.cpu = sum(value - self._cpu.get(key, 0.0) for key, value in tree_cpu().items())
+
+    def metrics(self, name: str) -> dict[str, float]:
+        """`<name>_wall_s` and `<name>_cpu_s`: the names every timed piece logs under `time/`."""
+        return {f"{name}_wall_s": self.wall, f"{name}_cpu_s": self.cpu}

@@ -82,10 +82,12 @@ def _quaternion(rotation: np.ndarray) -> tuple[float, float, float, float]:
     return float(x), float(y), float(z), float(w)
 
 
-def decompose(mesh: trimesh.Trimesh, source: bytes, stem: str, method: str, options: Mapping[str, Any],
+def decompose(mesh: trimesh.Trimesh, source: bytes, stem: str, method: str, options: Mapping[str, Any] | None,
               cache_dir: Path) -> tuple[Path, bool]:
     """The collision OBJ of `mesh` (whose file `stem` holds `source`), one `o` group per convex part, from the
-    cache when an earlier run made it with the same method and options; and whether this call made it."""
+    cache when an earlier run made it with the same method and options (None: the method's `DEFAULT_OPTIONS`);
+    and whether this call made it."""
+    options = DEFAULT_OPTIONS.get(method, {}) if options is None else options
     name = f"{stem}.{method}.{content_hash(source, method, json.dumps(dict(options), sort_keys=True))}.obj"
     made = not (cache_dir / name).is_file()
     path = cache_path(cache_dir, name, lambda tmp: write_parts(tmp, convex_parts(mesh, method, options)))

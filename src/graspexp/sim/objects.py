@@ -12,7 +12,7 @@ from pybullet_utils.bullet_client import BulletClient
 
 from graspexp.core.settings import Spec
 from graspexp.sim.assets import DEFAULT_CACHE, cached_file, check_urdf, resolve_asset
-from graspexp.sim.meshes import DECOMPOSITIONS, DEFAULT_OPTIONS, decompose, mass_properties, mesh_urdf, read_mesh, visual_surface
+from graspexp.sim.meshes import DECOMPOSITIONS, decompose, mass_properties, mesh_urdf, read_mesh, visual_surface
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import OBJECTS
 
@@ -205,8 +205,7 @@ class MeshObject(GraspObject):
         source = path.read_bytes()
         folder = Path(cache_dir).resolve()
         self.collision, self.decomposed = decompose(self.mesh, source, path.stem, decomposition,
-                                                    DEFAULT_OPTIONS.get(decomposition, {}) if decomposition_options
-                                                    is None else decomposition_options, folder)
+                                                    decomposition_options, folder)
         visual = path if path.suffix.lower() in (".obj", ".stl") else \
             cached_file(folder, path.stem, ".obj", trimesh.exchange.obj.export_obj(self.mesh).encode())
         inertial = mass_properties(self.mesh, mass)

@@ -51,6 +51,6 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None) -> dict[s
             with Clock() as clock:
                 stage.run(job)
             # What the stage cost, its worker processes included: compare runs and find the slow stage.
-            job.log_metrics("time", {f"{stage.name}_wall_s": clock.wall, f"{stage.name}_cpu_s": clock.cpu})
+            job.log_metrics("time", clock.metrics(stage.name))
             job.write_metrics()
     return job.metrics

@@ -159,8 +159,8 @@ class MlflowSweep(Callback):
             if config.report.after_sweep and compared_rows(children):
                 with Clock() as clock:
                     report = report_sweep(tracker, self.parent_run_id, sweep_dir(config.hydra) / "report")
-                tracker.log_metrics_to(self.parent_run_id, {"time/report_wall_s": clock.wall,
-                                                            "time/report_cpu_s": clock.cpu})  # as each stage's
+                tracker.log_metrics_to(self.parent_run_id,  # timed as each stage is
+                                       {f"time/{key}": value for key, value in clock.metrics("report").items()})
                 log.info("sweep report: %s", report.markdown)
         finally:
             status = "FAILED" if failed or not children else "FINISHED"
