@@ -54,7 +54,7 @@ def test_coupled_fingers_move_as_one(gripper: str, coupled: bool) -> None:
     with World(spec.physics, OBJECTS.build(spec.object), hand) as world:
         world.reset(Pose((0.0, 0.0, 0.5)))
         hand.command_fingers(closed=True)
-        free, driven = hand._joint_ids
+        free, driven = hand.joint_ids
         world.client.setJointMotorControl2(hand.body, free, pb.VELOCITY_CONTROL, force=0.0)
         for _ in range(60):
             world.step()
@@ -65,6 +65,27 @@ def test_coupled_fingers_move_as_one(gripper: str, coupled: bool) -> None:
         assert moved[0] == pytest.approx(moved[1], rel=0.1)
     else:
         assert moved[0] < 0.1 * moved[1]
+
+
+def test_soft_pads_give_under_the_grip() -> None:
+    # The same top-down grasp of the cube with rigid pads and with soft ones: soft ones sink in further and still hold.
+    depths = []
+    for pads in ([], ["gripper.contact_stiffness=2500", "gripper.contact_damping=30"]):
+        spec = spec_of(compose_config(["gripper=parallel_jaw", "object=cube", *SHORT, *pads]))
+        with Simulator(spec) as sim:
+            hand, world = sim.world.gripper, sim.world
+            deepest: dict[str, float] = {}
+
+            def after(phase: str) -> None:
+                points = world.client.getContactPoints(hand.body, world.object.body)
+                deepest[phase] = min((point[8] for point in points), default=0.0)
+
+            assert run_trial(world, top_down(), spec.protocol, after).outcome is GraspOutcome.SUCCESS
+            stiffness = [world.client.getDynamicsInfo(hand.body, link)[9] for link in (-1, *hand.joint_ids)]
+        depths.append(-deepest["hold"])
+    assert stiffness == [-1.0, 2500.0, 2500.0]  # the palm stays rigid, only the fingers give
+    rigid, soft = depths
+    assert 0.0 < rigid < 0.0005 and soft > 3.0 * rigid
 
 
 def reach(world: World, direction: tuple[float, float, float]) -> float:

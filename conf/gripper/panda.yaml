@@ -17,4 +17,7 @@ finger_depth: 0.018                  # m: the rubber pad's length along the appr
 closing_axis: [0.0, 1.0, 0.0]
 lateral_friction: 1.0
 spinning_friction: 0.1
+contact_stiffness: null              # N/m: soft finger pads (with contact_damping); null: rigid
+contact_damping: null                # N s/m
+couple_fingers: false                # true: the two fingers move as one (a gear constraint)
 cache_dir: ${paths.outputs}/assets   # the loadable copy with absolute mesh paths

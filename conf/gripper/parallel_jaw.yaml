@@ -11,6 +11,8 @@ palm_mass: 0.5            # kg
 finger_mass: null         # kg; null: enough for PyBullet's position motor to press with twice finger_force
 pad_friction: 1.0         # Bullet multiplies it by the object's: 1.0 x 1.0
 spinning_friction: 0.1    # x the object's 0.1 = 0.01 m of torsional friction
+contact_stiffness: null   # N/m: soft pads (with contact_damping; 2500 and 30 sink about 2 mm under the 20 N grip);
+contact_damping: null     # N s/m  null: rigid. Soft pads help on the duck, not the cube (docs/results.md, "Soft pads")
 finger_force: 20.0        # N per finger
 finger_speed: 0.1         # m/s
 base_force: 100.0         # N

@@ -16,4 +16,6 @@ finger_depth: 0.15                   # m: the finger boxes are the pads, 15 cm l
 closing_axis: [0.0, 1.0, 0.0]
 lateral_friction: 1.0
 spinning_friction: 0.1
+contact_stiffness: null              # N/m: soft finger pads (with contact_damping); null: rigid
+contact_damping: null                # N s/m
 couple_fingers: false               # true: the fingers move as one (a gear constraint), as the real single motor drives them

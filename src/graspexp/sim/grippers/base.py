@@ -40,6 +40,11 @@ ClosingAxis = Annotated[tuple[float, float, float] | None, Spec(
     allowed="a unit vector [x, y, z] or null")]
 LateralFriction = Annotated[float, Spec("friction coefficient of every link", ge=0)]
 SpinningFriction = Annotated[float, Spec("torsional friction of every link", "m", ge=0)]
+ContactStiffness = Annotated[float | None, Spec(
+    "stiffness of the fingers' contacts (the links the finger joints move): soft pads; null: Bullet's rigid "
+    "contacts (set with contact_damping)", "N/m", gt=0)]
+ContactDamping = Annotated[float | None, Spec(
+    "damping of the fingers' contacts; null: Bullet's rigid contacts (set with contact_stiffness)", "N s/m", gt=0)]
 CoupleFingers = Annotated[bool, Spec("the two finger joints move as one, as a single motor drives a real parallel "
                                      "jaw (a gear constraint between them)")]
 Name = Annotated[str, Spec("the name runs and datasets use")]
@@ -64,6 +69,30 @@ class HandGeometry:
             raise ConfigError("gripper.closing_axis", list(closing_axis), "a unit vector [x, y, z] or null")
         axis = None if closing_axis is None else tuple(float(v) for v in closing_axis)
         return cls(float(max_opening), float(finger_depth), axis)
+
+
+@dataclass(frozen=True)
+class Surfaces:
+    """The changeDynamics keywords of a hand's links: `every` link's friction, and the soft-pad contact of the
+    `fingers` (the links the finger joints move; empty for Bullet's rigid contacts). A palm stays rigid: a
+    soft one lets an approach sink it into the object instead of pushing."""
+
+    every: Mapping[str, float]
+    fingers: Mapping[str, float]
+
+    @classmethod
+    def checked(cls, lateral_friction: float, spinning_friction: float, contact_stiffness: float | None,
+                contact_damping: float | None) -> Surfaces:
+        """Soft contacts need both a stiffness and a damping (Bullet takes them together); unset, no keyword is
+        passed and Bullet's rigid contacts stay exactly as they were."""
+        if (contact_stiffness is None) != (contact_damping is None):
+            key, value = ("gripper.contact_damping", contact_damping) if contact_damping is None else \
+                ("gripper.contact_stiffness", contact_stiffness)
+            raise ConfigError(key, value, "a positive number when the other of contact_stiffness and "
+                              "contact_damping is set (Bullet takes the two together), or both null")
+        soft = {} if contact_stiffness is None else \
+            dict(contactStiffness=float(contact_stiffness), contactDamping=float(contact_damping))
+        return cls(dict(lateralFriction=float(lateral_friction), spinningFriction=float(spinning_friction)), soft)
 
 
 # Bullet removes ERP = 0.2 of a constraint's position error per step, so a hand carried at constant speed settles
@@ -116,6 +145,8 @@ class Gripper:
         closing_axis: ClosingAxis,
         lateral_friction: LateralFriction = 1.0,
         spinning_friction: SpinningFriction = 0.1,
+        contact_stiffness: ContactStiffness = None,
+        contact_damping: ContactDamping = None,
         couple_fingers: CoupleFingers = False,
         name: Name = "",
         cache_dir: CacheDir = DEFAULT_CACHE,
@@ -126,11 +157,12 @@ class Gripper:
         self._setup(materialize(path, Path(cache_dir).resolve()), name or path.stem, tcp_xyz, tcp_rpy, joints,
                     finger_force, finger_speed, base_force, HandGeometry.checked(max_opening, finger_depth,
                                                                                  closing_axis),
-                    lateral_friction, spinning_friction, couple_fingers)
+                    Surfaces.checked(lateral_friction, spinning_friction, contact_stiffness, contact_damping),
+                    couple_fingers)
 
     def _setup(self, model: Path, name: str, tcp_xyz: tuple[float, ...], tcp_rpy: tuple[float, ...],
                finger_joints: dict[str, tuple[float, float]], finger_force: float, finger_speed: float,
-               base_force: float, geometry: HandGeometry, lateral_friction: float, spinning_friction: float,
+               base_force: float, geometry: HandGeometry, surfaces: Surfaces,
                couple_fingers: bool = False) -> None:
         """What every gripper type sets up once its model file is checked and loadable."""
         if couple_fingers and len(finger_joints) != 2:
@@ -145,7 +177,7 @@ class Gripper:
         self.finger_force = float(finger_force)
         self.finger_speed = float(finger_speed)
         self.base_force = float(base_force)
-        self.friction = dict(lateralFriction=float(lateral_friction), spinningFriction=float(spinning_friction))
+        self.surfaces = surfaces
         self.client: BulletClient | None = None
         self.body = -1
         self._constraint = -1
@@ -164,8 +196,10 @@ class Gripper:
         self.body = self._load_body(client, link)
         joints = {client.getJointInfo(self.body, j)[1].decode(): j for j in range(client.getNumJoints(self.body))}
         self._joint_ids = [joints[name] for name in self.finger_joints]  # validation checked them against the URDF
+        fingers = moved_links(client, self.body, self._joint_ids)
         for link_index in range(-1, client.getNumJoints(self.body)):
-            client.changeDynamics(self.body, link_index, **self.friction)
+            client.changeDynamics(self.body, link_index, **self.surfaces.every,
+                                  **(self.surfaces.fingers if link_index in fingers else {}))
         info = client.getDynamicsInfo(self.body, -1)
         com_in_link = Pose(tuple(info[3]), tuple(info[4]))
         self._tcp_in_com = com_in_link.inverse() * self.tcp_in_link
@@ -215,6 +249,11 @@ class Gripper:
             self.client.resetJointState(self.body, joint, opened, 0.0)
 
     # -- state ---------------------------------------------------------------------------------
+    @property
+    def joint_ids(self) -> tuple[int, ...]:
+        """The loaded body's indices of the driven finger joints, in `finger_joints` order."""
+        return tuple(self._joint_ids)
+
     def tcp_pose(self) -> Pose:
         """Where the TCP is now (it lags the target under load)."""
         return Pose(*self.client.getBasePositionAndOrientation(self.body)) * self._tcp_in_com
@@ -297,6 +336,19 @@ class Gripper:
         self.client.changeConstraint(
             self._constraint, com.position, jointChildFrameOrientation=com.orientation, maxForce=self.base_force
         )
+
+
+def moved_links(client: BulletClient, body: int, joints: list[int]) -> set[int]:
+    """The links of `body` that `joints` move: each joint's child link (PyBullet numbers it as the joint) and
+    every link below it."""
+    parents = {link: client.getJointInfo(body, link)[16] for link in range(client.getNumJoints(body))}
+
+    def moved(link: int) -> bool:
+        while link >= 0 and link not in joints:
+            link = parents[link]
+        return link >= 0
+
+    return {link for link in parents if moved(link)}
 
 
 def driven_joints(finger_joints: Mapping[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:

@@ -22,11 +22,14 @@ from graspexp.sim.assets import DEFAULT_CACHE, cached_file
 from graspexp.sim.grippers.base import (
     BaseForce,
     CacheDir,
+    ContactDamping,
+    ContactStiffness,
     CoupleFingers,
     Gripper,
     HandGeometry,
     Name,
     SpinningFriction,
+    Surfaces,
 )
 from graspexp.sim.registries import GRIPPERS
 
@@ -61,6 +64,8 @@ class ParallelJaw(Gripper):
                                                   "with twice finger_force", "kg", gt=0)] = None,
         pad_friction: Annotated[float, Spec("friction coefficient of the pads (and the palm)", ge=0)] = 1.0,
         spinning_friction: SpinningFriction = 0.1,
+        contact_stiffness: ContactStiffness = None,
+        contact_damping: ContactDamping = None,
         finger_force: Annotated[float, Spec("motor force limit per finger", "N", gt=0)] = 20.0,
         finger_speed: Annotated[float, Spec("motor velocity limit", "m/s", gt=0)] = 0.1,
         base_force: BaseForce = 100.0,
@@ -86,7 +91,8 @@ class ParallelJaw(Gripper):
         self._setup(self.generated, name, (0.0, 0.0, palm[2] + finger_length - from_tip), (0.0, 0.0, 0.0), joints,
                     finger_force, finger_speed, base_force, HandGeometry(float(max_opening), float(finger_length),
                                                                          (0.0, 1.0, 0.0)),
-                    pad_friction, spinning_friction, couple_fingers)
+                    Surfaces.checked(pad_friction, spinning_friction, contact_stiffness, contact_damping),
+                    couple_fingers)
 
 
 def box_inertia(mass: float, size: tuple[float, float, float]) -> tuple[float, float, float]:

@@ -13,6 +13,8 @@ from graspexp.sim.assets import check_joints, find_mesh, parse_model, resolve_as
 from graspexp.sim.grippers.base import (
     BaseForce,
     ClosingAxis,
+    ContactDamping,
+    ContactStiffness,
     CoupleFingers,
     FingerDepth,
     FingerForce,
@@ -24,6 +26,7 @@ from graspexp.sim.grippers.base import (
     MaxOpening,
     Name,
     SpinningFriction,
+    Surfaces,
     TcpRpy,
     TcpXyz,
     driven_joints,
@@ -52,6 +55,8 @@ class SdfGripper(Gripper):
         closing_axis: ClosingAxis,
         lateral_friction: LateralFriction = 1.0,
         spinning_friction: SpinningFriction = 0.1,
+        contact_stiffness: ContactStiffness = None,
+        contact_damping: ContactDamping = None,
         couple_fingers: CoupleFingers = False,
         name: Name = "",
     ) -> None:
@@ -59,8 +64,9 @@ class SdfGripper(Gripper):
         joints = driven_joints(finger_joints)
         check_sdf(sdf, path, joints)
         self._setup(path, name or path.stem, tcp_xyz, tcp_rpy, joints, finger_force, finger_speed, base_force,
-                    HandGeometry.checked(max_opening, finger_depth, closing_axis), lateral_friction,
-                    spinning_friction, couple_fingers)
+                    HandGeometry.checked(max_opening, finger_depth, closing_axis),
+                    Surfaces.checked(lateral_friction, spinning_friction, contact_stiffness, contact_damping),
+                    couple_fingers)
 
     def _load_body(self, client: BulletClient, link: Pose) -> int:
         (body,) = client.loadSDF(str(self.model))
