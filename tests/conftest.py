@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -49,6 +50,12 @@ def train_settings(cfg: DictConfig) -> TrainSettings:
 def validate(cfg: DictConfig, run_dir: Path, stages: Sequence[str]) -> None:
     """Every check run() makes before a job of `stages` starts."""
     check(Settings.from_config(cfg), run_dir, stages)
+
+
+def answers_ctrl_c() -> None:
+    """A Popen preexec_fn: the child answers SIGINT as from a terminal even when the suite itself was started in
+    the background, where the shell ignores SIGINT and every child would inherit that."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def tracking_overrides(tmp_path: Path) -> list[str]:

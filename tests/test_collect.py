@@ -14,7 +14,7 @@ import mlflow
 import pandas as pd
 import pytest
 
-from conftest import ROOT, compose_config, spec_of, tracking_overrides
+from conftest import ROOT, answers_ctrl_c, compose_config, spec_of, tracking_overrides
 from dying_worker import die
 from graspexp.core.errors import ConfigError, WorkerFault
 from graspexp.sim.collection import ChunkStore, Pool, run_chunked, simulate_grasps
@@ -27,7 +27,8 @@ COLLECT = ["stage=collect", "gripper=two", "object=cube", "collect.num_grasps=60
 
 def start(run_dir: Path, *overrides: str) -> subprocess.Popen:
     args = [sys.executable, "run.py", *COLLECT, f"hydra.run.dir={run_dir}", *overrides]
-    return subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=answers_ctrl_c)
 
 
 def wait_for_chunks(run_dir: Path, count: int, timeout: float = 120.0) -> None:

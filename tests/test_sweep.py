@@ -18,7 +18,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 from mlflow.entities import Run
 
-from conftest import CONF, ROOT, SMALL, compose_config, tracking_overrides
+from conftest import CONF, ROOT, SMALL, answers_ctrl_c, compose_config, tracking_overrides
 from graspexp.core.errors import ConfigError
 from graspexp.learn.models import load_model
 from graspexp.stages import run
@@ -190,7 +190,8 @@ def test_ctrl_c_in_a_sweep_marks_the_job_and_the_sweep_killed(tmp_path: Path) ->
     command = [sys.executable, "run.py", "-m", "gripper=two", "object=cube,duck", "stage=collect",
                "collect.num_grasps=60", "collect.progress=false", "protocol.hold_duration=0.5",
                *tracking_overrides(tmp_path), f"hydra.sweep.dir={tmp_path / 'sweep'}"]
-    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=answers_ctrl_c)
     chunks = tmp_path / "sweep" / "0_two-cube" / "chunks" / "collect"
     deadline = time.monotonic() + 120
     while len(list(chunks.glob("chunk_*.parquet"))) < 2:
