@@ -74,8 +74,8 @@ class HandGeometry:
 @dataclass(frozen=True)
 class Surfaces:
     """The changeDynamics keywords of a hand's links: `every` link's friction, and the soft-pad contact of the
-    `fingers` (the links the finger joints move; empty for Bullet's rigid contacts). A palm stays rigid: a
-    soft one lets an approach sink it into the object instead of pushing."""
+    `fingers` (the links the finger joints move; empty for Bullet's rigid contacts). The palm stays rigid, as
+    a real hand's does: only its pads are rubber."""
 
     every: Mapping[str, float]
     fingers: Mapping[str, float]
