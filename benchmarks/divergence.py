@@ -27,7 +27,7 @@ from graspexp.stages.settings import Settings
 from machine import print_machine
 
 PHASES = ("approach", "close", "lift", "hold")
-NUDGE_KEY = 99  # an rng sub-key of its own (after the grasp id): nudges neither the robustness scores nor the audit draw
+NUDGE_KEY = 99  # an rng sub-key of its own (after the grasp id): nudges that neither robustness nor the audit draws
 
 
 def main() -> None:
@@ -60,8 +60,8 @@ def main() -> None:
                 positions[phase].append(np.asarray(held.position))
 
             for k in range(args.nudges + 1):  # k = 0: the grasp itself
-                candidate = nominal if k == 0 else perturb(nominal, simulator.rng(COLLECT_STREAM, grasp_id, NUDGE_KEY, k),
-                                                           chaos.position_std, chaos.rotation_std)
+                rng = simulator.rng(COLLECT_STREAM, grasp_id, NUDGE_KEY, k)
+                candidate = nominal if k == 0 else perturb(nominal, rng, chaos.position_std, chaos.rotation_std)
                 outcomes.append(run_trial(world, candidate, settings.protocol, after).outcome.value)
             spreads = [1000 * max(np.linalg.norm(p - positions[phase][0]) for p in positions[phase])
                        if len(positions[phase]) > 1 else float("nan") for phase in PHASES]
