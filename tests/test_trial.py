@@ -12,7 +12,7 @@ import pytest
 from conftest import compose_config, spec_of
 from graspexp.core.geometry import angle_between, quaternion_facing
 from graspexp.dataset import GraspOutcome
-from graspexp.sim.grippers import _trapezoid
+from graspexp.sim.motion import trapezoid
 from graspexp.sim.pose import Pose
 from graspexp.sim.samplers import GraspCandidate
 from graspexp.sim.simulator import Simulator
@@ -93,7 +93,7 @@ def test_a_grasp_that_loses_the_object_while_lifting_stops_lifting(two_cube: Sim
 @pytest.mark.parametrize("cruise, ramp", [(1.0, 0.0), (1.0, 0.25), (0.1, 0.25), (0.004, 0.25)])
 def test_motion_profiles_end_at_the_goal_without_exceeding_the_top_speed(cruise: float, ramp: float) -> None:
     dt = 1.0 / 240.0
-    fractions = _trapezoid(cruise, ramp, dt)
+    fractions = trapezoid(cruise, ramp, dt)
     steps = np.diff(np.concatenate([[0.0], fractions]))
     assert fractions[-1] == 1.0 and (steps > 0).all()  # forward every step, exactly to the goal
     assert steps.max() <= dt / cruise * (1 + 1e-9)  # never faster than full speed (1 / cruise per second)
@@ -121,7 +121,7 @@ def test_a_planned_motion_carries_the_tcp_along_a_line_turning_the_short_way(two
     tcp_in_base = base.inverse() * gripper.tcp_pose()
     goal = Pose.from_xyz_rpy((0.05, -0.02, 0.1), (-3.0, 0.0, 0.5))  # rolls past pi: the short way is back
     motion = gripper.plan_motion(goal, 0.15, 1.0, 1.0 / 240.0, 0.25)
-    fractions = _trapezoid(max(math.dist(start.position, goal.position) / 0.15,
+    fractions = trapezoid(max(math.dist(start.position, goal.position) / 0.15,
                                angle_between(start.orientation, goal.orientation) / 1.0), 0.25, 1.0 / 240.0)
     assert len(motion.com_positions) == len(fractions)
     for position, orientation, s in zip(motion.com_positions, motion.com_orientations, fractions):

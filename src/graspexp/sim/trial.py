@@ -11,7 +11,7 @@ import numpy as np
 
 from graspexp.core.settings import Spec
 from graspexp.dataset import GraspOutcome
-from graspexp.sim.grippers import Motion
+from graspexp.sim.motion import Motion
 from graspexp.sim.pose import Pose
 from graspexp.sim.samplers import GraspCandidate
 from graspexp.sim.world import World

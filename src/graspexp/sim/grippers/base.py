@@ -14,14 +14,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import pybullet as pb
 from pybullet_utils.bullet_client import BulletClient
 
 from graspexp.core.errors import ConfigError
-from graspexp.core.geometry import angle_between, compose_many, slerp
 from graspexp.core.settings import Spec
 from graspexp.sim.assets import DEFAULT_CACHE, check_urdf, materialize, resolve_asset
+from graspexp.sim.motion import Motion, plan_motion
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS
 
@@ -93,29 +92,6 @@ class Surfaces:
         soft = {} if contact_stiffness is None else \
             dict(contactStiffness=float(contact_stiffness), contactDamping=float(contact_damping))
         return cls(dict(lateralFriction=float(lateral_friction), spinningFriction=float(spinning_friction)), soft)
-
-
-# Bullet removes ERP = 0.2 of a constraint's position error per step, so a hand carried at constant speed settles
-# (1 - 0.2) / 0.2 = 4 steps of travel behind its target (measured: 4.000 to 1e-3 for both hands, any direction).
-CRUISE_LAG_STEPS = 4.0
-
-
-@dataclass(frozen=True)
-class Motion:
-    """A planned motion: per step, the TCP target and where the constraint puts the hand's base for it
-    (its centre of mass frame), positions and x, y, z, w orientations; and the TCP pose it ends at."""
-
-    tcp_positions: np.ndarray
-    tcp_orientations: np.ndarray
-    com_positions: list[list[float]]
-    com_orientations: list[list[float]]
-    goal: Pose
-
-    def tcp_at(self, step: int) -> Pose:
-        """The TCP target of `step` (1 to the motion's length; the last is the goal itself)."""
-        if step == len(self.com_positions):
-            return self.goal
-        return Pose(tuple(self.tcp_positions[step - 1].tolist()), tuple(self.tcp_orientations[step - 1].tolist()))
 
 
 @GRIPPERS.register("urdf_gripper")
@@ -280,21 +256,8 @@ class Gripper:
 
     def plan_motion(self, goal: Pose, max_speed: float, max_angular_speed: float, time_step: float,
                     ramp: float = 0.0) -> Motion:
-        """A bounded-speed motion (m/s, rad/s) from the current target to `goal`, one constraint target per
-        step. With `ramp` > 0 (s) the speed rises and falls linearly over that time at each end instead of
-        jumping: a hand that starts a lift at full speed jerks the object in its grasp. Planned in numpy at
-        once: following it then costs one PyBullet call per step."""
-        start = self.target
-        distance = math.dist(start.position, goal.position)
-        angle = angle_between(start.orientation, goal.orientation)
-        cruise = max(distance / max_speed, angle / max_angular_speed)
-        fractions = _trapezoid(cruise, ramp, time_step)
-        begin = np.asarray(start.position)
-        positions = begin + fractions[:, None] * (np.asarray(goal.position) - begin)
-        orientations = slerp(start.orientation, goal.orientation, fractions)
-        com_positions, com_orientations = compose_many(positions, orientations, self._com_in_tcp.position,
-                                                            self._com_in_tcp.orientation)
-        return Motion(positions, orientations, com_positions.tolist(), com_orientations.tolist(), goal)
+        """A bounded-speed motion from the current target to `goal` (graspexp.sim.motion.plan_motion)."""
+        return plan_motion(self.target, goal, self._com_in_tcp, max_speed, max_angular_speed, time_step, ramp)
 
     def follow(self, motion: Motion, first: int = 1) -> Iterator[int]:
         """Drive the base along `motion` from its step `first`, yielding the step number after each target is set
@@ -316,14 +279,13 @@ class Gripper:
 
     def skip_to(self, motion: Motion, step: int, time_step: float) -> None:
         """Put the hand where following `motion` at constant speed up to `step` leaves it, without simulating the
-        way: the constraint at that step's target, the base `CRUISE_LAG_STEPS` of travel behind it and moving with
-        it, the fingers open and still. Only for a step at cruise speed of a motion that does not turn."""
+        way: the constraint at that step's target, the base behind it and moving with it (Motion.cruising_base),
+        the fingers open and still."""
         c = self.client
-        target = np.asarray(motion.com_positions[step - 1])
-        travel = target - np.asarray(motion.com_positions[step - 2])
+        position, velocity = motion.cruising_base(step, time_step)
         orientation = motion.com_orientations[step - 1]
-        c.resetBasePositionAndOrientation(self.body, (target - CRUISE_LAG_STEPS * travel).tolist(), orientation)
-        c.resetBaseVelocity(self.body, (travel / time_step).tolist(), (0.0, 0.0, 0.0))
+        c.resetBasePositionAndOrientation(self.body, position, orientation)
+        c.resetBaseVelocity(self.body, velocity, (0.0, 0.0, 0.0))
         self._open_joints()
         c.changeConstraint(self._constraint, motion.com_positions[step - 1], jointChildFrameOrientation=orientation,
                            maxForce=self.base_force)
@@ -355,20 +317,3 @@ def driven_joints(finger_joints: Mapping[str, tuple[float, float]]) -> dict[str,
     """Joint name -> (open, closed) as plain floats."""
     return {str(k): (float(v[0]), float(v[1])) for k, v in finger_joints.items()}
 
-
-def _trapezoid(cruise: float, ramp: float, time_step: float) -> np.ndarray:
-    """Fractions of a motion, one per step, ending at 1: a move of `cruise` seconds at full speed, with the
-    speed ramping linearly from and to rest over `ramp` seconds at each end (the move then takes
-    `cruise + ramp`). A move too short to reach full speed accelerates the same way for half of it and
-    slows down for the other half (a triangle of 2 sqrt(cruise * ramp) seconds)."""
-    triangle = 0.0 < cruise < ramp
-    total = 2.0 * math.sqrt(cruise * ramp) if triangle else cruise + ramp
-    steps = max(1, math.ceil(total / time_step))
-    if ramp <= 0.0 or cruise <= 0.0:
-        return np.arange(1, steps + 1) / steps
-    t = np.arange(1, steps + 1) * (total / steps)
-    if triangle:
-        return np.where(t < total / 2, 2.0 * (t / total) ** 2, 1.0 - 2.0 * ((total - t) / total) ** 2)
-    speed = 1.0 / cruise
-    return np.where(t < ramp, 0.5 * speed * t**2 / ramp,
-                    np.where(t > total - ramp, 1.0 - 0.5 * speed * (total - t) ** 2 / ramp, speed * (t - ramp / 2)))
