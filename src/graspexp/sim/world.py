@@ -20,7 +20,7 @@ import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
 from graspexp.core.settings import Spec
-from graspexp.sim.grippers import Gripper
+from graspexp.sim.grippers import Hand
 from graspexp.sim.objects import GraspObject
 from graspexp.sim.pose import Pose
 
@@ -71,7 +71,7 @@ _FLUSH_STEPS = 2  # one parked step left a cached contact in a measured case; tw
 class World:
     """Owns one PyBullet client; `reset(tcp)` restores the scene with the gripper's TCP at `tcp`."""
 
-    def __init__(self, physics: PhysicsSettings, obj: GraspObject, gripper: Gripper) -> None:
+    def __init__(self, physics: PhysicsSettings, obj: GraspObject, gripper: Hand) -> None:
         self.physics = physics
         self.object = obj
         self.gripper = gripper

@@ -1,14 +1,12 @@
-"""Grippers: a free-floating hand moved by a fixed constraint, fingers driven joint by joint.
+"""Hands on a free base moved by a fixed constraint, fingers driven joint by joint (`FloatingHand`, what every
+gripper type shares), and the URDF hand (`urdf_gripper`).
 
-PyBullet ignores URDF mimic joints, so every finger joint is commanded here. Each gripper declares
-its tool-centre point (TCP): the point between the fingertips, with its z axis along the approach
-direction, so a pose means the same thing for every gripper; and its `HandGeometry`, what a sampler needs
-to know of the hand.
+PyBullet ignores URDF mimic joints, so every finger joint is commanded here. Each gripper declares its
+tool-centre point (TCP) in its base link frame, and its `HandGeometry`, what a sampler needs to know of the hand.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +18,7 @@ from pybullet_utils.bullet_client import BulletClient
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
 from graspexp.sim.assets import DEFAULT_CACHE, check_urdf, materialize, resolve_asset
+from graspexp.sim.grippers.hand import Hand, HandGeometry
 from graspexp.sim.motion import Motion, plan_motion
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS
@@ -52,25 +51,6 @@ CacheDir = Annotated[str, Spec("folder of generated files (loadable URDF copies,
 
 
 @dataclass(frozen=True)
-class HandGeometry:
-    """What a grasp sampler needs of a hand: `max_opening` (m) between the pads fully open, `finger_depth` (m)
-    that the pads reach back along the approach from their tips, and `closing_axis`, the unit vector in the
-    TCP frame along which the fingers close (None for a hand without one, such as the three-finger hand)."""
-
-    max_opening: float
-    finger_depth: float
-    closing_axis: tuple[float, float, float] | None
-
-    @classmethod
-    def checked(cls, max_opening: float, finger_depth: float,
-                closing_axis: tuple[float, float, float] | None) -> HandGeometry:
-        if closing_axis is not None and abs(math.hypot(*closing_axis) - 1.0) > 1e-6:
-            raise ConfigError("gripper.closing_axis", list(closing_axis), "a unit vector [x, y, z] or null")
-        axis = None if closing_axis is None else tuple(float(v) for v in closing_axis)
-        return cls(float(max_opening), float(finger_depth), axis)
-
-
-@dataclass(frozen=True)
 class Surfaces:
     """The changeDynamics keywords of a hand's links: `every` link's friction, and the soft-pad contact of the
     `fingers` (the links the finger joints move; empty for Bullet's rigid contacts). The palm stays rigid, as
@@ -94,53 +74,16 @@ class Surfaces:
         return cls(dict(lateralFriction=float(lateral_friction), spinningFriction=float(spinning_friction)), soft)
 
 
-@GRIPPERS.register("urdf_gripper")
-class Gripper:
-    """A hand on a free base, from a URDF. The base follows a constraint whose target moves at a bounded speed.
+class FloatingHand(Hand):
+    """A hand on a free base: a fixed constraint carries it, its target moving at a bounded speed. A gripper type
+    checks or generates its model file and calls this constructor; a model that is not a URDF overrides
+    `_load_body` (as SdfGripper does)."""
 
-    `tcp_xyz`/`tcp_rpy`: the TCP in the URDF base link frame (m, rad). `finger_joints` maps each driven
-    joint name to its [open, closed] positions (rad or m). `finger_force` is the motor force limit (N m or N),
-    `finger_speed` its velocity limit (rad/s or m/s), `base_force` the constraint's force limit (N).
-    `max_opening`, `finger_depth` and `closing_axis` are the hand's geometry for samplers (`geometry`). A URDF
-    that names `package://pybullet_data/` meshes is loaded through a copy in `cache_dir`.
-    """
-
-    generated: Path | None = None  # a file this gripper generated, which the job keeps with the run
-
-    def __init__(
-        self,
-        urdf: Annotated[str, Spec("the hand's URDF: a path, or relative to assets/ or pybullet_data")],
-        tcp_xyz: TcpXyz,
-        tcp_rpy: TcpRpy,
-        finger_joints: FingerJoints,
-        finger_force: FingerForce,
-        finger_speed: FingerSpeed,
-        base_force: BaseForce,
-        max_opening: MaxOpening,
-        finger_depth: FingerDepth,
-        closing_axis: ClosingAxis,
-        lateral_friction: LateralFriction = 1.0,
-        spinning_friction: SpinningFriction = 0.1,
-        contact_stiffness: ContactStiffness = None,
-        contact_damping: ContactDamping = None,
-        couple_fingers: CoupleFingers = False,
-        name: Name = "",
-        cache_dir: CacheDir = DEFAULT_CACHE,
-    ) -> None:
-        path = resolve_asset(urdf, "gripper.urdf")
-        joints = driven_joints(finger_joints)
-        check_urdf("gripper.urdf", urdf, path, joints)
-        self._setup(materialize(path, Path(cache_dir).resolve()), name or path.stem, tcp_xyz, tcp_rpy, joints,
-                    finger_force, finger_speed, base_force, HandGeometry.checked(max_opening, finger_depth,
-                                                                                 closing_axis),
-                    Surfaces.checked(lateral_friction, spinning_friction, contact_stiffness, contact_damping),
-                    couple_fingers)
-
-    def _setup(self, model: Path, name: str, tcp_xyz: tuple[float, ...], tcp_rpy: tuple[float, ...],
-               finger_joints: dict[str, tuple[float, float]], finger_force: float, finger_speed: float,
-               base_force: float, geometry: HandGeometry, surfaces: Surfaces,
-               couple_fingers: bool = False) -> None:
-        """What every gripper type sets up once its model file is checked and loadable."""
+    def __init__(self, *, model: Path, name: str, tcp_xyz: tuple[float, ...], tcp_rpy: tuple[float, ...],
+                 finger_joints: dict[str, tuple[float, float]], finger_force: float, finger_speed: float,
+                 base_force: float, geometry: HandGeometry, surfaces: Surfaces, couple_fingers: bool = False) -> None:
+        """For a gripper type's constructor, once its `model` file is checked and loadable: the parameters are the
+        URDF hand's (UrdfGripper), with `finger_joints` as plain floats and the `geometry` and `surfaces` checked."""
         if couple_fingers and len(finger_joints) != 2:
             raise ConfigError("gripper.couple_fingers", True, "true only for a hand with two driven finger joints",
                               f"this one drives {len(finger_joints)}")
@@ -166,7 +109,7 @@ class Gripper:
 
     # -- loading -------------------------------------------------------------------------------
     def load(self, client: BulletClient, tcp: Pose) -> int:
-        """Load the hand, open, with its TCP at `tcp` and no base constraint yet; `place` gives it one."""
+        """No base constraint yet: `place` gives the hand one."""
         self.client = client
         link = tcp * self.tcp_in_link.inverse()
         self.body = self._load_body(client, link)
@@ -231,7 +174,6 @@ class Gripper:
         return tuple(self._joint_ids)
 
     def tcp_pose(self) -> Pose:
-        """Where the TCP is now (it lags the target under load)."""
         return Pose(*self.client.getBasePositionAndOrientation(self.body)) * self._tcp_in_com
 
     @property
@@ -260,8 +202,7 @@ class Gripper:
         return plan_motion(self.target, goal, self._com_in_tcp, max_speed, max_angular_speed, time_step, ramp)
 
     def follow(self, motion: Motion, first: int = 1) -> Iterator[int]:
-        """Drive the base along `motion` from its step `first`, yielding the step number after each target is set
-        (the caller steps the world). `target` follows along: the motion's goal once it is followed to the end."""
+        """`target` follows along: the motion's goal once it is followed to the end."""
         change, constraint, force = self.client.changeConstraint, self._constraint, self.base_force
         targets = zip(motion.com_positions[first - 1:], motion.com_orientations[first - 1:])
         for step, (position, orientation) in enumerate(targets, start=first):
@@ -270,17 +211,15 @@ class Gripper:
             yield step
 
     def clearance(self, motion: Motion, step: int, bodies: tuple[int, ...], within: float) -> float:
-        """The open hand's distance (m) to the nearest of `bodies` with its base put at `motion`'s target of `step`,
-        without simulating; `within` when none is nearer. It leaves the hand there: reset the world after."""
+        """With its base put at the step's target."""
         c = self.client
         c.resetBasePositionAndOrientation(self.body, motion.com_positions[step - 1], motion.com_orientations[step - 1])
         return min((point[8] for body in bodies for point in c.getClosestPoints(self.body, body, within)),
                    default=within)
 
     def skip_to(self, motion: Motion, step: int, time_step: float) -> None:
-        """Put the hand where following `motion` at constant speed up to `step` leaves it, without simulating the
-        way: the constraint at that step's target, the base behind it and moving with it (Motion.cruising_base),
-        the fingers open and still."""
+        """The constraint at that step's target, the base behind it and moving with it (Motion.cruising_base), the
+        fingers open and still."""
         c = self.client
         position, velocity = motion.cruising_base(step, time_step)
         orientation = motion.com_orientations[step - 1]
@@ -292,12 +231,52 @@ class Gripper:
         self._following, self._driven = motion, step
 
     def set_target(self, tcp: Pose) -> None:
-        """Drive the TCP to one pose: the start, a guarded stop, a shake step (motions use follow())."""
         self._target, self._following = tcp, None
         com = tcp * self._com_in_tcp
         self.client.changeConstraint(
             self._constraint, com.position, jointChildFrameOrientation=com.orientation, maxForce=self.base_force
         )
+
+
+@GRIPPERS.register("urdf_gripper")
+class UrdfGripper(FloatingHand):
+    """A hand on a free base, from a URDF. The base follows a constraint whose target moves at a bounded speed.
+
+    `tcp_xyz`/`tcp_rpy`: the TCP in the URDF base link frame (m, rad). `finger_joints` maps each driven
+    joint name to its [open, closed] positions (rad or m). `finger_force` is the motor force limit (N m or N),
+    `finger_speed` its velocity limit (rad/s or m/s), `base_force` the constraint's force limit (N).
+    `max_opening`, `finger_depth` and `closing_axis` are the hand's geometry for samplers (`geometry`). A URDF
+    that names `package://pybullet_data/` meshes is loaded through a copy in `cache_dir`.
+    """
+
+    def __init__(
+        self,
+        urdf: Annotated[str, Spec("the hand's URDF: a path, or relative to assets/ or pybullet_data")],
+        tcp_xyz: TcpXyz,
+        tcp_rpy: TcpRpy,
+        finger_joints: FingerJoints,
+        finger_force: FingerForce,
+        finger_speed: FingerSpeed,
+        base_force: BaseForce,
+        max_opening: MaxOpening,
+        finger_depth: FingerDepth,
+        closing_axis: ClosingAxis,
+        lateral_friction: LateralFriction = 1.0,
+        spinning_friction: SpinningFriction = 0.1,
+        contact_stiffness: ContactStiffness = None,
+        contact_damping: ContactDamping = None,
+        couple_fingers: CoupleFingers = False,
+        name: Name = "",
+        cache_dir: CacheDir = DEFAULT_CACHE,
+    ) -> None:
+        path = resolve_asset(urdf, "gripper.urdf")
+        joints = driven_joints(finger_joints)
+        check_urdf("gripper.urdf", urdf, path, joints)
+        super().__init__(model=materialize(path, Path(cache_dir).resolve()), name=name or path.stem, tcp_xyz=tcp_xyz,
+                         tcp_rpy=tcp_rpy, finger_joints=joints, finger_force=finger_force, finger_speed=finger_speed,
+                         base_force=base_force, geometry=HandGeometry.checked(max_opening, finger_depth, closing_axis),
+                         surfaces=Surfaces.checked(lateral_friction, spinning_friction, contact_stiffness,
+                                                   contact_damping), couple_fingers=couple_fingers)
 
 
 def moved_links(client: BulletClient, body: int, joints: list[int]) -> set[int]:

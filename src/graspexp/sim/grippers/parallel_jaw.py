@@ -25,12 +25,12 @@ from graspexp.sim.grippers.base import (
     ContactDamping,
     ContactStiffness,
     CoupleFingers,
-    Gripper,
-    HandGeometry,
+    FloatingHand,
     Name,
     SpinningFriction,
     Surfaces,
 )
+from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.registries import GRIPPERS
 
 SATURATION = 0.95  # measured ratio of a position motor's force ceiling to iterations x mass x speed / time step
@@ -44,7 +44,7 @@ def required_finger_mass(finger_force: float, finger_speed: float) -> float:
 
 
 @GRIPPERS.register("parallel_jaw")
-class ParallelJaw(Gripper):
+class ParallelJaw(FloatingHand):
     """Two flat box fingers on a box palm, from dimensions in m, masses in kg, force in N and speed in m/s. The
     generated URDF goes into `cache_dir` (named after its content) and the job keeps a copy as the run's
     `gripper.urdf`. Its geometry for samplers: `max_opening`, the finger length as `finger_depth`, closing
@@ -88,11 +88,12 @@ class ParallelJaw(Gripper):
         half = round(max_opening / 2.0, 9)
         joints = {"left_finger_joint": (half, 0.0), "right_finger_joint": (half, 0.0)}
         self.finger_mass = mass
-        self._setup(self.generated, name, (0.0, 0.0, palm[2] + finger_length - from_tip), (0.0, 0.0, 0.0), joints,
-                    finger_force, finger_speed, base_force, HandGeometry(float(max_opening), float(finger_length),
-                                                                         (0.0, 1.0, 0.0)),
-                    Surfaces.checked(pad_friction, spinning_friction, contact_stiffness, contact_damping),
-                    couple_fingers)
+        super().__init__(model=self.generated, name=name, tcp_xyz=(0.0, 0.0, palm[2] + finger_length - from_tip),
+                         tcp_rpy=(0.0, 0.0, 0.0), finger_joints=joints, finger_force=finger_force,
+                         finger_speed=finger_speed, base_force=base_force,
+                         geometry=HandGeometry(float(max_opening), float(finger_length), (0.0, 1.0, 0.0)),
+                         surfaces=Surfaces.checked(pad_friction, spinning_friction, contact_stiffness, contact_damping),
+                         couple_fingers=couple_fingers)
 
 
 def box_inertia(mass: float, size: tuple[float, float, float]) -> tuple[float, float, float]:

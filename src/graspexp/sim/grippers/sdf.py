@@ -20,8 +20,7 @@ from graspexp.sim.grippers.base import (
     FingerForce,
     FingerJoints,
     FingerSpeed,
-    Gripper,
-    HandGeometry,
+    FloatingHand,
     LateralFriction,
     MaxOpening,
     Name,
@@ -31,12 +30,13 @@ from graspexp.sim.grippers.base import (
     TcpXyz,
     driven_joints,
 )
+from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS
 
 
 @GRIPPERS.register("sdf_gripper")
-class SdfGripper(Gripper):
+class SdfGripper(FloatingHand):
     """A hand on a free base from an SDF file holding one model (one multibody, as PyBullet loads it), its TCP
     given in that model's base link frame. The parameters are the URDF hand's, with `sdf` for `urdf`; the
     pose the SDF gives its model is replaced by the one the trial asks for."""
@@ -63,10 +63,11 @@ class SdfGripper(Gripper):
         path = resolve_asset(sdf, "gripper.sdf", "SDF")
         joints = driven_joints(finger_joints)
         check_sdf(sdf, path, joints)
-        self._setup(path, name or path.stem, tcp_xyz, tcp_rpy, joints, finger_force, finger_speed, base_force,
-                    HandGeometry.checked(max_opening, finger_depth, closing_axis),
-                    Surfaces.checked(lateral_friction, spinning_friction, contact_stiffness, contact_damping),
-                    couple_fingers)
+        super().__init__(model=path, name=name or path.stem, tcp_xyz=tcp_xyz, tcp_rpy=tcp_rpy, finger_joints=joints,
+                         finger_force=finger_force, finger_speed=finger_speed, base_force=base_force,
+                         geometry=HandGeometry.checked(max_opening, finger_depth, closing_axis),
+                         surfaces=Surfaces.checked(lateral_friction, spinning_friction, contact_stiffness,
+                                                   contact_damping), couple_fingers=couple_fingers)
 
     def _load_body(self, client: BulletClient, link: Pose) -> int:
         (body,) = client.loadSDF(str(self.model))
