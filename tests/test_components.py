@@ -18,13 +18,14 @@ from graspexp.core.geometry import quaternion_facing
 from graspexp.core.settings import plain
 from graspexp.dataset import GraspOutcome
 from graspexp.sim.assets import DATA_DIR, materialize, resolve_asset
+from graspexp.sim.grippers.parallel_jaw import MIN_FINGER_MASS
 from graspexp.sim.meshes import count_parts
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import GraspCandidate
 from graspexp.sim.simulator import Simulator
 from graspexp.sim.trial import run_trial
-from graspexp.sim.world import World, rest_orientation
+from graspexp.sim.world import PhysicsSettings, World, rest_orientation
 from graspexp.stages import run
 
 SHORT = ["protocol.hold_duration=0.5"]
@@ -50,7 +51,7 @@ def test_every_gripper_closed_on_a_cube_holds_it(gripper: str) -> None:
 def test_coupled_fingers_move_as_one(gripper: str, coupled: bool) -> None:
     # One finger's motor off, the other closing: coupled, the free finger is carried along; not, it stays open.
     spec = spec_of(compose_config([f"gripper={gripper}", "object=cube", f"gripper.couple_fingers={coupled}"]))
-    hand = GRIPPERS.build(spec.gripper)
+    hand = GRIPPERS.build(spec.gripper, physics=spec.physics)
     with World(spec.physics, OBJECTS.build(spec.object), hand) as world:
         world.reset(Pose((0.0, 0.0, 0.5)))
         hand.command_fingers(closed=True)
@@ -102,7 +103,7 @@ def test_the_stated_hand_geometry_is_the_hand_s(gripper: str) -> None:
     # are not centred on its TCP; the three-finger hand has no closing axis: its fingers sit max_opening / 2 out).
     cfg = compose_config([f"gripper={gripper}", "object=cube"])
     spec = spec_of(cfg)
-    hand = GRIPPERS.build(spec.gripper)
+    hand = GRIPPERS.build(spec.gripper, physics=spec.physics)
     stated = plain(cfg.gripper)
     assert hand.geometry.max_opening == stated["max_opening"]
     with World(spec.physics, OBJECTS.build(spec.object), hand) as world:
@@ -128,6 +129,16 @@ def test_the_parallel_jaw_is_made_from_its_dimensions_and_kept_with_the_run(smal
         hand.generated  # content-addressed: the same dimensions, the same file
     run(cfg, tmp_path / "run")
     assert (tmp_path / "run" / "gripper.urdf").read_text() == hand.generated.read_text()
+
+
+def test_the_parallel_jaw_s_default_finger_mass_is_sized_for_the_run_s_solver(tmp_path: Path) -> None:
+    # A position motor's force ceiling grows with the solver iterations: three times as many need a third of the
+    # mass to press with the same force (a force high enough that the mass stays above its minimum).
+    cfg = {"type": "parallel_jaw", "finger_force": 60.0, "cache_dir": str(tmp_path)}
+    shipped = GRIPPERS.build(cfg, physics=PhysicsSettings()).finger_mass
+    assert shipped == GRIPPERS.build(cfg).finger_mass  # the shipped physics by default
+    thrice = GRIPPERS.build(cfg, physics=PhysicsSettings(solver_iterations=150)).finger_mass
+    assert thrice == pytest.approx(shipped / 3.0, rel=1e-12) and thrice > MIN_FINGER_MASS
 
 
 def test_a_urdf_naming_pybullet_data_meshes_loads_through_an_absolute_copy(tmp_path: Path) -> None:
@@ -210,7 +221,7 @@ def test_a_mesh_object_has_its_own_inertia_not_a_box_s(tmp_path: Path) -> None:
 def test_a_found_rest_is_at_rest_and_the_same_for_every_run_seed() -> None:
     spec = spec_of(compose_config(["object=mug"]))
     other_seed = spec_of(compose_config(["object=mug", "seed=7"]))
-    with World(spec.physics, OBJECTS.build(spec.object), GRIPPERS.build(spec.gripper)) as world:
+    with World(spec.physics, OBJECTS.build(spec.object), GRIPPERS.build(spec.gripper, physics=spec.physics)) as world:
         world.reset(Pose((0.0, 0.0, 0.5)))
         for _ in range(240):
             world.step()

@@ -54,7 +54,7 @@ class Simulator:
 
     def __init__(self, spec: SceneSpec) -> None:
         self.spec = spec
-        self.gripper = GRIPPERS.build(spec.gripper)
+        self.gripper = GRIPPERS.build(spec.gripper, physics=spec.physics)
         self.object = OBJECTS.build(spec.object)
         self.world = World(spec.physics, self.object, self.gripper)
         self.sampler = build_sampler(spec.sampler, self.gripper.geometry, lambda: RestingSurface.of(

@@ -13,16 +13,18 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import pybullet as pb
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
 from graspexp.core.settings import Spec
-from graspexp.sim.grippers import Hand
 from graspexp.sim.objects import GraspObject
 from graspexp.sim.pose import Pose
+
+if TYPE_CHECKING:  # a gripper may be sized for the physics (graspexp.sim.grippers.parallel_jaw imports this module)
+    from graspexp.sim.grippers import Hand
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,8 @@ closed is 0 and fully open is `max_opening` / 2. The TCP sits between the pads, 
 
 A position-controlled finger in PyBullet presses with at most about 0.95 x solver iterations x finger mass x
 speed / time step, whatever force limit is set above that, and two saturated fingers push unequally and shove
-the object. The default finger mass therefore puts that ceiling at twice `finger_force` (at the default 50
-iterations and 240 Hz), so the force limit is the force the pads press with.
+the object. The default finger mass therefore puts that ceiling at twice `finger_force` for the run's physics (its
+solver iterations and time step), so the force limit is the force the pads press with.
 """
 
 from __future__ import annotations
@@ -32,15 +32,16 @@ from graspexp.sim.grippers.base import (
 )
 from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.registries import GRIPPERS
+from graspexp.sim.world import PhysicsSettings
 
 SATURATION = 0.95  # measured ratio of a position motor's force ceiling to iterations x mass x speed / time step
-ITERATIONS, TIME_STEP = 50, 1.0 / 240.0  # the shipped physics, which the default finger mass is sized for
 MIN_FINGER_MASS = 0.02  # kg
 
 
-def required_finger_mass(finger_force: float, finger_speed: float) -> float:
-    """The finger mass (kg) whose position motor at `finger_speed` (m/s) can just press with `finger_force` (N)."""
-    return finger_force * TIME_STEP / (SATURATION * ITERATIONS * finger_speed)
+def required_finger_mass(finger_force: float, finger_speed: float, physics: PhysicsSettings) -> float:
+    """The finger mass (kg) whose position motor at `finger_speed` (m/s) can just press with `finger_force` (N)
+    under the solver iterations and time step of `physics`."""
+    return finger_force * physics.time_step / (SATURATION * physics.solver_iterations * finger_speed)
 
 
 @GRIPPERS.register("parallel_jaw")
@@ -48,7 +49,9 @@ class ParallelJaw(FloatingHand):
     """Two flat box fingers on a box palm, from dimensions in m, masses in kg, force in N and speed in m/s. The
     generated URDF goes into `cache_dir` (named after its content) and the job keeps a copy as the run's
     `gripper.urdf`. Its geometry for samplers: `max_opening`, the finger length as `finger_depth`, closing
-    along TCP y."""
+    along TCP y.
+
+    `physics` is the run's, passed by the code (no config key sets it): the default finger mass is sized for it."""
 
     def __init__(
         self,
@@ -74,14 +77,15 @@ class ParallelJaw(FloatingHand):
                                                    "m", ge=0, le="gripper.finger_length")] = None,
         name: Name = "parallel_jaw",
         cache_dir: CacheDir = DEFAULT_CACHE,
+        physics: PhysicsSettings = PhysicsSettings(),
     ) -> None:
         span = max_opening + 2.0 * finger_thickness
         palm = (finger_width + 0.01, span + 0.01, 0.03) if palm_size is None else tuple(map(float, palm_size))
         if min(palm) <= 0 or palm[1] < span - 1e-9:
             raise ConfigError("gripper.palm_size", list(palm), f"3 positive numbers, y at least max_opening + 2 "
                               f"finger_thickness ({span:.6g} m): the open fingers must not overhang the palm")
-        mass = max(MIN_FINGER_MASS, 2.0 * required_finger_mass(finger_force, finger_speed)) if finger_mass is None \
-            else float(finger_mass)
+        mass = max(MIN_FINGER_MASS, 2.0 * required_finger_mass(finger_force, finger_speed, physics)) \
+            if finger_mass is None else float(finger_mass)
         from_tip = finger_length / 2.0 if tcp_from_tip is None else float(tcp_from_tip)
         text = jaw_urdf(name, max_opening, (finger_width, finger_thickness, finger_length), palm, palm_mass, mass)
         self.generated = cached_file(Path(cache_dir).resolve(), name, ".urdf", text.encode())
