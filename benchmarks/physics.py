@@ -1,5 +1,6 @@
 """The physics a grasp trial needs, measured apart from the framework: a run instrumented from outside,
-the replay of exactly its simulation calls, and the rate of a hand touching nothing.
+the replay of exactly its simulation calls, and the rate of a hand touching nothing: the physics-only figures of
+benchmarks.collect and benchmarks.study (a module they import, not a script).
 
 Standard library only at the top level: spawned processes import this module with the script.
 """
@@ -12,7 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from machine import Timed
+from benchmarks.lab import Timed
 
 if TYPE_CHECKING:
     from graspexp.sim.pose import Pose

@@ -1,14 +1,15 @@
 """A whole study as a user runs it: `python run.py experiment=seed_report` (or the Quickstart's `python run.py`),
 timed from outside, with each job's stages as the stages time themselves (their `time/` metrics: wall and CPU
-seconds, worker processes included), next to the physics-only time of the same trials.
+seconds, worker processes included), next to the physics-only time of the same trials. Feeds docs/benchmarks.md,
+"A whole study".
 
-    python benchmarks/study.py --repeat 3                  # experiment=seed_report, best of 3
-    python benchmarks/study.py --quickstart --repeat 3     # python run.py
-    python benchmarks/study.py --physics -- protocol.quiescent_hold=false   # overrides after --
+    python -m benchmarks.study --repeat 3                  # experiment=seed_report, best of 3
+    python -m benchmarks.study --quickstart --repeat 3     # python run.py
+    python -m benchmarks.study --physics -- protocol.quiescent_hold=false   # overrides after --
 
 Each run writes into a fresh temporary outputs/ (its MLflow store included), so no run resumes another.
 The physics-only time replays each combination's collected and fresh trials' simulation calls alone
-(benchmarks/physics.py): what the same labels cost without the framework, its learning and its tracking.
+(benchmarks.physics): what the same labels cost without the framework, its learning and its tracking.
 """
 
 from __future__ import annotations
@@ -16,16 +17,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-from machine import Load, Timed, own_cpu_seconds, print_machine
-from physics import instrumented_run, replay
+from benchmarks.lab import Load, Timed, combination, own_cpu_seconds, print_machine, run_job
+from benchmarks.physics import instrumented_run, replay
 
-ROOT = Path(__file__).resolve().parents[1]
 STAGES = ("collect", "train", "evaluate")
 TARGETS = {"seed_report": 60.0, "quickstart": 25.0}  # s of wall time on a 2-core machine (issue 15)
 
@@ -33,13 +31,10 @@ TARGETS = {"seed_report": 60.0, "quickstart": 25.0}  # s of wall time on a 2-cor
 def run_study(study: str, overrides: list[str], work: Path) -> tuple[Timed, dict[str, dict[str, float]], Timed | None]:
     """One run of the command into `work`: its wall and CPU seconds, each job's metrics by combination, and the
     time of the sweep's report (which the sweep's parent run holds), if it wrote one."""
-    args = [sys.executable, "run.py", *(["experiment=seed_report"] if study == "seed_report" else []),
-            f"paths.outputs={work}/outputs", "collect.progress=false", *overrides]
     wall, cpu = time.perf_counter(), own_cpu_seconds()
-    done = subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
+    run_job([*(["experiment=seed_report"] if study == "seed_report" else []), f"paths.outputs={work}/outputs",
+             "collect.progress=false", *overrides])
     timed = Timed(time.perf_counter() - wall, own_cpu_seconds() - cpu)
-    if done.returncode != 0:
-        raise SystemExit(f"python {' '.join(args[1:])} failed (exit {done.returncode}):\n{done.stderr[-3000:]}")
     jobs = {}
     for path in sorted((work / "outputs").glob("**/metrics.json")):
         if "mlartifacts" in path.parts:  # the copy logged to MLflow
@@ -62,13 +57,9 @@ def report_time(store: Path) -> Timed | None:
 
 def physics_only(combo: str, metrics: dict[str, float], overrides: list[str]) -> Timed:
     """The physics of the job's collected and fresh trials, replayed without the framework."""
-    from graspexp.config import compose
     from graspexp.sim.simulator import COLLECT_STREAM, EVALUATE_STREAM
-    from graspexp.stages.job import scene_spec
-    from graspexp.stages.settings import Settings
 
-    gripper, obj = combo.split("-")
-    spec = scene_spec(Settings.from_config(compose([f"gripper={gripper}", f"object={obj}", *overrides])))
+    spec = combination(combo, overrides).spec
     total = Timed(0.0, 0.0)
     for stream, count in ((COLLECT_STREAM, metrics["collect/grasps"]), (EVALUATE_STREAM, metrics["eval/grasps"])):
         total = total + replay(spec, instrumented_run(spec, list(range(int(count))), stream).trials).physics

@@ -1,36 +1,32 @@
-"""What the pictures cost a run (issue 18): `python run.py` with render.enabled=true against false.
+"""What the pictures cost a run (issue 18): `python run.py` with render.enabled=true against false. Feeds
+docs/how-to/pictures.md, "Cost".
 
 Runs alternate (true, false, true, ...) so a burst of load from other jobs hits both kinds alike. Each run
 gets its own run directory and MLflow store in a temporary folder; wall and CPU seconds (of run.py and its
 collection workers) are printed per run, then the least of each kind and the increase. A busy machine
 slows wall time: CPU time is the steadier figure there.
 
-    nice -n 5 python benchmarks/render_cost.py --repeat 3               # the Quickstart run, as in the docs
-    python benchmarks/render_cost.py --repeat 1 debug=small             # a quick look
+    nice -n 5 python -m benchmarks.render --repeat 3               # the Quickstart run, as in the docs
+    python -m benchmarks.render --repeat 1 debug=small             # a quick look
 """
 
 from __future__ import annotations
 
 import argparse
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-from machine import Load, Timed, fastest, own_cpu_seconds, print_machine
+from benchmarks.lab import Load, Timed, fastest, own_cpu_seconds, print_machine, run_job
 
-ROOT = Path(__file__).resolve().parents[1]
 TARGET = 10.0  # % the pictures may add to a Quickstart run
 
 
 def timed_run(folder: Path, render: bool, overrides: list[str]) -> Timed:
     run_dir = folder / f"run_{time.monotonic_ns()}_render_{str(render).lower()}"
-    command = [sys.executable, str(ROOT / "run.py"), f"render.enabled={str(render).lower()}", "collect.progress=false",
-               f"hydra.run.dir={run_dir}", f"tracking.uri=sqlite:///{folder}/mlflow.db",
-               f"tracking.artifact_root={folder}/artifacts", *overrides]
     wall, cpu = time.perf_counter(), own_cpu_seconds()
-    subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    run_job([f"render.enabled={str(render).lower()}", "collect.progress=false", f"hydra.run.dir={run_dir}",
+             f"tracking.uri=sqlite:///{folder}/mlflow.db", f"tracking.artifact_root={folder}/artifacts", *overrides])
     return Timed(time.perf_counter() - wall, own_cpu_seconds() - cpu)
 
 

@@ -16,11 +16,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from graspexp.config import compose
+from graspexp import scene
 from graspexp.sim.pose import Pose
 from graspexp.sim.simulator import COLLECT_STREAM, Simulator
-from graspexp.stages.job import scene_spec
-from graspexp.stages.settings import Settings
 
 REACH = 0.06  # m outside a contact the probe starts
 BINS = {"width": [0, 0.01, 0.03, 0.05, 0.07, 0.09, 0.2], "axis_tilt": [0, 0.3, 0.6, 1.0],
@@ -35,10 +33,9 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*", help="more overrides, as the collection had them")
     args = parser.parse_args()
     outcomes = pd.read_parquet(args.run / "dataset.parquet").set_index("grasp_id")
-    settings = Settings.from_config(compose([f"gripper={args.gripper}", f"object={args.object}", "sampler=antipodal",
-                                             *args.overrides]))
+    spec = scene([f"gripper={args.gripper}", f"object={args.object}", "sampler=antipodal", *args.overrides]).spec
     rows = []
-    with Simulator(scene_spec(settings)) as simulator:
+    with Simulator(spec) as simulator:
         sampler, draws = simulator.sampler, []
         pairs = sampler.pairs
         sampler.pairs = lambda rng: draws.append(pairs(rng)) or draws[-1]  # keep the draw the candidate came from

@@ -1,4 +1,5 @@
-"""The samplers' table of docs/samplers.md: success rate, coverage and the learned model's figures per sampler.
+"""The samplers' table: success rate, coverage and the learned model's figures per sampler. Feeds docs/samplers.md,
+"Measured".
 
 Each cell is a real `python run.py stage=all gripper=G object=O sampler=S` (250 grasps, seed 0, 400 fresh
 candidates of the same sampler, `collect.workers=1 train.n_jobs=1`, tracked to `--out`/mlflow.db), one at a
@@ -6,26 +7,24 @@ time: every cell's collection first (`stage=collect`: success rate and coverage)
 the collection resumed from its chunks). The table reads the evaluation of the final model, which is the same
 whatever the held-out scheme, so each cell takes one held-out split (`train.scheme=splits train.splits=1`, 26
 fits instead of 208). A finished job is not run again and an unfinished one resumes its chunks, so an
-interrupted table picks up where it stopped; a cell without a model shows n/a. Coverage is computed afterwards: the reference of a gripper and
-object is the union of the successful grasps every sampler collected there (graspexp.learn.coverage, epsilon 15).
+interrupted table picks up where it stopped; a cell without a model shows n/a. Coverage is computed afterwards: the
+reference of a gripper and object is the union of the successful grasps every sampler collected there
+(graspexp.learn.coverage, epsilon 15).
 
-    nice -n 10 python benchmarks/samplers.py --out /work/scratch/samplers
+    nice -n 10 python -m studies.samplers --out /work/scratch/samplers
 
-Run it from the repository root; it prints the machine line first and a markdown table at the end.
+It prints the machine line first and a markdown table at the end.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
 import time
 from pathlib import Path
 
-from machine import print_machine
+from benchmarks.lab import print_machine, run_job
 
-ROOT = Path(__file__).resolve().parents[1]
 SAMPLERS = ["hemisphere", "antipodal", "surface_normal"]
 # the parallel jaws on the duck and the mug first (the comparison the issue asks about), then the rest
 PAIRS = [("two", "duck"), ("two", "mug"), ("panda", "duck"), ("panda", "mug"), ("two", "cube"), ("panda", "cube"),
@@ -42,21 +41,19 @@ def run_cell(out: Path, stage: str, sampler: str, gripper: str, obj: str) -> Non
     if (run_dir / "dataset.parquet").is_file() if stage == "collect" else \
             metrics.is_file() and "eval/roc_auc" in json.loads(metrics.read_text()):
         return
-    command = [sys.executable, "run.py", f"stage={stage}", f"gripper={gripper}", f"object={obj}",
-               f"sampler={sampler}", "seed=0", "collect.num_grasps=250", "evaluate.num_grasps=400",
-               "collect.workers=1", "train.n_jobs=1", "train.scheme=splits", "train.splits=1",
-               "collect.progress=false", f"paths.outputs={out / 'outputs'}",
-               *([f"collect.resume={run_dir}"] if (run_dir / "chunks").is_dir() else []),
-               f"tracking.uri=sqlite:///{out / 'mlflow.db'}", f"tracking.artifact_root={out / 'mlartifacts'}",
-               "tracking.experiment=samplers", f"hydra.run.dir={run_dir}"]
     start = time.perf_counter()
-    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, check=False)
-    if done.returncode == 2 and stage == "all":  # a config error of this cell (one label too rare to train): n/a
+    done = run_job([f"stage={stage}", f"gripper={gripper}", f"object={obj}", f"sampler={sampler}", "seed=0",
+                    "collect.num_grasps=250", "evaluate.num_grasps=400", "collect.workers=1", "train.n_jobs=1",
+                    "train.scheme=splits", "train.splits=1", "collect.progress=false",
+                    f"paths.outputs={out / 'outputs'}",
+                    *([f"collect.resume={run_dir}"] if (run_dir / "chunks").is_dir() else []),
+                    f"tracking.uri=sqlite:///{out / 'mlflow.db'}", f"tracking.artifact_root={out / 'mlartifacts'}",
+                    "tracking.experiment=samplers", f"hydra.run.dir={run_dir}"],
+                   allowed=(0, 2) if stage == "all" else (0,))
+    if done.returncode == 2:  # a config error of this cell's training (one label too rare to train): n/a
         error = next((line for line in done.stderr.splitlines() if line.startswith("error:")), done.stderr.strip())
         print(f"{stage:>7} {sampler:>14} {gripper:>5} {obj:>5}: no model, {error}", flush=True)
         return
-    if done.returncode != 0:
-        sys.exit(f"{' '.join(command)} failed:\n{done.stderr[-3000:]}")
     print(f"{stage:>7} {sampler:>14} {gripper:>5} {obj:>5}: {time.perf_counter() - start:.0f} s", flush=True)
 
 

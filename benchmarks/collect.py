@@ -1,42 +1,120 @@
 """Collection benchmark (issue 4): what a grasp trial costs next to the physics it needs, and how it scales.
+Feeds docs/benchmarks.md, "Collection".
 
-For each gripper-object combination it prints grasps/s with one worker, the physics-only rate of the same
-simulation steps, the framework's overhead over it, the per-trial rebuild cost, grasps/s with two workers
-next to a CPU-bound loop's speed-up in the same run, and peak memory per worker (a whole study, timed per
-stage: benchmarks/study.py). See docs/benchmarks.md.
+For each gripper-object combination it prints grasps/s with one worker (`simulate_grasps`, the path collect and
+evaluate take), the physics-only rate of the same simulation steps (benchmarks.physics), the framework's overhead
+over it, the per-trial rebuild cost, grasps/s with two workers next to a CPU-bound loop's speed-up in the same run,
+peak memory per worker and what a worker pays to start (a whole study, timed per stage: benchmarks.study).
 
-    python benchmarks/collect_benchmark.py --grasps 40 --combos two-cube   # a quick look
-    python benchmarks/collect_benchmark.py --repeat 2 --profile 50  # the figures in docs/benchmarks.md
+    python -m benchmarks.collect --grasps 40 --combos two-cube   # a quick look
+    python -m benchmarks.collect --repeat 2 --profile 50         # the figures in docs/benchmarks.md
 
-Run it as a script from the repository root, as above: Python then puts benchmarks/ first on sys.path, so
-the sibling modules import by name (machine: the machine, clocks, memory, the CPU-bound reference; framework:
-simulate_grasps as the package runs it; physics: the instrumented run and the physics-only replay), and
-spawned processes inherit that sys.path. This file keeps the command line, the figures of one combination
-and the summary.
-
-Everything it writes goes to a temporary directory. Spawned processes (pool workers, the CPU-loop
-processes) re-import this file and so its sibling modules: their top levels import only the standard
-library, so a worker loads no more of graspexp than it needs. graspexp is imported inside the functions
-that use it.
+Everything it writes goes to a temporary directory. Spawned processes (pool workers, the CPU-loop processes)
+re-import this module: its top level imports only the standard library and benchmarks' own modules, so a worker
+loads no more of graspexp than it needs; graspexp is imported inside the functions that use it.
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
+import multiprocessing as mp
 import os
+import pstats
+import subprocess
+import sys
 import tempfile
+import time
 from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from itertools import count
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from framework import framework_run, pool_startup, print_worker_imports, profile, scene
-from machine import Load, PeakMemory, Timed, cpu_iterations, cpu_loop_times, fastest, print_machine
-from physics import free_hanging_rate, instrumented_run, replay
+from benchmarks.lab import (
+    ROOT,
+    SEED_COMBOS,
+    Load,
+    PeakMemory,
+    Timed,
+    combination,
+    cpu_iterations,
+    cpu_loop_times,
+    fastest,
+    own_cpu_seconds,
+    print_machine,
+)
+from benchmarks.physics import free_hanging_rate, instrumented_run, replay
 
-COMBOS = ["two-cube", "two-duck", "three-cube", "three-duck"]
+if TYPE_CHECKING:
+    from graspexp.sim.simulator import SceneSpec
+
 TARGET_OVERHEAD = 10.0  # % over the physics-only rate
 TARGET_SCALING = 90.0  # % of the CPU-bound loop's speed-up
+
+
+# -- the framework as the package runs it ------------------------------------------------------------
+def framework_run(spec: SceneSpec, ids: list[int], folder: Path, workers: int) -> tuple[Timed, list[str]]:
+    """Time (CPU: this process and its workers) and outcomes of `simulate_grasps`, the path collect and
+    evaluate take, chunk files included."""
+    from graspexp.sim.collection import ChunkStore, Pool, fingerprint, simulate_grasps
+    from graspexp.sim.simulator import COLLECT_STREAM
+
+    store = ChunkStore(folder, fingerprint(spec, f"collect:{COLLECT_STREAM}"))
+    wall, cpu = time.perf_counter(), own_cpu_seconds()
+    frame = simulate_grasps(spec, ids, COLLECT_STREAM, store, Pool(workers, False))
+    return Timed(time.perf_counter() - wall, own_cpu_seconds() - cpu), list(frame["outcome"])
+
+
+def profile(spec: SceneSpec, ids: list[int], folder: Path, lines: int = 25) -> str:
+    """cProfile of a one-worker `simulate_grasps`, by own time. pybullet calls made through BulletClient
+    (a functools.partial around the builtin) are invisible to cProfile: their time is in the caller's tottime."""
+    profiler = cProfile.Profile()
+    profiler.enable()
+    framework_run(spec, ids, folder, 1)
+    profiler.disable()
+    out = io.StringIO()
+    pstats.Stats(profiler, stream=out).sort_stats("tottime").print_stats(lines)
+    return out.getvalue()
+
+
+def _ready_worker(spec: SceneSpec, barrier: Any) -> None:
+    from graspexp.sim.simulator import Simulator
+
+    Simulator(spec).close()  # what collect's worker initializer builds: imports, connection, settled object
+    barrier.wait(timeout=300)
+
+
+def pool_startup(spec: SceneSpec, workers: int) -> float:
+    """Seconds until `workers` spawned processes have each imported the engine and built a simulator."""
+    ctx = mp.get_context("spawn")
+    start = time.perf_counter()
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_ready_worker,
+                             initargs=(spec, ctx.Barrier(workers))) as pool:
+        for future in [pool.submit(os.getpid) for _ in range(workers)]:
+            future.result()
+        return time.perf_counter() - start
+
+
+def import_cost(code: str) -> tuple[float, float]:
+    """Seconds and peak MB of a fresh interpreter running `code`: what a spawned worker pays before its first trial."""
+    probe = (f"import resource, time\nstart = time.perf_counter()\n{code}\n"
+             "print(time.perf_counter() - start, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
+    out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    seconds, mb = out.split()[-2:]
+    return float(seconds), float(mb)
+
+
+def print_worker_imports() -> None:
+    """What a spawned worker imports before its first trial, alone and as a worker of run.py (which
+    re-imports run.py as __mp_main__ first)."""
+    worker = "graspexp.sim.worker"
+    engine = import_cost(f"import {worker}")
+    under_run_py = import_cost(f"import runpy\nrunpy.run_path('run.py', run_name='__mp_main__')\nimport {worker}")
+    print(f"worker imports: the engine ({worker}) {engine[0]:.2f} s, {engine[1]:.0f} MB; a worker "
+          f"of run.py also re-imports run.py as __mp_main__: {under_run_py[0]:.2f} s, {under_run_py[1]:.0f} MB")
 
 
 # -- one combination ---------------------------------------------------------------------------------
@@ -81,7 +159,7 @@ def row(label: str, value: str, note: str = "") -> None:
 def measure(combo: str, grasps: int, repeat: int, iterations: int, work: Path, profile_grasps: int) -> Figures:
     """Every figure for one combination. The timed runs are interleaved (1 worker, replay, 2 workers, CPU
     loop, then again) and the fastest of `repeat` kept, so a burst of load hits one sample, not one figure."""
-    spec = scene(combo)
+    spec = combination(combo).spec
     ids = list(range(grasps))
     runs = count()
 
@@ -170,16 +248,17 @@ def print_summary(figures: list[Figures]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--grasps", type=int, default=100, help="grasps per combination (default 100)")
-    parser.add_argument("--combos", default=",".join(COMBOS), help=f"comma-separated, from {','.join(COMBOS)}")
+    parser.add_argument("--combos", default=",".join(SEED_COMBOS),
+                        help=f"comma-separated, from {','.join(SEED_COMBOS)}")
     parser.add_argument("--repeat", type=int, default=1, help="run each timed step this often, keep the fastest")
     parser.add_argument("--cpu-seconds", type=float, default=2.0, help="length of one CPU-bound reference loop")
     parser.add_argument("--profile", type=int, default=0, metavar="N", help="also print a cProfile of N grasps")
     parser.add_argument("--no-table", action="store_true", help="skip the per-combination figures")
     args = parser.parse_args()
     combos = args.combos.split(",")
-    unknown = sorted(set(combos) - set(COMBOS))
+    unknown = sorted(set(combos) - set(SEED_COMBOS))
     if unknown:
-        parser.error(f"unknown combos {unknown}; choose from {COMBOS}")
+        parser.error(f"unknown combos {unknown}; choose from {SEED_COMBOS}")
 
     load = Load()
     print_machine()

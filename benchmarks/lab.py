@@ -1,6 +1,10 @@
-"""The machine under the benchmark: what it is, how busy others keep it, peak memory, the CPU-bound reference.
+"""What the benchmarks and the studies share: the machine they ran on and how busy others kept it, clocks, peak
+memory, the CPU-bound reference, a combination's scene and one job of run.py.
 
-Standard library only: spawned processes (pool workers, the CPU-loop processes) import this module.
+Run every script from the repository root as a module (`python -m benchmarks.collect`, `python -m studies.samplers`):
+the root is then on sys.path, so this module imports as `benchmarks.lab`, and spawned processes inherit that path.
+They import it too (pool workers, the CPU-loop processes), so its top level imports only the standard library;
+graspexp is imported inside the functions that use it.
 """
 
 from __future__ import annotations
@@ -9,12 +13,21 @@ import multiprocessing as mp
 import os
 import platform
 import resource
+import subprocess
+import sys
 import threading
 import time
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
-from typing import Any, Self
+from typing import TYPE_CHECKING, Any, Self
+
+if TYPE_CHECKING:
+    from graspexp.stages.scene import Scene
+
+ROOT = Path(__file__).resolve().parents[1]  # the repository: run.py and conf/
+SEED_COMBOS = ["two-cube", "two-duck", "three-cube", "three-duck"]  # the seed study's gripper-object combinations
 
 
 # -- what the machine is and how busy it is ----------------------------------------------------------
@@ -173,3 +186,21 @@ def cpu_loop_times(iterations: int) -> tuple[float, float]:
         return max(times)
 
     return slowest(1), slowest(2)
+
+
+# -- the package as a user runs it ---------------------------------------------------------------------
+def combination(combo: str, overrides: Sequence[str] = ()) -> Scene:
+    """The scene of a `gripper-object` combination, from the shipped config as a job builds it."""
+    from graspexp import scene
+
+    gripper, obj = combo.split("-")
+    return scene([f"gripper={gripper}", f"object={obj}", *overrides])
+
+
+def run_job(args: Sequence[str], allowed: Collection[int] = (0,)) -> subprocess.CompletedProcess[str]:
+    """One `python run.py ARGS` from the repository root, its output captured. An exit status outside `allowed`
+    stops the script with the command and the end of its stderr: a failed job must not pass for a figure."""
+    done = subprocess.run([sys.executable, "run.py", *args], cwd=ROOT, capture_output=True, text=True, check=False)
+    if done.returncode not in allowed:
+        sys.exit(f"python run.py {' '.join(args)} failed (exit {done.returncode}):\n{done.stderr[-3000:]}")
+    return done

@@ -1,10 +1,12 @@
-"""Reliability figures, each from real `python run.py` processes in a temporary directory, printed, not asserted:
+"""Reliability figures, each from real `python run.py` processes in a temporary directory, printed, not asserted.
+Feeds docs/reliability.md, one section per subcommand: "Many jobs at once", "SIGKILL at random points, then
+resume" and "A tracking server stopped mid-sweep".
 
-    python benchmarks/reliability.py many-jobs   # a joblib sweep of 16 jobs into one fresh SQLite store
-    python benchmarks/reliability.py kills       # SIGKILL at random points of collect, train and evaluate; resume
-    python benchmarks/reliability.py server      # the tracking server stopped mid-sweep, then restarted
+    python -m studies.reliability many-jobs   # a joblib sweep of 16 jobs into one fresh SQLite store
+    python -m studies.reliability kills       # SIGKILL at random points of collect, train and evaluate; resume
+    python -m studies.reliability server      # the tracking server stopped mid-sweep, then restarted
 
-`--help` on each gives its sizes. docs/reliability.md holds the figures with their commands, machine and date.
+`--help` on each gives its sizes.
 """
 
 from __future__ import annotations
@@ -28,13 +30,11 @@ from datetime import datetime
 from pathlib import Path
 
 import pandas as pd
+from benchmarks.lab import ROOT, print_machine
 
-from machine import print_machine
-
-ROOT = Path(__file__).resolve().parents[1]  # the repository: run.py and conf/
 STAGES = ("collect", "train", "evaluate")
-STAGE_LINE = re.compile(r"^\[(?P<time>[\d-]+ [\d:,]+)\]\[graspexp\]\[INFO\] - stage (?P<stage>\w+)$", re.M)
-LOG_TIME = re.compile(r"^\[(?P<time>[\d-]+ [\d:,]+)\]", re.M)
+STAGE_LINE = re.compile(r"^\[(?P<time>[\d-]+ [\d:,]+)\]\[graspexp\]\[INFO\] - stage (?P<stage>\w+)$", re.MULTILINE)
+LOG_TIME = re.compile(r"^\[(?P<time>[\d-]+ [\d:,]+)\]", re.MULTILINE)
 FAIL_FAST = {"MLFLOW_HTTP_REQUEST_MAX_RETRIES": "0", "MLFLOW_HTTP_REQUEST_TIMEOUT": "5"}  # the docs' advice
 
 

@@ -13,21 +13,27 @@ itself (about 0.03 mm); one whose spread is millimetres after the approach was p
 from __future__ import annotations
 
 import argparse
+from functools import partial
 
 import numpy as np
 import pandas as pd
+from benchmarks.lab import print_machine
 
-from graspexp.config import compose
+from graspexp import scene
 from graspexp.sim.audit import AuditSettings
 from graspexp.sim.samplers import perturb
 from graspexp.sim.simulator import COLLECT_STREAM, Simulator
 from graspexp.sim.trial import run_trial
-from graspexp.stages.job import scene_spec
-from graspexp.stages.settings import Settings
-from machine import print_machine
+from graspexp.sim.world import World
 
 PHASES = ("approach", "close", "lift", "hold")
 NUDGE_KEY = 99  # an rng sub-key of its own (after the grasp id): nudges that neither robustness nor the audit draws
+
+
+def record_position(world: World, positions: dict[str, list[np.ndarray]], phase: str) -> None:
+    """The object's position in the hand (m, TCP frame) once `phase` has ended, added to that phase's list."""
+    held = world.gripper.tcp_pose().inverse() * world.object.frame(world.client)
+    positions[phase].append(np.asarray(held.position))
 
 
 def main() -> None:
@@ -45,24 +51,20 @@ def main() -> None:
         flipped = table["flips_0.01mm"] > 0
         ids += table.loc[flipped, "grasp_id"].tolist() + table.loc[~flipped, "grasp_id"].head(args.controls).tolist()
     chaos = AuditSettings().levels[-1]  # the audit's 0.01 mm / 0.01 degree level
-    settings = Settings.from_config(compose([f"gripper={args.gripper}", f"object={args.object}", *overrides]))
+    grasp_scene = scene([f"gripper={args.gripper}", f"object={args.object}", *overrides])
     print_machine()
     print("\n| grasp | successes | spread after " + " | ".join(PHASES) + " (mm) |")
     print("|---|---|" + "---|" * len(PHASES))
-    with Simulator(scene_spec(settings)) as simulator:
+    with Simulator(grasp_scene.spec) as simulator:
         world = simulator.world
         for grasp_id in ids:
             nominal = simulator.candidate(COLLECT_STREAM, grasp_id)
             outcomes, positions = [], {phase: [] for phase in PHASES}
-
-            def after(phase: str) -> None:
-                held = world.gripper.tcp_pose().inverse() * world.object.frame(world.client)
-                positions[phase].append(np.asarray(held.position))
-
+            after = partial(record_position, world, positions)
             for k in range(args.nudges + 1):  # k = 0: the grasp itself
                 rng = simulator.rng(COLLECT_STREAM, grasp_id, NUDGE_KEY, k)
                 candidate = nominal if k == 0 else perturb(nominal, rng, chaos.position_std, chaos.rotation_std)
-                outcomes.append(run_trial(world, candidate, settings.protocol, after).outcome.value)
+                outcomes.append(run_trial(world, candidate, grasp_scene.settings.protocol, after).outcome.value)
             spreads = [1000 * max(np.linalg.norm(p - positions[phase][0]) for p in positions[phase])
                        if len(positions[phase]) > 1 else float("nan") for phase in PHASES]
             print(f"| {grasp_id} | {outcomes.count('success')}/{len(outcomes)} | "

@@ -1,4 +1,5 @@
-"""Every gripper on every object at the defaults: the success-rate table of docs/results.md, and the label audits.
+"""Every gripper on every object at the defaults, and the label audits. Feeds docs/results.md, "Success rates at the
+defaults", "Label audits of the new grippers" and "Soft pads".
 
 Each cell is a real `python run.py stage=collect ...` (250 grasps, seed 0, no tracking) into `--out`; an audit
 is `python run.py stage=audit audit.dataset=<that cell's dataset>` with the default audit settings. A cell or
@@ -16,14 +17,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
 import time
 from pathlib import Path
 
-from machine import print_machine
+from benchmarks.lab import print_machine, run_job
 
-ROOT = Path(__file__).resolve().parents[1]
 GRIPPERS = ["two", "three", "panda", "wsg50", "parallel_jaw"]
 OBJECTS = ["cube", "duck", "mug", "bunny", "random:0", "random:1", "random:2", "random:3", "random:4"]
 OUTCOMES = ["success", "no_contact", "collision", "slipped", "dropped", "unstable", "few_contacts"]
@@ -37,11 +35,7 @@ def overrides(gripper: str, obj: str) -> list[str]:
 def run(args: list[str], run_dir: Path) -> float:
     """One job of run.py into `run_dir`; its wall time (s). A failed job stops the table."""
     start = time.perf_counter()
-    command = [sys.executable, "run.py", *args, "tracking.enabled=false", "collect.progress=false",
-               f"hydra.run.dir={run_dir}"]
-    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
-    if done.returncode != 0:
-        sys.exit(f"{' '.join(command)} failed:\n{done.stderr[-3000:]}")
+    run_job([*args, "tracking.enabled=false", "collect.progress=false", f"hydra.run.dir={run_dir}"])
     return time.perf_counter() - start
 
 

@@ -1,11 +1,11 @@
 """Training benchmark (issue 15): what the train stage's held-out estimate and final model cost per dataset, and
-whether making them cheaper moved the figures.
+whether making them cheaper moved the figures. Feeds docs/benchmarks.md, "Training".
 
 For each dataset (`G-O/dataset.parquet` under `--datasets`: 250 grasps collected by `python run.py
 stage=collect gripper=G object=O tracking.enabled=false hydra.run.dir=outputs/seed_datasets/G-O`) and each
-grid (`seed_report`: the report's four forest settings, classifier=random_forest_report; `quickstart`: the default classifier's
-grid), it trains as the train stage does (`train_classifier` with the composed config's settings) and prints
-the wall and CPU seconds (this process and its worker processes; the first dataset's include starting the
+grid (`seed_report`: the report's four forest settings, classifier=random_forest_report; `quickstart`: the default
+classifier's grid), it trains as the train stage does (`train_classifier` with the composed config's settings) and
+prints the wall and CPU seconds (this process and its worker processes; the first dataset's include starting the
 pool, as a job's first training does) and the held-out accuracy, balanced accuracy and ROC AUC (mean +- std
 over the passes).
 
@@ -13,9 +13,9 @@ over the passes).
 the code before a change (run this script with that code first on PYTHONPATH), and checks that every held-out
 mean and std moved by less than the std before. Extra `train.*` overrides go after `--`:
 
-    PYTHONPATH=/path/to/old/src python benchmarks/train_benchmark.py --save before.json
-    python benchmarks/train_benchmark.py --before before.json
-    python benchmarks/train_benchmark.py --grids quickstart -- train.n_jobs=1
+    PYTHONPATH=/path/to/old/src python -m benchmarks.train --save before.json
+    python -m benchmarks.train --before before.json
+    python -m benchmarks.train --grids quickstart -- train.n_jobs=1
 """
 
 from __future__ import annotations
@@ -26,10 +26,9 @@ import sys
 from datetime import datetime
 from pathlib import Path
 
-from machine import Load, Timed, print_machine
+from benchmarks.lab import SEED_COMBOS, Load, Timed, combination, print_machine
 
 GRIDS = {"seed_report": ["classifier=random_forest_report"], "quickstart": []}
-COMBOS = ["two-cube", "two-duck", "three-cube", "three-duck"]
 FIGURES = ["accuracy", "balanced_accuracy", "roc_auc"]
 TARGET_WALL = 3.0  # s per 250-row dataset on 2 cores
 
@@ -38,14 +37,11 @@ def train_once(dataset: Path, grid: str, overrides: list[str]) -> dict:
     """Train on one dataset as the train stage would: the timings, the held-out figures and the final choice."""
     import pandas as pd
 
-    from graspexp.config import compose
     from graspexp.core.clock import Clock
     from graspexp.learn.registries import CLASSIFIERS, FEATURES
     from graspexp.learn.training import train_classifier
-    from graspexp.stages.settings import Settings
 
-    gripper, obj = dataset.parent.name.split("-")
-    settings = Settings.from_config(compose([*GRIDS[grid], f"gripper={gripper}", f"object={obj}", *overrides]))
+    settings = combination(dataset.parent.name, [*GRIDS[grid], *overrides]).settings
     df = pd.read_parquet(dataset)
     tunable = CLASSIFIERS.build(settings.classifier, features=FEATURES.build(settings.features), seed=settings.seed)
     with Clock() as clock:  # this process and its worker processes (joblib's outlive the call)
@@ -76,7 +72,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--datasets", type=Path, default=Path("outputs/seed_datasets"),
                         help="folder holding G-O/dataset.parquet for each combination")
-    parser.add_argument("--combos", default=",".join(COMBOS))
+    parser.add_argument("--combos", default=",".join(SEED_COMBOS))
     parser.add_argument("--grids", default=",".join(GRIDS), help="seed_report, quickstart or both")
     parser.add_argument("--save", type=Path, help="write the figures to this JSON file")
     parser.add_argument("--before", type=Path, help="figures saved earlier to compare with")

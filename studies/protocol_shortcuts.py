@@ -6,18 +6,17 @@ simulation steps per grasp and the wall and CPU time, then the combination's own
 rate (`graspexp.sim.audit.audit_grasps` on a seeded sample of the full run's usable grasps) and what the
 grasps that disagree do when nudged that little under the full protocol: if they flip too, the shortcut
 only moved a coin that chaos tosses anyway. A shortcut meets the rule where its disagreement is no larger
-than that flip rate.
+than that flip rate. Feeds docs/results.md, "Protocol shortcuts (issue 15)".
 
-    python benchmarks/protocol_shortcuts.py --grasps 40 --round 40 --combos two-cube   # a quick look
-    python benchmarks/protocol_shortcuts.py --round 500 --audit-grasps 100 \
-        --variants quiescent_hold,free_space_approach --out /tmp/shortcuts         # the figures in docs/results.md
+    python -m studies.protocol_shortcuts --grasps 40 --round 40 --combos two-cube   # a quick look
+    python -m studies.protocol_shortcuts --round 500 --audit-grasps 100 \
+        --variants quiescent_hold,free_space_approach --out /tmp/shortcuts      # the figures in docs/results.md
 
 The grasps go in rounds of `--round` over all combinations, each round's table cumulative, so a run stopped
 early still covers every combination; with `--out` its chunks are kept there and a rerun resumes. Each variant
 runs the collection path (`run_chunked` with `Simulator.run`, as `simulate_grasps` does, plus a count of each
-grasp's simulation steps) in spawned worker processes into its own chunk folder. Run it from the repository
-root: benchmarks/ is then first on sys.path for the sibling modules. Spawned workers re-import this file, so
-its top level imports only the standard library and those modules.
+grasp's simulation steps) in spawned worker processes into its own chunk folder. Spawned workers re-import this
+module, so its top level imports only the standard library and benchmarks.lab.
 """
 
 from __future__ import annotations
@@ -31,15 +30,13 @@ from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from framework import scene
-from machine import Load, Timed, own_cpu_seconds, print_machine
+from benchmarks.lab import SEED_COMBOS, Load, Timed, combination, own_cpu_seconds, print_machine
 
 if TYPE_CHECKING:
     import pandas as pd
 
     from graspexp.sim.simulator import SceneSpec, Simulator
 
-COMBOS = ["two-cube", "two-duck", "three-cube", "three-duck"]
 VARIANTS = {"full": (False, False), "quiescent_hold": (True, False), "free_space_approach": (False, True),
             "both": (True, True)}
 SHORTCUTS = [variant for variant in VARIANTS if variant != "full"]
@@ -153,7 +150,8 @@ class Combination:
                 their_rate = f"{flip_rate(table):.0%}"
             steps, took = frame["steps"].mean(), self.times[variant]
             lines.append(f"| {variant} | {len(differing)} | {share:.2%} | {rule} | {steps:.0f} | "
-                         f"{1 - steps / full_steps:.1%} | {took.wall:.0f} | {took.cpu:.0f} | {flipping} | {their_rate} |")
+                         f"{1 - steps / full_steps:.1%} | {took.wall:.0f} | {took.cpu:.0f} | {flipping} | "
+                         f"{their_rate} |")
         for variant in self.times:
             if len(differing := self.differing(variant)):
                 changes = ", ".join(f"{i} {full.loc[i, 'outcome']} -> {self.frames[variant].loc[i, 'outcome']}"
@@ -168,7 +166,7 @@ def main() -> None:
     parser.add_argument("--round", type=int, default=100, help="grasps per combination and round (100)")
     parser.add_argument("--first", type=int, default=10000,
                         help="the first collection-stream grasp id (10000: none the shortcuts were tuned on)")
-    parser.add_argument("--combos", default=",".join(COMBOS), help="gripper-object combinations (all four)")
+    parser.add_argument("--combos", default=",".join(SEED_COMBOS), help="gripper-object combinations (all four)")
     parser.add_argument("--variants", default=",".join(SHORTCUTS),
                         help="the variants measured against the full protocol (all three)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (2)")
@@ -183,7 +181,7 @@ def main() -> None:
     load = Load()
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.out or Path(tmp)
-        combos = [Combination(name, scene(name), variants=args.variants.split(","))
+        combos = [Combination(name, combination(name).spec, variants=args.variants.split(","))
                   for name in args.combos.split(",")]
         ends = [*range(args.round, args.grasps, args.round), args.grasps]
         for round_, (start, end) in enumerate(zip([0, *ends], ends)):

@@ -6,24 +6,28 @@ off the mesh's (mean and 95th percentile, mm), and, from a real
 `python run.py stage=collect` of 250 grasps (seed 0), the success rate, the outcome mix and the agreement of
 each grasp's label with the labels of a fine CoACD decomposition (threshold 0.03), the closest stand-in for the
 mesh itself that PyBullet can simulate. Every method's collection starts from the rest the fine decomposition
-settles in, so the same grasp id is the same grasp in the object frame for all of them.
+settles in, so the same grasp id is the same grasp in the object frame for all of them. Feeds docs/results.md,
+"CoACD or V-HACD".
 
-    python benchmarks/decomposition.py --out /tmp/decomposition
+    python -m studies.decomposition --out /tmp/decomposition
 
-Run it from the repository root; the collections are kept in `--out` and read, not run again, on a rerun.
+The collections are kept in `--out` and read, not run again, on a rerun.
 """
 
 from __future__ import annotations
 
 import argparse
-import subprocess
-import sys
 import time
+from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from machine import print_machine
+from benchmarks.lab import print_machine, run_job
 
-ROOT = Path(__file__).resolve().parents[1]
+if TYPE_CHECKING:
+    import numpy as np
+    import trimesh
+
 # name: (mesh, scale); the random objects at object=random's scale (0.5 x their URDF's 0.015)
 MESHES = {"bunny": ("bunny.obj", 0.04), "random_1": ("random_urdfs/001/001.obj", 0.0075),
           "random_3": ("random_urdfs/003/003.obj", 0.0075)}
@@ -31,7 +35,8 @@ METHODS = {"coacd": ("coacd", {"threshold": 0.1}), "vhacd": ("vhacd", {}),
            "reference": ("coacd", {"threshold": 0.03})}  # the shipped options, and the fine reference
 
 
-def surface_gap(mesh, parts, scale: float, points: int = 5000, seed: int = 0) -> tuple[float, float]:
+def surface_gap(mesh: trimesh.Trimesh, parts: list[tuple[np.ndarray, np.ndarray]], scale: float, points: int = 5000,
+                seed: int = 0) -> tuple[float, float]:
     """How far the hulls' surface stands off the mesh's (mm): the mean and the 95th percentile of the distance
     from points sampled uniformly on the mesh to the nearest hull surface. Unlike a volume overlap it needs no
     inside test, which the self-intersecting meshes of pybullet_data's procedural objects fail."""
@@ -44,7 +49,9 @@ def surface_gap(mesh, parts, scale: float, points: int = 5000, seed: int = 0) ->
     return float(np.mean(distance) * scale * 1000), float(np.percentile(distance, 95) * scale * 1000)
 
 
-def overrides(mesh: str, scale: float, method: str, options: dict, rest: tuple[float, ...] | None) -> list[str]:
+def overrides(mesh: str, scale: float, method: str, options: Mapping[str, Any],
+              rest: tuple[float, ...] | None) -> list[str]:
+    """The overrides of a mesh object decomposed by `method`, resting as `rest` (None: as it settles)."""
     opts = "{" + ",".join(f"{k}:{v}" for k, v in options.items()) + "}" if options else "null"
     return ["object=mesh", f"object.mesh={mesh}", f"object.scale={scale}", f"object.decomposition={method}",
             f"object.decomposition_options={opts}",
@@ -54,13 +61,9 @@ def overrides(mesh: str, scale: float, method: str, options: dict, rest: tuple[f
 def main() -> None:
     import pandas as pd
 
-    from graspexp.config import compose
+    from graspexp import scene
     from graspexp.sim.assets import resolve_asset
     from graspexp.sim.meshes import convex_parts, read_mesh
-    from graspexp.sim.registries import OBJECTS
-    from graspexp.sim.world import rest_orientation
-    from graspexp.stages.job import scene_spec
-    from graspexp.stages.settings import Settings
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, required=True)
@@ -73,10 +76,8 @@ def main() -> None:
     for name in args.meshes:
         mesh_file, scale = MESHES[name]
         mesh = read_mesh(resolve_asset(mesh_file, "object.mesh", "mesh"), "object.mesh", mesh_file)
-        cfg = compose([f"gripper={args.gripper}", *overrides(mesh_file, scale, *METHODS["reference"], None),
-                       f"paths.outputs={args.out / 'outputs'}"], ROOT / "conf")
-        spec = scene_spec(Settings.from_config(cfg))
-        rest = rest_orientation(spec.physics, OBJECTS.build(spec.object))
+        rest = scene([f"gripper={args.gripper}", *overrides(mesh_file, scale, *METHODS["reference"], None),
+                      f"paths.outputs={args.out / 'outputs'}"]).rest_rpy
         labels = {}
         for label, (method, options) in METHODS.items():
             start = time.perf_counter()
@@ -84,13 +85,10 @@ def main() -> None:
             seconds = time.perf_counter() - start
             run_dir = args.out / f"{name}-{label}"
             if not (run_dir / "dataset.parquet").is_file():
-                command = [sys.executable, "run.py", "stage=collect", f"gripper={args.gripper}",
-                           *overrides(mesh_file, scale, method, options, rest), "seed=0",
-                           f"collect.num_grasps={args.grasps}", "tracking.enabled=false", "collect.progress=false",
-                           f"paths.outputs={args.out / 'outputs'}", f"hydra.run.dir={run_dir}"]
-                done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
-                if done.returncode != 0:
-                    sys.exit(f"{' '.join(command)} failed:\n{done.stderr[-3000:]}")
+                run_job(["stage=collect", f"gripper={args.gripper}",
+                         *overrides(mesh_file, scale, method, options, rest), "seed=0",
+                         f"collect.num_grasps={args.grasps}", "tracking.enabled=false", "collect.progress=false",
+                         f"paths.outputs={args.out / 'outputs'}", f"hydra.run.dir={run_dir}"])
             data = pd.read_parquet(run_dir / "dataset.parquet").set_index("grasp_id")
             labels[label] = data
             shares = data["outcome"].value_counts(normalize=True)

@@ -1,0 +1,2 @@
+"""Timing: what collecting grasps, training, a whole study and the pictures cost (docs/benchmarks.md), and the
+module the studies share with them (benchmarks.lab). Run from the repository root: `python -m benchmarks.<name>`."""
