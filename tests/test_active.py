@@ -11,9 +11,8 @@ import pytest
 from conftest import spec_of, train_settings
 from graspexp.core.errors import ConfigError
 from graspexp.dataset import QUATERNION_COLUMNS, usable_rows
-from graspexp.learn.active import ActiveSampling
+from graspexp.learn.active import ActiveSampling, ChoosingModel
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
-from graspexp.learn.training import ChoosingModel
 from graspexp.sim.simulator import COLLECT_STREAM, Simulator
 from graspexp.stages import run
 

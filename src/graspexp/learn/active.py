@@ -24,8 +24,14 @@ from typing import Annotated, Any
 import numpy as np
 import pandas as pd
 
+from sklearn.base import clone
+from sklearn.pipeline import Pipeline
+
 from graspexp.core.settings import Spec
-from graspexp.learn.evaluation import success_probability
+from graspexp.dataset import usable_rows
+from graspexp.learn.classifiers import TunableClassifier
+from graspexp.learn.evaluation import single_threaded, success_probability
+from graspexp.learn.training import TrainSettings, min_per_label, rarest_label_count, training_rows, tuned_params
 
 log = logging.getLogger("graspexp")
 
@@ -80,3 +86,24 @@ def collect_actively(
         log.info("active round %d: %d grasps; %d of the %d chosen succeeded", number, len(rows),
                  int(new["success"].sum()), len(new))
     return rows.assign(active_round=rows["grasp_id"].map(chosen).astype(int))
+
+
+class ChoosingModel:
+    """The classifier active sampling chooses each round's grasps with: tuned by its grid once, on the first
+    rows that can train it (the initial random grasps), as the train stage tunes a training part; then
+    refitted with those parameters every round (a search per round costs minutes for boosting, more than the
+    round's simulation). Called with the grasps so far; None while a label has too few usable rows to train on."""
+
+    def __init__(self, tunable: TunableClassifier, settings: TrainSettings, seed: int) -> None:
+        self.tunable, self.settings, self.seed = tunable, settings, seed
+        self.params: dict[str, Any] | None = None
+
+    @single_threaded
+    def __call__(self, df: pd.DataFrame) -> Pipeline | None:
+        if rarest_label_count(df, self.settings) < min_per_label(self.settings):
+            return None
+        data = usable_rows(df)
+        if self.params is None:
+            self.params = tuned_params(self.tunable, data, self.settings, self.seed)
+        model = clone(self.tunable.pipeline).set_params(**self.params)
+        return model.fit(*training_rows(data, self.settings, self.seed))

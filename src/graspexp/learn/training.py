@@ -173,7 +173,7 @@ def _inner_folds(settings: TrainSettings, seed: int) -> StratifiedKFold:
     return StratifiedKFold(n_splits=settings.cv_folds, shuffle=True, random_state=seed)
 
 
-def _training_rows(data: pd.DataFrame, settings: TrainSettings, seed: int) -> tuple[pd.DataFrame, np.ndarray]:
+def training_rows(data: pd.DataFrame, settings: TrainSettings, seed: int) -> tuple[pd.DataFrame, np.ndarray]:
     """The rows a model is fitted to (balanced first if asked) and their labels."""
     if settings.balance:
         data = balance_classes(data, labels_for(data, settings), seed)
@@ -196,7 +196,7 @@ class _Part:
 
 def _part(data: pd.DataFrame, settings: TrainSettings, seed: int, test: pd.DataFrame | None = None,
           test_y: np.ndarray | None = None) -> _Part:
-    return _Part(*_training_rows(data, settings, seed), test, test_y)
+    return _Part(*training_rows(data, settings, seed), test, test_y)
 
 
 # -- the tasks of the pool: each fits one model, seeded by its parameters alone --------------------------
@@ -304,23 +304,3 @@ def train_classifier(df: pd.DataFrame, tunable: TunableClassifier, settings: Tra
     best_params = {key.removeprefix("classifier__"): value for key, value in candidates[chosen].items()}
     return TrainResult(model, metrics, best_params, predictions)
 
-
-class ChoosingModel:
-    """The classifier active sampling chooses each round's grasps with: tuned by its grid once, on the first
-    rows that can train it (the initial random grasps), as the train stage tunes a training part; then
-    refitted with those parameters every round (a search per round costs minutes for boosting, more than the
-    round's simulation). Called with the grasps so far; None while a label has too few usable rows to train on."""
-
-    def __init__(self, tunable: TunableClassifier, settings: TrainSettings, seed: int) -> None:
-        self.tunable, self.settings, self.seed = tunable, settings, seed
-        self.params: dict[str, Any] | None = None
-
-    @single_threaded
-    def __call__(self, df: pd.DataFrame) -> Pipeline | None:
-        if rarest_label_count(df, self.settings) < min_per_label(self.settings):
-            return None
-        data = usable_rows(df)
-        if self.params is None:
-            self.params = tuned_params(self.tunable, data, self.settings, self.seed)
-        model = clone(self.tunable.pipeline).set_params(**self.params)
-        return model.fit(*_training_rows(data, self.settings, self.seed))

@@ -12,10 +12,9 @@ import pandas as pd
 
 from graspexp.core.errors import ConfigError
 from graspexp.dataset import GraspOutcome, load_dataset, write_dataset
-from graspexp.learn.active import collect_actively
+from graspexp.learn.active import ChoosingModel, collect_actively
 from graspexp.learn.coverage import coverage
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
-from graspexp.learn.training import ChoosingModel
 from graspexp.sim.collection import simulate_grasps
 from graspexp.sim.registries import GRIPPERS
 from graspexp.sim.simulator import COLLECT_STREAM, Simulator
