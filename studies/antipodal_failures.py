@@ -1,7 +1,8 @@
 """Where an antipodal collection fails: per grasp id, its pair's width, contact-axis tilt and approach angle, and
-how far the collision shape stands off the visual contacts, against the outcome (the analysis of docs/samplers.md).
+how far the collision shape stands off the visual contacts, against the outcome. Feeds docs/samplers.md, "Why
+antipodal does not raise the parallel jaws' success on the duck and the mug".
 
-    python benchmarks/antipodal_failures.py --run /work/scratch/samplers/runs/antipodal-two-duck two duck \\
+    python -m studies.antipodal_failures --run /work/scratch/samplers/runs/antipodal-two-duck two duck \\
         paths.outputs=/work/scratch/samplers/outputs
 
 Each pair is re-drawn from the grasp's own stream (no trial is run); the collision shape is probed with PyBullet

@@ -5,12 +5,12 @@ Each cell is a real `python run.py stage=collect ...` (250 grasps, seed 0, no tr
 is `python run.py stage=audit audit.dataset=<that cell's dataset>` with the default audit settings. A cell or
 audit whose output already exists is read, not run again, so an interrupted table picks up where it stopped.
 
-    python benchmarks/components.py --out /tmp/components                       # the 5 x 9 table
-    python benchmarks/components.py --out /tmp/components --audit panda:cube wsg50:duck
-    python benchmarks/components.py --out /tmp/components --grippers panda --objects bunny \\
-        --extra object.decomposition=vhacd --tag vhacd                           # one variant, its own cells
+    python -m studies.components --out /tmp/components                       # the 5 x 9 table
+    python -m studies.components --out /tmp/components --audit panda:cube wsg50:duck
+    python -m studies.components --out /tmp/components --grippers panda --objects bunny \\
+        --extra object.decomposition=vhacd --tag vhacd                        # one variant, its own cells
 
-Run it from the repository root; it prints the machine line first and one markdown table per kind at the end.
+It prints the machine line first and one markdown table per kind at the end.
 """
 
 from __future__ import annotations

@@ -2,8 +2,9 @@
 after each phase (approach, close, lift, hold): the largest distance from the first run to get there, the
 un-nudged one where it does. A grasp that touches nothing before the close differs by the nudge
 itself (about 0.03 mm); one whose spread is millimetres after the approach was pushed or brushed on the way in.
+Feeds docs/results.md, "Where the flips start".
 
-    python benchmarks/divergence.py --gripper parallel_jaw --object duck \\
+    python -m studies.divergence --gripper parallel_jaw --object duck \\
         --audit OUT/audit-parallel_jaw-duck/audit.parquet --controls 4 protocol.quiescent_hold=false
 
 `--audit` takes the grasps that flipped at 0.01 mm in a `stage=audit` table (plus `--controls` that did not);

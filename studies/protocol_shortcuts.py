@@ -9,7 +9,7 @@ only moved a coin that chaos tosses anyway. A shortcut meets the rule where its 
 than that flip rate. Feeds docs/results.md, "Protocol shortcuts (issue 15)".
 
     python -m studies.protocol_shortcuts --grasps 40 --round 40 --combos two-cube   # a quick look
-    python -m studies.protocol_shortcuts --round 500 --audit-grasps 100 \
+    python -m studies.protocol_shortcuts --round 500 --audit-grasps 100 \\
         --variants quiescent_hold,free_space_approach --out /tmp/shortcuts      # the figures in docs/results.md
 
 The grasps go in rounds of `--round` over all combinations, each round's table cumulative, so a run stopped
