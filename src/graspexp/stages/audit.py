@@ -21,6 +21,7 @@ from graspexp.dataset import usable_rows, write_dataset
 from graspexp.learn.metrics import roc_auc
 from graspexp.sim.audit import AuditLevel, audit_grasps
 from graspexp.stages.job import Job, Stage
+from graspexp.stages.pictures import scene_names
 
 log = logging.getLogger("graspexp")
 
@@ -28,7 +29,7 @@ log = logging.getLogger("graspexp")
 def audit(job: Job) -> None:
     s = job.settings
     dataset = job.dataset_from(s.audit.dataset, "audit.dataset")
-    names = {(str(g), str(o)) for g, o in dataset[["gripper", "object"]].drop_duplicates().itertuples(index=False)}
+    names = scene_names(dataset)
     own = (str(s.gripper.get("name")), str(s.object.get("name")))
     if names != {own}:
         raise ConfigError("audit.dataset", str(s.audit.dataset), f"a dataset of gripper={own[0]} object={own[1]} "

@@ -1,4 +1,5 @@
-"""Pictures of a job's grasps: scenes rendered by graspexp.sim.render, drawn by graspexp.learn.plots.
+"""Pictures of a job's grasps: which of its scored grasps are pictured, rendered by graspexp.sim.render and drawn
+by graspexp.sim.pictures; and the checks that a dataset is of the job's scene and that a replay ended as stored.
 
 They are made in the job's own process after the grasps were collected, never inside collection workers.
 A grasp pictured in action is executed again, and must end as its stored row says (the trial is
@@ -17,7 +18,7 @@ import pandas as pd
 from graspexp.core.errors import ReplayMismatch
 from graspexp.core.geometry import quaternion_from_euler
 from graspexp.dataset import POSE_COLUMNS, QUATERNION_COLUMNS
-from graspexp.learn.plots import Picture, save_grasp_views, save_picture_grid
+from graspexp.sim.pictures import Picture, save_grasp_views, save_picture_grid
 from graspexp.sim.render import RenderSettings, mark_grasps, replay_grasp
 from graspexp.sim.simulator import SceneSpec, Simulator
 

@@ -22,7 +22,7 @@ from omegaconf import OmegaConf
 
 from graspexp.core.errors import ConfigError
 from graspexp.dataset import GraspOutcome, load_dataset
-from graspexp.learn.plots import save_film
+from graspexp.sim.pictures import save_film
 from graspexp.sim.render import replay_grasp
 from graspexp.sim.simulator import COLLECT_STREAM, EVALUATE_STREAM, SceneSpec, Simulator, result_row
 from graspexp.stages.job import Job, Stage, scene_spec

@@ -21,11 +21,11 @@ from graspexp.core.settings import PROCESSES, Spec, check_value, cores, declared
     settings_from
 from graspexp.learn.active import SAMPLINGS, ActiveSampling
 from graspexp.learn.evaluation import EvaluateSettings
-from graspexp.learn.plots import FILM_FORMATS
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import TrainSettings
 from graspexp.sim.audit import AuditSettings
 from graspexp.sim.collection import Pool
+from graspexp.sim.pictures import FILM_FORMATS
 from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
 from graspexp.sim.render import RenderSettings
 from graspexp.sim.simulator import Perturbations

@@ -1,0 +1,24 @@
+"""Matplotlib figures, headless (Agg) and written atomically: what the learning plots (graspexp.learn.plots) and the
+pictures of trials (graspexp.sim.pictures) share. Take pyplot from here, so the backend is chosen before it loads."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from graspexp.core.files import atomic_write  # noqa: E402
+
+__all__ = ["plt", "save_figure"]
+
+
+def save_figure(fig: Figure, path: Path) -> Path:
+    """Write `fig` to `path` at 100 dpi and close it, whether or not the write succeeds."""
+    try:
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=100))
+    finally:
+        plt.close(fig)
