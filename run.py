@@ -2,9 +2,7 @@
 
 from pathlib import Path
 
-from graspexp.cli import main
-
 if __name__ == "__main__":
-    import hydra
+    from graspexp.cli import entry
 
-    hydra.main(version_base="1.3", config_path=str(Path(__file__).resolve().parent / "conf"), config_name="config")(main)()
+    entry(Path(__file__).resolve().parent / "conf")

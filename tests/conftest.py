@@ -13,7 +13,7 @@ from graspexp.config import compose
 from graspexp.learn.training import TrainSettings
 from graspexp.sim.simulator import SceneSpec
 from graspexp.stages.checks import check
-from graspexp.stages.job import scene_spec
+from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,7 +40,7 @@ def compose_config(overrides: Sequence[str] = ()) -> DictConfig:
 
 def spec_of(cfg: DictConfig) -> SceneSpec:
     """The scene a job of `cfg` simulates."""
-    return scene_spec(Settings.from_config(cfg))
+    return Scene(Settings.from_config(cfg)).spec
 
 
 def train_settings(cfg: DictConfig) -> TrainSettings:
@@ -49,7 +49,7 @@ def train_settings(cfg: DictConfig) -> TrainSettings:
 
 def validate(cfg: DictConfig, run_dir: Path, stages: Sequence[str]) -> None:
     """Every check run() makes before a job of `stages` starts."""
-    check(Settings.from_config(cfg), run_dir, stages)
+    check(Scene(Settings.from_config(cfg)), run_dir, stages)
 
 
 def answers_ctrl_c() -> None:

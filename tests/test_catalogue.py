@@ -125,7 +125,7 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["gripper.contact_stiffness=5000"], ["gripper.contact_damping", "None", "contact_stiffness", "both null"]),
     (["gripper=parallel_jaw", "gripper.contact_damping=30"], ["gripper.contact_stiffness", "None", "both null"]),
     (["gripper.contact_stiffness=-5", "gripper.contact_damping=40"], ["gripper.contact_stiffness", "-5", "> 0"]),
-    (["gripper=three", "+gripper.couple_fingers=true"], ["gripper.couple_fingers", "True", "two driven finger joints",
+    (["gripper=three", "gripper.couple_fingers=true"], ["gripper.couple_fingers", "True", "two driven finger joints",
                                                           "drives 6"]),
     (["gripper=wsg50", "gripper.sdf=no_such_hand.sdf"], ["gripper.sdf", "no_such_hand.sdf", "SDF file"]),
     (["gripper=wsg50", "gripper.sdf={jointless_sdf}"], ["gripper.sdf", "jointless.sdf", "joints to drive"]),

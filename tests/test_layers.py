@@ -1,7 +1,8 @@
 """The layers as the code draws them: who imports whom, and what a notebook that loads a model needs.
 
 `core` at the bottom, `dataset` the contract, `sim` and `learn` side by side above it, `tracking` beside
-them, `stages` composing all of them and `cli` on top. Only `sim` loads PyBullet.
+them, `stages` composing all of them, `config` (conf/ over the settings' schemas) above the stages and `cli` on
+top. Only `sim` loads PyBullet.
 """
 
 from __future__ import annotations
@@ -25,9 +26,10 @@ ALLOWED = {
     "sim": {"core", "dataset"},
     "learn": {"core", "dataset"},
     "tracking": {"core"},
-    "stages": {"core", "dataset", "sim", "learn", "tracking", "config"},
-    "config": set(),
-    "cli": {"core", "stages", "tracking"},
+    "stages": {"core", "dataset", "sim", "learn", "tracking"},
+    "config": {"core", "stages"},  # conf/ composed over the schemas the settings declare
+    "reference": {"core", "config", "stages"},  # the config reference generated from both
+    "cli": {"core", "config", "stages", "tracking"},
     "graspexp": set(),  # the package's own __init__: names load lazily, on first use
 }
 ENGINE = ("pybullet", "pybullet_data", "pybullet_utils")

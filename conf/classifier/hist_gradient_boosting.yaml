@@ -1,6 +1,9 @@
 # scikit-learn HistGradientBoostingClassifier: boosted trees, strong on small tabular data. A fixed number
 # of boosting rounds (no early stopping, so nothing is held out of the training part by chance).
-type: hist_gradient_boosting
+defaults:
+  - /schema/classifier/hist_gradient_boosting@_here_
+  - _self_
+
 params:
   max_iter: 200
   early_stopping: false

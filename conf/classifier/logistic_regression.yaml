@@ -1,5 +1,8 @@
 # scikit-learn LogisticRegression (L2), behind a StandardScaler: the linear baseline.
-type: logistic_regression
+defaults:
+  - /schema/classifier/logistic_regression@_here_
+  - _self_
+
 params:
   max_iter: 2000
 grid:                # one product grid (a list of them is searched as their union)

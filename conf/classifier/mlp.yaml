@@ -1,5 +1,8 @@
 # scikit-learn MLPClassifier behind a StandardScaler; L-BFGS, which suits a few hundred rows better than adam.
-type: mlp
+defaults:
+  - /schema/classifier/mlp@_here_
+  - _self_
+
 params:
   solver: lbfgs
   max_iter: 2000

@@ -2,7 +2,10 @@
 # shapes the report tuned (its table 1), each with 100 trees: the report's 300 and 500 gave the same
 # held-out figures on 250 grasps at 3-5 times the cost (classifier=random_forest_report has them exactly).
 # Widen it with e.g. classifier.grid=[{n_estimators:[100,300],max_depth:[10,null]}].
-type: random_forest
+defaults:
+  - /schema/classifier/random_forest@_here_
+  - _self_
+
 params:
   n_estimators: 100
   n_jobs: 1

@@ -2,7 +2,10 @@
 # 300 trees. On the four seed datasets their held-out figures match random_forest's (the same tree shapes, 100
 # trees each) within their own spread, at 3.5 times the trees (docs/benchmarks.md, "Training").
 #   python run.py experiment=seed_report classifier=random_forest_report
-type: random_forest
+defaults:
+  - /schema/classifier/random_forest@_here_
+  - _self_
+
 params:
   n_estimators: 100
   n_jobs: 1

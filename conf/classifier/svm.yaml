@@ -1,6 +1,9 @@
 # scikit-learn SVC with an RBF kernel, behind a StandardScaler; graspexp sets probability=true (Platt
 # scaling, seeded), since planning ranks grasps by predicted success probability.
-type: svm
+defaults:
+  - /schema/classifier/svm@_here_
+  - _self_
+
 params:
   kernel: rbf
 grid:                # one product grid (a list of them is searched as their union)

@@ -1,6 +1,9 @@
 # Franka Emika Panda hand (assets/grippers/panda_hand.urdf, pybullet_data's franka_panda meshes): two prismatic
 # fingers, 0-0.04 m each, driven together.
-type: urdf_gripper
+defaults:
+  - /schema/gripper/urdf_gripper@_here_
+  - _self_
+
 name: panda
 urdf: grippers/panda_hand.urdf
 tcp_xyz: [0.0, 0.0, 0.1034]          # m from the hand frame (= the flange): franka_description's panda_hand_tcp,
@@ -15,9 +18,4 @@ base_force: 100.0                    # N
 max_opening: 0.08                    # m between the pads fully open
 finger_depth: 0.018                  # m: the rubber pad's length along the approach
 closing_axis: [0.0, 1.0, 0.0]
-lateral_friction: 1.0
-spinning_friction: 0.1
-contact_stiffness: null              # N/m: soft finger pads (with contact_damping); null: rigid
-contact_damping: null                # N s/m
-couple_fingers: false                # true: the two fingers move as one (a gear constraint)
 cache_dir: ${paths.outputs}/assets   # the loadable copy with absolute mesh paths

@@ -1,6 +1,9 @@
 # graspexp's own three-finger hand (assets/grippers/three_finger.urdf): proximal and distal joints
 # on each of three fingers 120 degrees apart. Every joint is driven (URDF mimic joints are ignored).
-type: urdf_gripper
+defaults:
+  - /schema/gripper/urdf_gripper@_here_
+  - _self_
+
 name: three
 urdf: grippers/three_finger.urdf
 tcp_xyz: [0.0, 0.0, 0.09]            # m, between the distal links with the hand open
@@ -16,10 +19,6 @@ finger_force: 1.0                    # N m, motor limit per joint: (unanchored) 
                                      # labels and 3 % of duck labels (tips sank into its hull); at 1.0 1.3 % and 0 %
 finger_speed: 1.5                    # rad/s
 base_force: 100.0                    # N
-lateral_friction: 1.0                # Bullet multiplies the two bodies' coefficients: 1.0 x 1.0, rubber on plastic
-spinning_friction: 0.1                # x the object's 0.1 = 0.01 m of torsional friction: a soft pad resists turning about its normal
-contact_stiffness: null              # N/m: soft finger pads (with contact_damping); null: rigid
-contact_damping: null                # N s/m
 max_opening: 0.111           # m: twice the distance from the TCP axis to the open distal links (ray-measured)
 finger_depth: 0.046          # m: the distal links reach 1.9 cm behind the TCP to 2.7 cm past it (measured)
 closing_axis: null           # three fingers 120 degrees apart: no single closing axis

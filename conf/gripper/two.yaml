@@ -1,6 +1,9 @@
 # PR2 parallel-jaw gripper from pybullet_data. Fingertip pads sit 0.275-0.32 m along base +x.
 # Its finger position motors settle near 1.6 N m whatever limit above that is set.
-type: urdf_gripper
+defaults:
+  - /schema/gripper/urdf_gripper@_here_
+  - _self_
+
 name: two
 urdf: pr2_gripper.urdf
 tcp_xyz: [0.30, 0.0, 0.0]            # m, between the fingertip pads
@@ -11,11 +14,6 @@ finger_joints:                       # joint: [open, closed] (rad)
 finger_force: 10.0                   # N m, motor limit
 finger_speed: 1.0                    # rad/s
 base_force: 100.0                    # N, limit of the constraint that carries the hand
-lateral_friction: 1.0                # Bullet multiplies the two bodies' coefficients: 1.0 x 1.0, rubber on plastic
-spinning_friction: 0.1                # x the object's 0.1 = 0.01 m of torsional friction: a soft pad resists turning about its normal
-contact_stiffness: null              # N/m: soft finger pads (with contact_damping); null: rigid
-contact_damping: null                # N s/m
-couple_fingers: false                # true: the two fingers move as one (a gear constraint)
 max_opening: 0.107           # m between the fingertip pads at the TCP, open (ray-measured in PyBullet)
 finger_depth: 0.035          # m: the fingertip links reach 2.3 cm behind the TCP to 1.0 cm past it (measured)
 closing_axis: [0.0, 1.0, 0.0]  # the fingers close along TCP y (measured)

@@ -1,6 +1,9 @@
 # Schunk WSG-50 parallel jaw from pybullet_data's SDF (gripper/wsg50_one_motor_gripper_new_free_base.sdf): two
 # prismatic fingers, 15 cm collision boxes; its palm has no collision shape.
-type: sdf_gripper
+defaults:
+  - /schema/gripper/sdf_gripper@_here_
+  - _self_
+
 name: wsg50
 sdf: gripper/wsg50_one_motor_gripper_new_free_base.sdf
 tcp_xyz: [0.0, 0.0, 0.24]            # m: between the pads, 2.2 cm short of the fingertips (at 0.262)
@@ -14,8 +17,3 @@ base_force: 100.0                    # N
 max_opening: 0.104                   # m between the pads at q = 0
 finger_depth: 0.15                   # m: the finger boxes are the pads, 15 cm long
 closing_axis: [0.0, 1.0, 0.0]
-lateral_friction: 1.0
-spinning_friction: 0.1
-contact_stiffness: null              # N/m: soft finger pads (with contact_damping); null: rigid
-contact_damping: null                # N s/m
-couple_fingers: false               # true: the fingers move as one (a gear constraint), as the real single motor drives them

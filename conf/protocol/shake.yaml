@@ -6,6 +6,3 @@ defaults:
   - _self_
 
 shake_duration: 2.0     # s
-shake_amplitude: 0.03   # m
-shake_angle: 0.075      # rad
-shake_frequency: 2.0    # Hz

@@ -2,7 +2,10 @@
 # cone to the opposite contact, kept when both normals lie in the cone and the pair fits the open hand; the hand
 # closes along the contact axis, its TCP at the contacts' midpoint. Reads the gripper's max_opening and
 # closing_axis and the object's surface mesh at rest.
-type: antipodal
+defaults:
+  - /schema/sampler/antipodal@_here_
+  - _self_
+
 friction_coefficient: 0.5   # mu: a cone of atan(0.5) = 26.6 degrees half-angle
 approach_min_deg: -60.0     # deg about the contact axis from the steepest downward approach
 approach_max_deg: 60.0

@@ -10,6 +10,9 @@ For notebooks and scripts beyond the command line:
     from graspexp import compose, run      # a job as run.py runs it
     metrics = run(compose(["gripper=two", "object=cube"]), Path("outputs/runs/mine"))
 
+    from graspexp import scene             # a scene's checked settings and components, built once
+    hand = scene(["gripper=panda", "object=mug"]).gripper
+
 The names load on first use, so `import graspexp` stays light and loading a model never loads PyBullet.
 """
 
@@ -27,6 +30,7 @@ _API = {
     "load_model": "graspexp.learn.models",
     "success_probability": "graspexp.learn.evaluation",
     "compose": "graspexp.config",
+    "scene": "graspexp.config",
     "run": "graspexp.stages",
     "Settings": "graspexp.stages.settings",
 }

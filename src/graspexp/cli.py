@@ -29,6 +29,16 @@ def _interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
+def entry(config_dir: Path) -> None:
+    """run.py's body: Hydra parses the command line and composes `config_dir` over the settings' schemas."""
+    import hydra
+
+    from graspexp.config import register_schemas
+
+    register_schemas()
+    hydra.main(version_base="1.3", config_path=str(config_dir), config_name="config")(main)()
+
+
 def main(cfg: DictConfig) -> float | None:
     """Run the job Hydra composed; returns the metric a sweeper optimises (eval balanced accuracy)."""
     from hydra.core.hydra_config import HydraConfig

@@ -1,18 +1,107 @@
-"""The project's conf/ composed as run.py composes it, for scripts, notebooks and tests: `compose(["gripper=two"])`."""
+"""The project's conf/ composed as run.py composes it, for scripts, notebooks and tests: `compose(["gripper=two"])`,
+or `scene([...])` for its checked settings and built components.
+
+The settings dataclasses and the components' declared parameters are the one source of every key and default:
+`register_schemas` stores them in Hydra's ConfigStore as structured-config schemas, `conf/config.yaml` starts from
+the root one and each component option names its type's (`- /schema/gripper/urdf_gripper@_here_`), so a YAML option
+carries only what differs, a key left out takes the declared default, every declared key can be set without `+`,
+and a key that is not declared is refused as Hydra composes. The schemas' fields are untyped: a value's type and
+bounds are checked by `Settings.from_config`, whose one-line errors name the key, the value and what is allowed.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import copy
+import dataclasses
+import inspect
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from hydra import compose as hydra_compose
-from hydra import initialize_config_dir
-from omegaconf import DictConfig
+from graspexp.core.settings import declared_fields
+
+if TYPE_CHECKING:
+    from omegaconf import DictConfig
+
+    from graspexp.stages.scene import Scene
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+ROOT_SCHEMA = "settings_schema"  # conf/config.yaml's first default
+SCHEMA_GROUP = "schema"  # schema/<group>/<type>: a component type's parameters, named by its options
 
 
 def compose(overrides: Sequence[str] = (), config_dir: Path = CONF_DIR) -> DictConfig:
     """The composed config with these command-line overrides (Hydra's syntax), from the project's conf/."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    register_schemas()
     with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
         return hydra_compose(config_name="config", overrides=list(overrides))
+
+
+def scene(overrides: Sequence[str] = (), config_dir: Path = CONF_DIR) -> Scene:
+    """A scene's checked settings and its components, built once, from command-line overrides:
+    `scene(["gripper=panda", "object=mug"]).gripper.geometry`."""
+    from graspexp.stages.scene import Scene
+    from graspexp.stages.settings import Settings
+
+    return Scene(Settings.from_config(compose(overrides, config_dir)))
+
+
+def register_schemas() -> None:
+    """Store the root schema and one per component type in Hydra's ConfigStore (again: the same nodes)."""
+    from hydra.core.config_store import ConfigStore
+
+    from graspexp.stages.settings import COMPONENTS, Settings
+
+    store = ConfigStore.instance()
+    components = {name: dataclasses.field(default=None) for name in COMPONENTS}
+    store.store(name=ROOT_SCHEMA, node=_schema("settings", Settings, skip=("config",), extra=components))
+    for group, registry in COMPONENTS.items():
+        for name in registry.names():
+            node = _schema(name, registry.get(name), skip=registry.runtime,
+                           extra={"type": dataclasses.field(default=name)})
+            store.store(group=f"{SCHEMA_GROUP}/{group}", name=name, node=node)
+
+
+def schema_defaults(target: Any, skip: Sequence[str] = ()) -> dict[str, Any]:
+    """Each declared key of a settings dataclass or a component -> its default as plain config data
+    (`inspect.Parameter.empty` where it has none)."""
+    return {name: _plain(field.default) for name, field in declared_fields(target).items() if name not in skip}
+
+
+def _schema(name: str, target: Any, skip: Sequence[str] = (), extra: Mapping[str, Any] | None = None) -> type:
+    """An untyped dataclass with `target`'s keys and defaults; a section that is a settings dataclass itself
+    becomes a nested schema, so its keys are known too."""
+    fields: list[tuple[str, Any, Any]] = [(key, Any, value) for key, value in (extra or {}).items()]
+    for key, declared in declared_fields(target).items():
+        if key in skip or key in (extra or {}):
+            continue
+        if dataclasses.is_dataclass(declared.kind):
+            nested = _schema(key, declared.kind)
+            fields.append((key, Any, dataclasses.field(default_factory=nested)))
+        else:
+            fields.append((key, Any, _field(_plain(declared.default))))
+    return dataclasses.make_dataclass(name, fields)
+
+
+def _field(value: Any) -> Any:
+    from omegaconf import MISSING
+
+    if value is inspect.Parameter.empty:
+        return dataclasses.field(default=MISSING)
+    if isinstance(value, (list, dict)):
+        return dataclasses.field(default_factory=lambda: copy.deepcopy(value))
+    return dataclasses.field(default=value)
+
+
+def _plain(value: Any) -> Any:
+    """A declared default as config data: a dataclass as a mapping, a tuple as a list."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (tuple, list)):
+        return [_plain(item) for item in value]
+    if isinstance(value, Mapping):
+        return {key: _plain(item) for key, item in value.items()}
+    return value

@@ -29,6 +29,7 @@ from graspexp.learn.features import select_columns
 from graspexp.learn.registries import CLASSIFIERS
 
 Features = Sequence[str] | ColumnTransformer  # column names to pass through as they are, or a feature set
+Grid = Mapping[str, Sequence[Any]] | Sequence[Mapping[str, Sequence[Any]]]  # GridSearchCV's param_grid
 
 
 @dataclass(frozen=True)
@@ -39,7 +40,7 @@ class TunableClassifier:
     grid: list[dict[str, list[Any]]]
 
 
-def _grid(grid: Mapping[str, Sequence[Any]] | Sequence[Mapping[str, Sequence[Any]]]) -> list[dict[str, list[Any]]]:
+def _grid(grid: Grid) -> list[dict[str, list[Any]]]:
     """Accept one product grid (a mapping) or a list of them, as GridSearchCV does."""
     grids = [grid] if isinstance(grid, Mapping) else list(grid)
     return [{f"classifier__{key}": list(values) for key, values in g.items()} for g in grids]
@@ -65,7 +66,9 @@ def _classifier(name: str, estimator: type[BaseEstimator], scale: bool,
     why; `random_state` is always one of them where the estimator has it, drawn from `seed`."""
 
     def build(params: Annotated[Mapping[str, Any], Spec("keyword arguments of the scikit-learn estimator")],
-              grid: Annotated[Any, Spec("GridSearchCV candidates: a mapping of lists, or a list of them")],
+              grid: Annotated[Grid, Spec("GridSearchCV candidates: a mapping of lists, or a list of them",
+                                         allowed="a mapping of parameter names to lists of candidates, or a list "
+                                                 "of such mappings")],
               features: Features, seed: int) -> TunableClassifier:
         # Plain values: an OmegaConf list left in a model (mlp's hidden_layer_sizes) cannot be saved by skops.
         params, grid = plain(params), plain(grid)

@@ -18,6 +18,7 @@ from graspexp.core.errors import ConfigError
 from graspexp.stages import audit, collect, evaluate, replay, report, train
 from graspexp.stages.checks import check
 from graspexp.stages.job import Job, Stage
+from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
 from graspexp.tracking.naming import SweepJob
 
@@ -39,12 +40,12 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None) -> dict[s
 
     In a multirun, `sweep` makes the job's MLflow run a child of the sweep's parent run.
     """
-    settings = Settings.from_config(cfg)
-    if settings.stage not in STAGES:
-        raise ConfigError("stage", settings.stage, f"one of {', '.join(STAGES)}")
-    stages = STAGES[settings.stage]
-    check(settings, run_dir, [stage.name for stage in stages])  # before anything is simulated, logged or written
-    job = Job(settings, run_dir, sweep)
+    scene = Scene(Settings.from_config(cfg))
+    if scene.settings.stage not in STAGES:
+        raise ConfigError("stage", scene.settings.stage, f"one of {', '.join(STAGES)}")
+    stages = STAGES[scene.settings.stage]
+    check(scene, run_dir, [stage.name for stage in stages])  # before anything is simulated, logged or written
+    job = Job(scene, run_dir, sweep)
     with job.tracked(opens_run=all(stage.opens_run for stage in stages)):
         for stage in stages:
             log.info("stage %s", stage.name)

@@ -19,16 +19,17 @@ from graspexp.learn.classifiers import check_classifier
 from graspexp.learn.models import is_model_uri, load_model
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import check_trainable, out_of_bag
-from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import RestingSurface, build_sampler
 from graspexp.stages.collect import reference_grasps
 from graspexp.stages.replay import stored_grasp
+from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
 
 
-def check(settings: Settings, run_dir: Path, stages: Sequence[str]) -> None:
+def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     """Raise ConfigError for the first problem of a job running `stages` into `run_dir`."""
-    gripper, obj = GRIPPERS.build(settings.gripper), OBJECTS.build(settings.object)  # each checks its URDF
+    settings = scene.settings
+    gripper, obj = scene.gripper, scene.object  # built once for the job: each checks its URDF
     # the sampler checks the hand and the surface it needs; the object's own frame will do, nothing settles here
     build_sampler(settings.sampler, gripper.geometry, lambda: RestingSurface.of(obj, settings.sampler["type"]))
     FEATURES.build(settings.features)

@@ -40,7 +40,7 @@ def collect(job: Job) -> None:
         found["coverage"] = coverage(df, reference)
     job.log_metrics("collect", found)
     job.log_artifacts(path, path.with_suffix(".csv"), folder="dataset")
-    generated = GRIPPERS.build(job.spec.gripper).generated  # a hand made from dimensions: keep its URDF
+    generated = job.scene.gripper.generated  # a hand made from dimensions: keep its URDF
     if generated is not None:
         job.log_artifacts(Path(shutil.copyfile(generated, job.run_dir / "gripper.urdf")))
     log.info("collected %d grasps, success rate %.3f -> %s", len(df), found["success_rate"], path)

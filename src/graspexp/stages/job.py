@@ -1,5 +1,5 @@
-"""The job: what the stages of one run share (its settings, scene, folder, MLflow run and results so far),
-and the Stage type the stage table is made of."""
+"""The job: what the stages of one run share (its scene, folder, MLflow run and results so far), and the Stage
+type the stage table is made of."""
 
 from __future__ import annotations
 
@@ -17,9 +17,8 @@ import pandas as pd
 from graspexp.core.files import atomic_write
 from graspexp.dataset import MODEL_INPUT_COLUMNS, load_dataset
 from graspexp.sim.collection import ChunkStore, find_resumable, fingerprint
-from graspexp.sim.registries import OBJECTS
 from graspexp.sim.simulator import SceneSpec, Simulator
-from graspexp.sim.world import rest_orientation
+from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
 from graspexp.tracking.report import HEADLINE, HEADLINE_SECTION
 from graspexp.tracking.naming import SWEPT_PARAMS, SweepJob, run_name, run_tags
@@ -32,7 +31,7 @@ log = logging.getLogger("graspexp")
 class Job:
     """One run of one or more stages into `run_dir`; in a multirun, `sweep` places it under the sweep's parent."""
 
-    settings: Settings
+    scene: Scene
     run_dir: Path
     sweep: SweepJob | None = None
     metrics: dict[str, float] = field(default_factory=dict)
@@ -43,19 +42,21 @@ class Job:
     def tracker(self) -> Tracker:
         return Tracker.from_settings(self.settings.tracking)
 
-    @cached_property
+    @property
+    def settings(self) -> Settings:
+        return self.scene.settings
+
+    @property
     def spec(self) -> SceneSpec:
-        return scene_spec(self.settings)
+        return self.scene.spec
+
+    @property
+    def rest_rpy(self) -> tuple[float, float, float]:
+        return self.scene.rest_rpy
 
     @property
     def name(self) -> str:
-        return run_name(self.settings.config, self.sweep)
-
-    @cached_property
-    def rest_rpy(self) -> tuple[float, float, float]:
-        """The orientation the object rests in: approach maps measure directions from its vertical (read
-        once per job: building the object resolves its URDF, and a rest that is found is settled for)."""
-        return rest_orientation(self.spec.physics, OBJECTS.build(self.spec.object))
+        return run_name(self.scene.names, self.sweep)
 
     @contextmanager
     def tracked(self, opens_run: bool = True) -> Iterator[None]:
@@ -66,7 +67,8 @@ class Job:
             return
         parent = self.sweep.parent_run_id if self.sweep else None
         params = {**self.settings.config, **({SWEPT_PARAMS: dict(self.sweep.varied)} if self.sweep else {})}
-        with self.tracker.start(self.name, run_tags(self.settings.config, self.sweep), params, parent):
+        tags = run_tags(self.scene.names, self.settings.stage, self.sweep)
+        with self.tracker.start(self.name, tags, params, parent):
             yield
             for artifact in ("metrics.json", ".hydra", "run.log"):
                 self.tracker.log_artifact(self.run_dir / artifact, "hydra" if artifact == ".hydra" else None)
@@ -111,13 +113,6 @@ class Job:
         if source is not None:
             return load_dataset(source, key)
         return self.dataset if self.dataset is not None else load_dataset(self.run_dir / "dataset.parquet", key)
-
-
-def scene_spec(settings: Settings) -> SceneSpec:
-    """The scene a job simulates, as plain data for worker processes."""
-    s = settings
-    return SceneSpec(gripper=s.gripper, object=s.object, sampler=s.sampler, physics=s.sim, protocol=s.protocol,
-                     seed=s.seed, robustness=s.collect.robustness)
 
 
 def expected_poses(simulator: Simulator, stream: int, ids: list[int]) -> pd.DataFrame:

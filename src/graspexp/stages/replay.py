@@ -25,7 +25,8 @@ from graspexp.dataset import GraspOutcome, load_dataset
 from graspexp.sim.pictures import save_film
 from graspexp.sim.render import replay_grasp
 from graspexp.sim.simulator import COLLECT_STREAM, EVALUATE_STREAM, SceneSpec, Simulator, result_row
-from graspexp.stages.job import Job, Stage, scene_spec
+from graspexp.stages.job import Job, Stage
+from graspexp.stages.scene import Scene
 from graspexp.stages.pictures import check_replayed, of_scene, scene_names
 from graspexp.stages.settings import Settings
 
@@ -83,13 +84,13 @@ def _scene(settings: Settings, source: Path) -> SceneSpec:
     """The scene of the run the dataset sits in, if it does (the GUI as asked now); else the current config's."""
     run_config = source.parent / RUN_CONFIG
     if not run_config.is_file():
-        return scene_spec(settings)
+        return Scene(settings).spec
     try:
         run = Settings.from_config(OmegaConf.load(run_config))
     except ConfigError as error:
         raise ConfigError("replay.dataset", str(source), f"a dataset whose run config {run_config} this version "
                           f"of graspexp reads ({error})") from error
-    spec = scene_spec(run)
+    spec = Scene(run).spec
     return replace(spec, physics=replace(spec.physics, gui=settings.sim.gui))
 
 

@@ -1,8 +1,8 @@
-"""What a job's MLflow run is called and tagged with: its component choices, stage and place in a sweep, and
+"""What a job's MLflow run is called and tagged with: its components' names, stage and place in a sweep, and
 the overrides its sweep varies.
 
-Read from the composed config as a plain mapping, so a sweep can name a job that never got as far as
-building its settings (one whose config did not validate).
+`names` maps each of NAMED to its name: a job's built components' (graspexp.stages.scene), or for a sweep's job
+that never got as far as building them (its config did not validate) what its composed config says.
 """
 
 from __future__ import annotations
@@ -33,17 +33,20 @@ class SweepJob:
                 "sweep.varied": " ".join(f"{key}={value}" for key, value in self.varied)}
 
 
-def run_name(config: Mapping[str, Any], sweep: SweepJob | None = None) -> str:
+def configured_names(config: Mapping[str, Any]) -> dict[str, str]:
+    """The names a composed config gives its components, for a job whose components were never built."""
+    return {"gripper": str(config["gripper"]["name"]), "object": str(config["object"]["name"]),
+            "sampler": str(config["sampler"]["type"]), "classifier": str(config["classifier"]["type"])}
+
+
+def run_name(names: Mapping[str, str], sweep: SweepJob | None = None) -> str:
     """gripper-object-sampler-classifier, and in a sweep the other overrides it varies (the UI's charts and
     tables label runs by name: jobs of a hyperparameter sweep would otherwise look the same)."""
-    name = f"{config['gripper']['name']}-{config['object']['name']}-{config['sampler']['type']}-" \
-           f"{config['classifier']['type']}"
+    name = "-".join(str(names[key]) for key in NAMED)
     rest = [f"{key}={value}" for key, value in (sweep.varied if sweep else ()) if key not in NAMED]
     return " ".join([name, *rest])
 
 
-def run_tags(config: Mapping[str, Any], sweep: SweepJob | None = None) -> dict[str, str]:
-    """The job's choices and stage, and in a sweep its job number and overrides."""
-    return {"gripper": str(config["gripper"]["name"]), "object": str(config["object"]["name"]),
-            "sampler": str(config["sampler"]["type"]), "classifier": str(config["classifier"]["type"]),
-            "stage": str(config["stage"]), **(sweep.tags() if sweep else {})}
+def run_tags(names: Mapping[str, str], stage: str, sweep: SweepJob | None = None) -> dict[str, str]:
+    """The job's components' names and stage, and in a sweep its job number and overrides."""
+    return {**{key: str(names[key]) for key in NAMED}, "stage": str(stage), **(sweep.tags() if sweep else {})}

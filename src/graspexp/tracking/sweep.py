@@ -28,7 +28,7 @@ from omegaconf import DictConfig
 from graspexp.core.clock import Clock
 from graspexp.core.errors import ConfigError, TrackingFault
 from graspexp.core.settings import plain, settings_from
-from graspexp.tracking.naming import SweepJob, run_name, run_tags
+from graspexp.tracking.naming import SweepJob, configured_names, run_name, run_tags
 from graspexp.tracking.report import compared_rows, report_sweep, summarise_sweep
 from graspexp.tracking.tracker import Tracker, TrackingSettings
 
@@ -88,8 +88,9 @@ def record_failure(cfg: DictConfig, job: SweepJob, error: BaseException) -> None
         own = f"tags.mlflow.parentRunId = '{job.parent_run_id}' and tags.`sweep.job` = '{job.number}'"
         if tracker.search(experiment_id, own):
             return  # it opened, and its `with` block marked it FAILED
-        tags = {**run_tags(cfg, job), "mlflow.parentRunId": job.parent_run_id, "error": str(error)}
-        run = tracker.client.create_run(experiment_id, run_name=run_name(cfg, job), tags=tags)
+        names = configured_names(cfg)
+        tags = {**run_tags(names, cfg.stage, job), "mlflow.parentRunId": job.parent_run_id, "error": str(error)}
+        run = tracker.client.create_run(experiment_id, run_name=run_name(names, job), tags=tags)
         tracker.client.set_terminated(run.info.run_id, "FAILED")
     except Exception:  # noqa: BLE001 - the job has failed already; its log says why
         log.warning("sweep job %d: could not record its failure in MLflow", job.number, exc_info=True)
