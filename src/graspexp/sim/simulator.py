@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from graspexp.dataset import POSE_COLUMNS, QUATERNION_COLUMNS, GraspOutcome
+from graspexp.dataset import FINAL_POSE_COLUMNS, POSE_COLUMNS, QUATERNION_COLUMNS, GraspOutcome
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import GraspCandidate, RestingSurface, build_sampler, perturb
@@ -133,6 +133,5 @@ def result_row(result: TrialResult) -> dict[str, Any]:
         "finger_contacts": result.finger_contacts,
         "hold_displacement": result.hold_displacement,
         "object_lift": result.object_lift,
-        **dict(zip(("final_x", "final_y", "final_z"), final.position)),
-        **dict(zip(("final_qx", "final_qy", "final_qz", "final_qw"), final.orientation)),
+        **dict(zip(FINAL_POSE_COLUMNS, (*final.position, *final.orientation))),
     }
