@@ -15,11 +15,11 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated
 
-import pybullet as pb
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
 from graspexp.core.settings import Spec
+from graspexp.sim.engine import connect
 from graspexp.sim.objects import GraspObject
 from graspexp.sim.pose import Pose
 
@@ -77,7 +77,7 @@ class World:
         self.physics = physics
         self.object = obj
         self.gripper = gripper
-        self.client = _CachedClient(connection_mode=pb.GUI if physics.gui else pb.DIRECT)
+        self.client = connect(_CachedClient, gui=physics.gui)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.plane = -1
         self.steps = 0  # simulation steps taken by trials, for benchmarks
@@ -203,7 +203,7 @@ def rest_orientation(physics: PhysicsSettings, obj: GraspObject) -> tuple[float,
     settling, as every world of the scene does."""
     if obj.rest_rpy is not None:
         return obj.rest_rpy
-    client = BulletClient(connection_mode=pb.DIRECT)
+    client = connect()
     try:
         client.setAdditionalSearchPath(pybullet_data.getDataPath())
         build_ground(client, physics)
