@@ -6,9 +6,11 @@ imports the other, so a notebook that loads a dataset or a model never loads the
 
 from __future__ import annotations
 
+import json
+from collections.abc import Mapping
 from enum import Enum
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.files import atomic_write
@@ -21,6 +23,9 @@ QUATERNION_COLUMNS = ["qx", "qy", "qz", "qw"]  # the TCP orientation in the obje
 MODEL_INPUT_COLUMNS = [*POSE_COLUMNS, *QUATERNION_COLUMNS]  # every dataset column a feature set may read
 FINAL_POSE_COLUMNS = ["final_x", "final_y", "final_z", "final_qx", "final_qy", "final_qz", "final_qw"]
 REQUIRED_COLUMNS = [*POSE_COLUMNS, "grasp_id", "success"]
+# A parquet file's metadata key for the scene its rows were simulated in (gripper, object, sampler, protocol, sim as
+# the run composed them), so a stage that reads the file can take its scene rather than the configured one.
+SCENE_KEY = b"graspexp.scene"
 
 
 class GraspOutcome(str, Enum):
@@ -88,7 +93,31 @@ def load_dataset(path: str | Path, key: str = "train.dataset") -> pd.DataFrame:
     return df
 
 
-def write_dataset(df: pd.DataFrame, run_dir: Path, stem: str = "dataset") -> Path:
-    """Write `<stem>.parquet` (the one training reads) and `<stem>.csv` (for people) into run_dir."""
+def write_dataset(df: pd.DataFrame, run_dir: Path, stem: str = "dataset",
+                  scene: Mapping[str, Any] | None = None) -> Path:
+    """Write `<stem>.parquet` (the one training reads, carrying `scene` in its metadata) and `<stem>.csv` (for
+    people) into run_dir."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    def parquet(tmp: Path) -> None:
+        table = pa.Table.from_pandas(df, preserve_index=False)
+        if scene is not None:
+            table = table.replace_schema_metadata({**(table.schema.metadata or {}), SCENE_KEY: json.dumps(scene)})
+        pq.write_table(table, tmp)
+
     atomic_write(run_dir / f"{stem}.csv", lambda tmp: df.to_csv(tmp, index=False))
-    return atomic_write(run_dir / f"{stem}.parquet", lambda tmp: df.to_parquet(tmp, index=False))
+    return atomic_write(run_dir / f"{stem}.parquet", parquet)
+
+
+def dataset_scene(path: str | Path, key: str = "train.dataset") -> dict[str, Any] | None:
+    """The scene a parquet dataset carries (None for a CSV or a file written before datasets carried one)."""
+    import pyarrow.parquet as pq
+
+    if Path(path).suffix != ".parquet":
+        return None
+    try:
+        metadata = pq.read_schema(path).metadata or {}
+    except (OSError, ValueError) as error:  # what pyarrow raises for a damaged file
+        raise ConfigError(key, str(path), "a readable dataset.parquet or dataset.csv file", str(error)) from error
+    return json.loads(metadata[SCENE_KEY]) if SCENE_KEY in metadata else None

@@ -11,7 +11,9 @@ from __future__ import annotations
 import importlib
 import sys
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import mlflow.artifacts
 import skops.io as sio
@@ -49,8 +51,22 @@ def is_model_uri(source: str | Path) -> bool:
     return str(source).startswith(MODEL_URI_SCHEMES)
 
 
+SCENE_ATTRIBUTE = "graspexp_scene_"  # the scene a model's training rows were simulated in (graspexp.dataset.SCENE_KEY)
+
+
 def save_model(model: Pipeline | FixedThresholdClassifier, path: Path) -> Path:
     return atomic_write(path, lambda tmp: sio.dump(model, tmp))
+
+
+def with_scene(model: Pipeline | FixedThresholdClassifier, scene: Mapping[str, Any] | None) -> Any:
+    """The model, carrying the scene it was trained in (plain data: skops saves it with the model, and MLflow too)."""
+    setattr(model, SCENE_ATTRIBUTE, None if scene is None else dict(scene))
+    return model
+
+
+def model_scene(model: object) -> dict[str, Any] | None:
+    """The scene a model carries (None for one saved before models carried one)."""
+    return getattr(model, SCENE_ATTRIBUTE, None)
 
 
 def load_model(source: str | Path) -> Pipeline | FixedThresholdClassifier:

@@ -3,13 +3,17 @@ replay.
 
 `run` checks the whole config first (graspexp.stages.settings and .checks), so nothing is simulated, logged
 or written for a config that cannot finish; then runs the stages `stage` names, one after another, logging
-each one's wall and CPU seconds (`time/<stage>_wall_s`, `time/<stage>_cpu_s`).
+each one's wall and CPU seconds (`time/<stage>_wall_s`, `time/<stage>_cpu_s`). A stage that reads another run's
+file takes that file's scene (graspexp.stages.scene), and a run folder named after the configured scene is renamed
+after the scene used.
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Collection, Mapping
 from pathlib import Path
+from typing import Any
 
 from omegaconf import DictConfig
 
@@ -18,7 +22,8 @@ from graspexp.core.errors import ConfigError
 from graspexp.stages import audit, collect, evaluate, replay, report, train
 from graspexp.stages.checks import check
 from graspexp.stages.job import Job, Stage
-from graspexp.stages.scene import Scene
+from graspexp.stages.replay import stored_grasp
+from graspexp.stages.scene import Scene, of_source
 from graspexp.stages.settings import Settings
 from graspexp.tracking.naming import SweepJob
 
@@ -35,16 +40,20 @@ STAGES: dict[str, tuple[Stage, ...]] = {
 }
 
 
-def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None) -> dict[str, float]:
+def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None,
+        chosen: Collection[str] | None = None) -> dict[str, float]:
     """Run the stages `cfg.stage` names; returns every stage-prefixed metric (also in metrics.json).
 
-    In a multirun, `sweep` makes the job's MLflow run a child of the sweep's parent run.
+    In a multirun, `sweep` makes the job's MLflow run a child of the sweep's parent run. `chosen`: the config
+    sections the command line set, which a file's scene does not replace (None: all of them).
     """
-    scene = Scene(Settings.from_config(cfg))
-    if scene.settings.stage not in STAGES:
-        raise ConfigError("stage", scene.settings.stage, f"one of {', '.join(STAGES)}")
+    configured = Settings.from_config(cfg)
+    if configured.stage not in STAGES:
+        raise ConfigError("stage", configured.stage, f"one of {', '.join(STAGES)}")
+    scene = Scene(of_source(configured, chosen))
     stages = STAGES[scene.settings.stage]
     check(scene, run_dir, [stage.name for stage in stages])  # before anything is simulated, logged or written
+    run_dir = _named_after(run_dir, configured, scene)
     job = Job(scene, run_dir, sweep)
     with job.tracked(opens_run=all(stage.opens_run for stage in stages)):
         for stage in stages:
@@ -55,3 +64,25 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None) -> dict[s
             job.log_metrics("time", clock.metrics(stage.name))
             job.write_metrics()
     return job.metrics
+
+
+def _named_after(run_dir: Path, configured: Settings, scene: Scene) -> Path:
+    """The run folder, renamed when Hydra named it after the configured scene (`<time>_<gripper>-<object>`, as
+    conf/config.yaml's hydra.run.dir) and the job runs another: a file's scene, a replayed grasp's, or none at
+    all (a report)."""
+    suffix = _suffix(configured.gripper, configured.object)
+    if configured.stage == "report":
+        used = "_report"
+    else:
+        spec = stored_grasp(scene.settings).spec if configured.stage == "replay" else scene.spec
+        used = _suffix(spec.gripper, spec.object)
+    renamed = run_dir.with_name(run_dir.name.removesuffix(suffix) + used)
+    if not run_dir.name.endswith(suffix) or renamed == run_dir or renamed.exists() or not run_dir.is_dir():
+        return run_dir
+    run_dir.rename(renamed)  # Hydra's log file moves with it: an open file is kept by its inode
+    log.info("run folder %s (the scene it runs)", renamed)
+    return renamed
+
+
+def _suffix(gripper: Mapping[str, Any], obj: Mapping[str, Any]) -> str:
+    return f"_{gripper.get('name')}-{obj.get('name')}"

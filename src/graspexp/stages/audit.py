@@ -36,7 +36,7 @@ def audit(job: Job) -> None:
                           f"(it holds {sorted(names)})", "audit with the same config the dataset was collected with")
     table = audit_grasps(job.spec, usable_rows(dataset), s.audit, job.run_dir / "chunks" / "audit", s.collect.pool)
     found = audit_figures(table, s.audit.levels)
-    path = write_dataset(table, job.run_dir, "audit")
+    path = write_dataset(table, job.run_dir, "audit", scene=job.scene.record)
     job.log_metrics("audit", found)
     job.log_artifacts(path)
     log.info("audit of %d grasps: agreement %.3f, identical final poses %.3f, %s", found["grasps"],

@@ -29,7 +29,7 @@ def collect(job: Job) -> None:
     simulate = partial(simulate_grasps, job.spec, stream=COLLECT_STREAM, store=store, pool=settings.pool)
     df = _collect_actively(job, simulate) if settings.sampling == "active" else \
         simulate(list(range(settings.num_grasps)))
-    path = write_dataset(df, job.run_dir)
+    path = write_dataset(df, job.run_dir, scene=job.scene.record)
     found = {"grasps": len(df), "success_rate": float(df["success"].mean())}
     found.update({f"outcome_{o.value}": float((df["outcome"] == o.value).mean()) for o in GraspOutcome})
     found["unstable_rate"] = found["outcome_unstable"]

@@ -38,7 +38,7 @@ def evaluate(job: Job) -> None:
     with Simulator(job.spec) as simulator:
         expected = expected_poses(simulator, EVALUATE_STREAM, fresh["grasp_id"].tolist())
         evaluation = evaluate_model(model, fresh, truth, expected, s.evaluate, s.seed)
-        path = write_dataset(evaluation.scored, job.run_dir, "evaluation")
+        path = write_dataset(evaluation.scored, job.run_dir, "evaluation", scene=job.scene.record)
         job.log_metrics("eval", evaluation.metrics)
         title = f"{job.name}: fresh grasps"
         files = save_evaluation(evaluation, job.rest_rpy, title, job.run_dir)

@@ -5,8 +5,9 @@
 trial is deterministic: the replayed outcome must be the stored one, and another is a ReplayMismatch.
 
 A dataset.parquet holds collected grasps, an evaluation.parquet fresh ones: each file's name says the seed
-stream its ids come from. In a run directory (beside `.hydra/config.yaml`) the scene is that run's own, so
-no other override is needed; elsewhere it is the current config's, whose gripper and object must be the rows'.
+stream its ids come from. The scene (and seed) is the one the file carries, or that of the run directory it sits
+in, so no other override is needed; a file with neither is replayed in the current config's scene, whose gripper
+and object must be the rows'.
 """
 
 from __future__ import annotations
@@ -18,22 +19,19 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from omegaconf import OmegaConf
-
 from graspexp.core.errors import ConfigError
 from graspexp.dataset import GraspOutcome, load_dataset
 from graspexp.sim.pictures import save_film
 from graspexp.sim.render import replay_grasp
 from graspexp.sim.simulator import COLLECT_STREAM, EVALUATE_STREAM, SceneSpec, Simulator, result_row
 from graspexp.stages.job import Job, Stage
-from graspexp.stages.scene import Scene
 from graspexp.stages.pictures import check_replayed, of_scene, scene_names
+from graspexp.stages.scene import Scene, carried_scene
 from graspexp.stages.settings import Settings
 
 log = logging.getLogger("graspexp")
 
 STREAMS = {"dataset": COLLECT_STREAM, "evaluation": EVALUATE_STREAM}  # a file's stem -> where its ids come from
-RUN_CONFIG = Path(".hydra") / "config.yaml"
 
 
 @dataclass(frozen=True)
@@ -81,15 +79,16 @@ def stored_grasp(settings: Settings) -> StoredGrasp:
 
 
 def _scene(settings: Settings, source: Path) -> SceneSpec:
-    """The scene of the run the dataset sits in, if it does (the GUI as asked now); else the current config's."""
-    run_config = source.parent / RUN_CONFIG
-    if not run_config.is_file():
+    """The scene (and seed) the dataset carries or its run directory holds (the GUI as asked now); else the
+    current config's."""
+    scene = carried_scene(str(source), "replay.dataset")
+    if scene is None:
         return Scene(settings).spec
     try:
-        run = Settings.from_config(OmegaConf.load(run_config))
+        run = Settings.from_config({**settings.config, **scene})
     except ConfigError as error:
-        raise ConfigError("replay.dataset", str(source), f"a dataset whose run config {run_config} this version "
-                          f"of graspexp reads ({error})") from error
+        raise ConfigError("replay.dataset", str(source), f"a dataset whose scene this version of graspexp reads "
+                          f"({error})") from error
     spec = Scene(run).spec
     return replace(spec, physics=replace(spec.physics, gui=settings.sim.gui))
 
@@ -109,7 +108,7 @@ def replay(job: Job) -> None:
                              1.0 / (every * grasp.spec.physics.time_step),
                              job.run_dir / f"grasp_{grasp_id}.{s.replay.format}")
             again = replayed.row
-    scene = "its run's scene" if (grasp.source.parent / RUN_CONFIG).is_file() else "the current config's scene"
+    scene = "its own scene" if carried_scene(str(grasp.source), "replay.dataset") else "the current config's scene"
     log.info("grasp %d of %s (%s): stored outcome %s, replayed %s%s", grasp_id, grasp.source, scene, stored,
              again["outcome"], f" -> {film}" if film else "")
     check_replayed(grasp.row, again, str(grasp.source))

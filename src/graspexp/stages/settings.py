@@ -86,8 +86,12 @@ class CollectSettings:
 class TrainStageSettings(TrainSettings):
     """The training scheme, and the dataset the train stage reads."""
 
-    dataset: Annotated[str | None, Spec("a dataset.parquet or .csv; null: this run's own",
+    dataset: Annotated[str | None, Spec("a dataset.parquet or .csv; null: this run's own. Its scene (the gripper, "
+                                        "object, sampler, protocol and sim it was collected with) is the job's, "
+                                        "unless the command line sets them",
                                         allowed="a dataset file path, or null")] = None
+    other_scene: Annotated[bool, Spec("train on train.dataset in a scene the command line sets that differs from "
+                                      "the dataset's own (false: that is an error naming both)")] = False
 
 
 @dataclass(frozen=True)
@@ -95,8 +99,13 @@ class EvaluateStageSettings(EvaluateSettings):
     """The planning figures, and what the evaluate stage scores: the fresh grasps and the model."""
 
     num_grasps: Annotated[int, Spec("fresh grasps, from a seed stream collection never uses", ge=1)] = 100
-    model: Annotated[str | None, Spec("a model.skops or an MLflow models:/ or runs:/ URI; null: this run's",
+    model: Annotated[str | None, Spec("a model.skops or an MLflow models:/ or runs:/ URI; null: this run's. Its "
+                                      "scene (what its training grasps were collected with) is the job's, unless "
+                                      "the command line sets it",
                                       allowed="a model file path or MLflow model URI, or null")] = None
+    other_scene: Annotated[bool, Spec("evaluate evaluate.model on purpose in a scene the command line sets that "
+                                      "differs from the model's own, e.g. a new object (false: an error naming both)"
+                                      )] = False
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ import time
 from graspexp.core.errors import ConfigError
 from graspexp.core.files import atomic_write
 from graspexp.learn.features import input_columns
-from graspexp.learn.models import model_features, save_model
+from graspexp.learn.models import model_features, save_model, with_scene
 from graspexp.learn.plots import save_approach_map, save_confusion_matrix
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import check_trainable, train_classifier
@@ -32,6 +32,7 @@ def train(job: Job) -> None:
                           f"missing {missing}", "collect it again, or train with features=pose")
     tunable = CLASSIFIERS.build(s.classifier, features=features, seed=s.seed)
     result = train_classifier(dataset, tunable, s.train, s.seed)
+    with_scene(result.model, job.scene.record)  # the scene its rows were collected in (that of train.dataset)
     job.log_metrics("train", result.metrics)
     title = f"{job.name}: held-out folds"
     plot = save_confusion_matrix(result.held_out["label"], result.held_out["predicted"], title,
