@@ -103,7 +103,12 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["object.mass=-1"], ["object.mass", "-1", "> 0"]),
     (["object.scale=big"], ["object.scale", "'big'", "a number"]),
     (["object=mesh"], ["object.mesh", "???", "mesh file"]),
-    (["object=mesh", "object.mesh=/no/such/mesh.obj"], ["object.mesh", "/no/such/mesh.obj", "mesh file"]),
+    (["object=mesh", "object.mesh=/no/such/mesh.obj"], ["object.mesh", "/no/such/mesh.obj", "mesh file", "not found"]),
+    # A mesh in another unit than metres (a 6 cm box in mm, one in 0.1 mm): the size before anything is simulated.
+    (["object=mesh", "object.mesh={box_mesh}", "object.scale=1000"], ["object.scale", "1000", "60 m",
+                                                                      "object.any_size=true"]),
+    (["object=mesh", "object.mesh={box_mesh}", "object.scale=0.01"], ["object.scale", "0.01", "0.0006 m",
+                                                                      "5 mm to 1 m"]),
     (["object=mesh", "object.mesh={box_urdf}"], ["object.mesh", "box.urdf", ".obj, .stl, .ply"]),
     (["object=mesh", "object.mesh={garbage_mesh}"], ["object.mesh", "garbage.stl", "with triangles"]),
     (["object=mesh", "object.mesh={open_mesh}"], ["object.mesh", "open.obj", "watertight"]),
@@ -280,8 +285,12 @@ def test_bad_input_fails_before_anything_runs(overrides: list[str], words: list[
 CLI_CASES: list[tuple[list[str], list[str], bool]] = [
     (["collect.num_grasps=abc"], ["collect.num_grasps='abc'", "an integer"], False),
     (["evaluate.model={tampered_model}"], ["evaluate.model", "refused", "os.system"], True),
+    # A typo in a declared key: the closest keys, not Hydra's advice to append it.
+    (["collect.num_grasp=5"], ["collect.num_grasp=5", "did you mean collect.num_grasps"], False),
+    (["protocol.hold_durtion=1.0"], ["protocol.hold_durtion", "did you mean protocol.hold_duration"], False),
+    (["colect.num_grasps=5"], ["colect.num_grasps", "did you mean collect.num_grasps"], False),
 ]
-HYDRA_TYPO = ["collect.num_grasp=5"]
+HYDRA_APPEND = ["classifier.params.max_depth=5"]  # a key of a free-form mapping: adding it with + is the answer
 
 
 def stderr_lines(done: subprocess.CompletedProcess) -> list[str]:
@@ -291,10 +300,10 @@ def stderr_lines(done: subprocess.CompletedProcess) -> list[str]:
 
 @pytest.fixture(scope="module")
 def cli(files: dict, tmp_path_factory: pytest.TempPathFactory) -> list[subprocess.CompletedProcess]:
-    """The CLI_CASES and then the Hydra typo, all started at once."""
+    """The CLI_CASES and then the free-form key, all started at once."""
     d = tmp_path_factory.mktemp("cli")
     env = {key: value for key, value in os.environ.items() if key != "HYDRA_FULL_ERROR"}
-    argv = [[fill(override, files) for override in args] for args, _, _ in CLI_CASES] + [HYDRA_TYPO]
+    argv = [[fill(override, files) for override in args] for args, _, _ in CLI_CASES] + [HYDRA_APPEND]
     started = [subprocess.Popen([sys.executable, "run.py", *SMALL, *tracking_overrides(d), *args,
                                  f"hydra.run.dir={d / f'run{i}'}"], cwd=ROOT, env=env, text=True,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE)
@@ -316,15 +325,25 @@ def test_cli_prints_one_line_and_exits_non_zero(cli: list, files: dict, index: i
     assert len(lines) == 1 + hint and lines[0].startswith("error: "), done.stderr
     assert not hint or lines[1].startswith("  hint: ")
     assert all(word in lines[0] for word in words), lines[0]
+    assert lines[0].removeprefix("error: ") not in done.stdout  # said once, not again as a log line
+    assert not Path(done.args[-1].removeprefix("hydra.run.dir=")).exists()  # no run folder left for a config error
     assert not Path(files["executed"]).exists()
 
 
-def test_cli_typo_in_a_key_is_hydras_short_message(cli: list) -> None:
+def test_cli_key_of_a_free_form_mapping_gets_hydras_advice_to_add_it(cli: list) -> None:
     done = cli[len(CLI_CASES)]
     assert done.returncode != 0 and "Traceback" not in done.stderr
     lines = stderr_lines(done)
-    assert len(lines) <= 6 and "Could not override 'collect.num_grasp'" in lines[0], done.stderr
-    assert any("+collect.num_grasp=5" in line for line in lines)
+    assert len(lines) <= 6 and "Could not override 'classifier.params.max_depth'" in lines[0], done.stderr
+    assert any("+classifier.params.max_depth=5" in line for line in lines)
+
+
+def test_a_mesh_of_any_size_is_taken_when_asked(files: dict, tmp_path: Path) -> None:
+    from graspexp.sim.registries import OBJECTS
+
+    giant = OBJECTS.build({"type": "mesh_object", "mesh": fill("{box_mesh}", files), "scale": 1000.0,
+                           "any_size": True, "decomposition": "hull", "cache_dir": str(tmp_path)})
+    assert giant.scale == 1000.0
 
 
 def test_unwritable_run_directory_fails_before_anything_runs(small_cfg, tmp_path: Path) -> None:

@@ -23,7 +23,7 @@ from graspexp.stages.settings import Settings
 @pytest.mark.parametrize("obj", [option for option in options("object") if option != "mesh"])  # mesh needs a file
 def test_every_gripper_and_object_builds_a_world(gripper: str, obj: str) -> None:
     spec = spec_of(compose_config([f"gripper={gripper}", f"object={obj}"]))
-    with World(spec.physics, OBJECTS.build(spec.object), GRIPPERS.build(spec.gripper)) as world:
+    with World(spec.physics, OBJECTS.build(spec.object), GRIPPERS.build(spec.gripper, physics=spec.physics)) as world:
         tcp = Pose((0.0, 0.0, 0.4))
         world.reset(tcp)
         # The object rests on the ground, the TCP is where it was asked to be, every finger joint exists.

@@ -45,7 +45,8 @@ def test_all_stages_write_files_and_log_to_mlflow(small_cfg, tmp_path: Path) -> 
     assert len(logged) == 1
     row = logged.iloc[0]
     assert row["status"] == "FINISHED"
-    assert row["tags.mlflow.runName"] == "two-cube-hemisphere-random_forest"
+    assert row["tags.mlflow.runName"] == "two-cube-hemisphere_wide-random_forest"  # the sampler by its option
+    assert row["tags.sampler"] == "hemisphere_wide"
     assert row["tags.gripper"] == "two" and row["params.collect.num_grasps"] == "16"
     assert row["metrics.eval/accuracy"] == pytest.approx(metrics["eval/accuracy"])
     assert row["metrics.time/train_cpu_s"] == pytest.approx(metrics["time/train_cpu_s"])

@@ -35,7 +35,8 @@ def _schema_of(group: str, option: str) -> dict[str, Any]:
         return schema_defaults(SECTIONS[group])
     registry = COMPONENTS[group]
     kind = compose_config([f"{group}={option}"])[group]["type"]
-    return {"type": kind, **schema_defaults(registry.get(kind), registry.runtime)}
+    return {"type": kind, **({"name": kind} if registry.named else {}), **schema_defaults(registry.get(kind),
+                                                                                         registry.runtime)}
 
 
 OPTIONS = [(group, option) for group in [*COMPONENTS, *(name for name in SECTIONS if (CONF / name).is_dir())]

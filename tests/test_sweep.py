@@ -5,6 +5,7 @@ Every sweep is a real `python run.py -m ...` in a subprocess, on real PyBullet a
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 import subprocess
@@ -153,7 +154,7 @@ def test_joblib_sweep_runs_four_jobs_in_parallel_workers_and_the_report_stage_re
         "report/report.md", "report/report.png"}
 
 
-def test_failed_jobs_are_marked_failed_while_a_hyperparameter_sweep_goes_on(tmp_path: Path) -> None:
+def test_failed_jobs_are_marked_failed_while_a_hyperparameter_sweep_goes_on(tmp_path: Path, caplog) -> None:
     data = tmp_path / "data"
     run(compose_config([*SWEEP_SMALL, "gripper=two", "object=cube", "stage=collect", "tracking.enabled=false"]), data)
     missing = tmp_path / "missing.parquet"
@@ -176,8 +177,10 @@ def test_failed_jobs_are_marked_failed_while_a_hyperparameter_sweep_goes_on(tmp_
         model = load_model(path)
         assert model.named_steps["classifier"].n_estimators == trees
 
-    run(compose_config([*tracking_overrides(tmp_path), "stage=report", f"report.sweep={parent.info.run_id}"]),
-        tmp_path / "report")
+    with caplog.at_level(logging.INFO, logger="graspexp"):
+        run(compose_config([*tracking_overrides(tmp_path), "stage=report", f"report.sweep={parent.info.run_id}"]),
+            tmp_path / "report")
+    assert any(str(tmp_path / "report" / "report.md") in record.message for record in caplog.records)  # said where
     markdown = (tmp_path / "report" / "report.md").read_text()
     splits, _ = tables(markdown)
     assert set(splits) == {("two", "cube", "classifier.params.n_estimators=5"),
@@ -251,3 +254,10 @@ def test_a_sweep_with_a_tracking_uri_mlflow_cannot_open_stops_before_its_parent_
     (line,) = capsys.readouterr().err.splitlines()
     assert line.startswith("error: tracking.uri='ftp://example.invalid/x' is not valid: expected sqlite:///")
     assert not (tmp_path / "s" / PARENT_FILE).exists()
+
+
+def test_a_sweep_without_tracking_says_it_writes_no_report(tmp_path: Path) -> None:
+    done = run_py(tmp_path, "-m", "gripper=two", "object=cube,duck", "stage=collect", "collect.num_grasps=2",
+                  "tracking.enabled=false", *SWEEP_SMALL[:1])
+    assert done.returncode == 0, done.stderr
+    assert "writes no report" in done.stdout + done.stderr and not (tmp_path / "sweep" / "report").exists()

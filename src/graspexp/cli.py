@@ -10,13 +10,14 @@ that runs the job: collection workers are spawned processes that re-import run.p
 from __future__ import annotations
 
 import logging
+import shutil
 import signal
 import sys
 import threading
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from graspexp.core.errors import GraspexpError, RunFault
+from graspexp.core.errors import ConfigError, GraspexpError, RunFault
 
 if TYPE_CHECKING:
     from omegaconf import DictConfig
@@ -33,9 +34,14 @@ def entry(config_dir: Path) -> None:
     """run.py's body: Hydra parses the command line and composes `config_dir` over the settings' schemas."""
     import hydra
 
-    from graspexp.config import register_schemas
+    from graspexp.config import check_keys, register_schemas
 
     register_schemas()
+    try:
+        check_keys(sys.argv[1:], config_dir)
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(error.exit_status)
     hydra.main(version_base="1.3", config_path=str(config_dir), config_name="config")(main)()
 
 
@@ -52,8 +58,10 @@ def main(cfg: DictConfig) -> float | None:
         signal.signal(signal.SIGTERM, _interrupt)  # a scheduler's SIGTERM ends the job like Ctrl-C
     job = sweep_job(hydra_cfg)
     resume = f"finished grasps are kept in {run_dir}/chunks; resume with the same command plus collect.resume=true"
+    # The sections the command line sets, which a file's scene does not replace (graspexp.stages.scene).
+    chosen = {override.split("=")[0].lstrip("+~").split(".")[0] for override in hydra_cfg.overrides.task}
     try:
-        return run(cfg, run_dir, job).get("eval/balanced_accuracy")
+        return run(cfg, run_dir, job, chosen).get("eval/balanced_accuracy")
     except KeyboardInterrupt:
         if job is not None:
             record_interrupt(cfg, job)  # the MLflow run is KILLED already; so is its sweep now
@@ -61,9 +69,11 @@ def main(cfg: DictConfig) -> float | None:
         sys.exit(INTERRUPTED)
     except GraspexpError as error:
         message = f"{error}; {resume}" if isinstance(error, RunFault) and error.resumable else str(error)
-        log.error("%s", message)
+        _log_to_file(message)  # the terminal shows it once, as the error: line
         print(f"error: {message}", file=sys.stderr)
         if job is None:
+            if isinstance(error, ConfigError):
+                _remove_unused(run_dir)
             sys.exit(error.exit_status)
         record_failure(cfg, job, error)  # a sweep goes on: the job shows as a FAILED child run
     except Exception as error:
@@ -72,3 +82,17 @@ def main(cfg: DictConfig) -> float | None:
         log.exception("sweep job %d failed", job.number)
         record_failure(cfg, job, error)
     return None
+
+
+def _log_to_file(message: str) -> None:
+    """An ERROR record in the job's log file only (Hydra's file handler), not on the terminal."""
+    record = log.makeRecord(log.name, logging.ERROR, __file__, 0, message, None, None)
+    for handler in logging.getLogger().handlers:
+        if isinstance(handler, logging.FileHandler):
+            handler.handle(record)
+
+
+def _remove_unused(run_dir: Path) -> None:
+    """A single run's folder that a config error left with nothing but Hydra's record of it."""
+    if run_dir.is_dir() and {path.name for path in run_dir.iterdir()} <= {".hydra", "run.log"}:
+        shutil.rmtree(run_dir)

@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import difflib
 import inspect
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from graspexp.core.errors import ConfigError
 from graspexp.core.settings import declared_fields
 
 if TYPE_CHECKING:
@@ -60,8 +62,9 @@ def register_schemas() -> None:
     store.store(name=ROOT_SCHEMA, node=_schema("settings", Settings, skip=("config",), extra=components))
     for group, registry in COMPONENTS.items():
         for name in registry.names():
-            node = _schema(name, registry.get(name), skip=registry.runtime,
-                           extra={"type": dataclasses.field(default=name)})
+            extra = {"type": dataclasses.field(default=name), **({"name": dataclasses.field(default=name)}
+                                                                  if registry.named else {})}
+            node = _schema(name, registry.get(name), skip=registry.runtime, extra=extra)
             store.store(group=f"{SCHEMA_GROUP}/{group}", name=name, node=node)
 
 
@@ -105,3 +108,44 @@ def _plain(value: Any) -> Any:
     if isinstance(value, Mapping):
         return {key: _plain(item) for key, item in value.items()}
     return value
+
+
+def check_keys(arguments: Sequence[str], config_dir: Path = CONF_DIR) -> None:
+    """A ConfigError for the first command-line override of a key the config does not declare, with the closest
+    declared keys, before Hydra answers it with advice to append it (`+key=...`), which is never what a typo
+    meant. Keys inside free-form mappings (a classifier's params) and `+`/`~` overrides are Hydra's to judge."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+    from omegaconf import DictConfig, OmegaConf
+
+    try:
+        overrides = OverridesParser.create().parse_overrides([a for a in arguments if "=" in a and a[0] != "-"])
+    except HydraException:
+        return  # Hydra says what is wrong with the syntax
+    keys = [o for o in overrides if "." in o.key_or_group and not o.key_or_group.startswith("hydra.")
+            and not (o.is_add() or o.is_delete() or o.is_force_add())]
+    if not keys:
+        return
+    groups = [f"{o.key_or_group}={next(iter(o.sweep_string_iterator())) if o.is_sweep_override() else o.value()}"
+              for o in overrides if "." not in o.key_or_group and (config_dir / o.key_or_group).is_dir()]
+    cfg = compose(groups, config_dir)
+    for override in keys:
+        parent, _, leaf = override.key_or_group.rpartition(".")
+        node = OmegaConf.select(cfg, parent, default=None)
+        if isinstance(node, DictConfig) and (leaf in node or OmegaConf.get_type(node) is dict):
+            continue  # a declared key, or one in a free-form mapping
+        close = difflib.get_close_matches(override.key_or_group, sorted(_keys(cfg)), n=3, cutoff=0.6)
+        hint = f"did you mean {' or '.join(close)}?" if close else "no declared key is close"
+        raise ConfigError(override.key_or_group, override.value(), f"a declared config key ({hint} every key is "
+                          "in docs/reference/config.md)")
+
+
+def _keys(node: Any, prefix: str = "") -> Iterator[str]:
+    """Every dotted key of a composed config."""
+    from omegaconf import DictConfig
+
+    for key in node:
+        path = f"{prefix}{key}"
+        yield path
+        if isinstance(node[key], DictConfig):
+            yield from _keys(node[key], f"{path}.")

@@ -17,11 +17,14 @@ class Registry:
     registered before a name is resolved, whoever asks first.
     """
 
-    def __init__(self, group: str, locations: Sequence[str], runtime: Sequence[str] = ()) -> None:
+    def __init__(self, group: str, locations: Sequence[str], runtime: Sequence[str] = (), named: bool = False) -> None:
         self.group = group
         # What the code knows at build time and offers every component (a seed, the object's rest): each factory
         # receives those of these names it declares, and no config key may set them.
         self.runtime = tuple(runtime)
+        # `named`: each option has a `name` key of its own (its type's name by default) that runs and tags use and
+        # that the factory never sees, so two options of one type are told apart.
+        self.named = named
         self._locations = tuple(locations)
         self._entries: dict[str, Callable[..., Any]] = {}
 
@@ -48,7 +51,7 @@ class Registry:
         """The factory `cfg['type']` names, once every other key is one of its parameters with a value its
         type and Spec allow (`lookup` resolves bounds that name other settings; without it, only this
         component's own)."""
-        params = dict(plain(cfg))
+        params = self._parameters(cfg)
         if "type" not in params:
             raise ConfigError(f"{self.group}.type", None, f"one of {', '.join(self.names())}")
         factory = self.get(params.pop("type"))
@@ -65,7 +68,13 @@ class Registry:
         """
         factory = self.check(cfg)
         wanted = {key: value for key, value in runtime.items() if key in declared_fields(factory)}
-        return factory(**{key: value for key, value in plain(cfg).items() if key != "type"}, **wanted)
+        return factory(**{key: value for key, value in self._parameters(cfg).items() if key != "type"}, **wanted)
+
+    def _parameters(self, cfg: Mapping[str, Any]) -> dict[str, Any]:
+        params = dict(plain(cfg))
+        if self.named:
+            params.pop("name", None)
+        return params
 
     def __repr__(self) -> str:
         return f"Registry({self.group}: {', '.join(self.names())})"

@@ -35,7 +35,8 @@ def resolve_asset(name: str, key: str, kind: str = "URDF") -> Path:
     for path in (Path(name), ASSETS_DIR / name, DATA_DIR / name):
         if path.is_file():
             return path.resolve()
-    raise ConfigError(key, name, f"a {kind} file path, relative to assets/ or pybullet_data")
+    raise ConfigError(key, name, f"an existing {kind} file: a path, or relative to assets/ or pybullet_data",
+                      f"not found as given, under {ASSETS_DIR} or under {DATA_DIR}")
 
 
 def find_mesh(name: str, model: Path) -> Path | None:

@@ -10,6 +10,7 @@ import numpy as np
 import trimesh
 from pybullet_utils.bullet_client import BulletClient
 
+from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
 from graspexp.sim.assets import DEFAULT_CACHE, cached_file, check_urdf, resolve_asset
 from graspexp.sim.meshes import DECOMPOSITIONS, decompose, mass_properties, mesh_urdf, read_mesh, visual_surface
@@ -173,6 +174,22 @@ class RandomObject(GraspObject):
                          rolling_friction, rest_rpy, rest_seed, approach_depth, symmetry, name or f"random_{index}")
 
 
+MIN_SIDE, MAX_SIDE = 0.005, 1.0  # m: a graspable object's largest side, before any_size is needed
+
+
+def check_size(mesh: trimesh.Trimesh, scale: float, any_size: bool) -> None:
+    """A ConfigError naming object.scale unless the mesh, scaled, is the size of something a hand grasps: a mesh
+    in millimetres taken as metres otherwise collides with everything and never succeeds, 100 times slower."""
+    side = float(max(mesh.extents)) * scale
+    if any_size or MIN_SIDE <= side <= MAX_SIDE:
+        return
+    unit = "mm (object.scale=0.001)" if side > MAX_SIDE else "another unit"
+    raise ConfigError("object.scale", scale, f"a scale that makes the mesh {MIN_SIDE * 1000:g} mm to {MAX_SIDE:g} m "
+                      f"across; scaled by it, its largest side is {side:.4g} m",
+                      f"if the file is in {unit}, set object.scale to convert it to metres; to take this size on "
+                      "purpose, object.any_size=true")
+
+
 @OBJECTS.register("mesh_object")
 class MeshObject(GraspObject):
     """An object from a mesh file alone (OBJ, STL or PLY; in m before `scale`). It must bound a solid. The visual
@@ -199,9 +216,13 @@ class MeshObject(GraspObject):
         symmetry: Symmetry = 1,
         name: Name = "",
         cache_dir: CacheDir = DEFAULT_CACHE,
+        any_size: Annotated[bool, Spec(f"take a mesh whose largest side after scale is under {MIN_SIDE * 1000:g} mm "
+                                       f"or over {MAX_SIDE:g} m as it is (false: such a size is an error, as a mesh "
+                                       "in mm read as metres would be)")] = False,
     ) -> None:
         path = resolve_asset(mesh, "object.mesh", "mesh")
         self.mesh = read_mesh(path, "object.mesh", mesh)
+        check_size(self.mesh, scale, any_size)
         source = path.read_bytes()
         folder = Path(cache_dir).resolve()
         self.collision, self.decomposed = decompose(self.mesh, source, path.stem, decomposition,

@@ -8,4 +8,4 @@ from graspexp.core.registry import Registry
 GRIPPERS = Registry("gripper", ["graspexp.sim.grippers"], runtime=("physics",))
 OBJECTS = Registry("object", ["graspexp.sim.objects"])
 # A sampler may take the hand's geometry and the object's surface at rest (graspexp.sim.samplers.build_sampler).
-SAMPLERS = Registry("sampler", ["graspexp.sim.samplers"], runtime=("surface", "hand"))
+SAMPLERS = Registry("sampler", ["graspexp.sim.samplers"], runtime=("surface", "hand"), named=True)

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import logging
+
 from graspexp.core.errors import ConfigError
 from graspexp.stages.job import Job, Stage
 from graspexp.tracking.report import report_sweep, write_report
+
+log = logging.getLogger("graspexp")
 
 
 def report(job: Job) -> None:
@@ -20,6 +24,7 @@ def report(job: Job) -> None:
             for path in written.files:
                 tracker.log_artifact(path, "report")
     job.metrics["report/runs"] = float(len(written.rows))
+    log.info("report of %d runs: %s", len(written.rows), written.markdown)
 
 
 STAGE = Stage("report", report, opens_run=False)

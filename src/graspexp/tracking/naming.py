@@ -36,7 +36,8 @@ class SweepJob:
 def configured_names(config: Mapping[str, Any]) -> dict[str, str]:
     """The names a composed config gives its components, for a job whose components were never built."""
     return {"gripper": str(config["gripper"]["name"]), "object": str(config["object"]["name"]),
-            "sampler": str(config["sampler"]["type"]), "classifier": str(config["classifier"]["type"])}
+            "sampler": str(config["sampler"].get("name", config["sampler"]["type"])),
+            "classifier": str(config["classifier"]["type"])}
 
 
 def run_name(names: Mapping[str, str], sweep: SweepJob | None = None) -> str:

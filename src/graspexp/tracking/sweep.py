@@ -123,6 +123,9 @@ class MlflowSweep(Callback):
         try:
             tracker = tracker_for(config)
             if not tracker.enabled:
+                if config.report.after_sweep:
+                    log.warning("tracking.enabled=false: this sweep writes no report (the report compares the jobs' "
+                                "MLflow runs); each job's figures are in its metrics.json under %s", directory)
                 return
             self.experiment_id = tracker.experiment_id()
         except ConfigError as error:
