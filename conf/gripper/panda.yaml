@@ -14,7 +14,6 @@ finger_joints:                       # joint: [open, closed] (m from the centre 
   panda_finger_joint2: [0.04, 0.0]
 finger_force: 10.0                   # N per finger; 15 g fingers at 0.1 m/s cannot press harder than ~17 N in PyBullet
 finger_speed: 0.1                    # m/s
-base_force: 100.0                    # N
 max_opening: 0.08                    # m between the pads fully open
 finger_depth: 0.018                  # m: the rubber pad's length along the approach
 closing_axis: [0.0, 1.0, 0.0]

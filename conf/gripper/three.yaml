@@ -18,7 +18,6 @@ finger_joints:                       # joint: [open, closed] (rad)
 finger_force: 1.0                    # N m, motor limit per joint: (unanchored) at 1.5 a 0.01 mm nudge flipped 2 % of cube
                                      # labels and 3 % of duck labels (tips sank into its hull); at 1.0 1.3 % and 0 %
 finger_speed: 1.5                    # rad/s
-base_force: 100.0                    # N
 max_opening: 0.111           # m: twice the distance from the TCP axis to the open distal links (ray-measured)
 finger_depth: 0.046          # m: the distal links reach 1.9 cm behind the TCP to 2.7 cm past it (measured)
 closing_axis: null           # three fingers 120 degrees apart: no single closing axis

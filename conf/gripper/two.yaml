@@ -13,7 +13,6 @@ finger_joints:                       # joint: [open, closed] (rad)
   right_gripper_joint: [0.548, 0.0]
 finger_force: 10.0                   # N m, motor limit
 finger_speed: 1.0                    # rad/s
-base_force: 100.0                    # N, limit of the constraint that carries the hand
 max_opening: 0.107           # m between the fingertip pads at the TCP, open (ray-measured in PyBullet)
 finger_depth: 0.035          # m: the fingertip links reach 2.3 cm behind the TCP to 1.0 cm past it (measured)
 closing_axis: [0.0, 1.0, 0.0]  # the fingers close along TCP y (measured)

@@ -13,7 +13,6 @@ finger_joints:                       # joint: [open, closed] (m; +q closes)
   gripper_right_hinge_joint: [0.0, 0.05]
 finger_force: 20.0                   # N per finger (each finger moves 0.4 kg: no motor saturation)
 finger_speed: 0.1                    # m/s
-base_force: 100.0                    # N
 max_opening: 0.104                   # m between the pads at q = 0
 finger_depth: 0.15                   # m: the finger boxes are the pads, 15 cm long
 closing_axis: [0.0, 1.0, 0.0]

@@ -80,12 +80,21 @@ PROCESSES = f"an integer from 1 to {cores()} (this machine's cores) or 'auto'"
 
 
 def declared_fields(target: Any) -> dict[str, Field]:
-    """The settings a dataclass declares, or the keyword parameters a component's constructor takes."""
+    """The settings a dataclass declares, or the keyword parameters a component takes: its constructor's, and the
+    fields of its `Parameters` dataclass if it has one (so a component type inherits a family's parameters,
+    declared once, and adds its own)."""
+    parameters = getattr(target, "Parameters", None)
+    if isinstance(target, type) and dataclasses.is_dataclass(parameters):
+        return {**declared_fields(parameters), **_signature_fields(target)}
     if dataclasses.is_dataclass(target):
         hints = get_type_hints(target, include_extras=True)
         return {f.name: _field(f.name, hints[f.name], f.default if f.default is not dataclasses.MISSING else
                                f.default_factory() if f.default_factory is not dataclasses.MISSING else
                                inspect.Parameter.empty) for f in dataclasses.fields(target)}
+    return _signature_fields(target)
+
+
+def _signature_fields(target: Any) -> dict[str, Field]:
     function = target.__init__ if isinstance(target, type) else target
     hints = get_type_hints(function, include_extras=True)
     signature = inspect.signature(target)

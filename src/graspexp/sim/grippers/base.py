@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import pybullet as pb
 from pybullet_utils.bullet_client import BulletClient
@@ -23,7 +23,7 @@ from graspexp.sim.motion import Motion, plan_motion
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS
 
-# The parameters every gripper type takes, declared once (the registry and the config reference read them).
+# What a hand's parameters mean and accept, for every gripper type's Parameters below.
 TcpXyz = Annotated[tuple[float, float, float], Spec("the TCP in the base link frame", "m")]
 TcpRpy = Annotated[tuple[float, float, float], Spec("the TCP's orientation there, z along the approach", "rad")]
 FingerJoints = Annotated[Mapping[str, tuple[float, float]], Spec("each driven joint: [open, closed]", "rad or m")]
@@ -48,6 +48,43 @@ CoupleFingers = Annotated[bool, Spec("the two finger joints move as one, as a si
 Name = Annotated[str, Spec("the name runs and datasets use")]
 CacheDir = Annotated[str, Spec("folder of generated files (loadable URDF copies, generated hands), shared by "
                                "runs and workers; the YAML sets ${paths.outputs}/assets")]
+
+
+@dataclass(frozen=True, kw_only=True)
+class HandParameters:
+    """The parameters every gripper type takes, declared once: a type's own `Parameters` subclass this and add
+    theirs (the registry, the config schema and the reference read the fields, graspexp.core.settings)."""
+
+    spinning_friction: SpinningFriction = 0.1
+    contact_stiffness: ContactStiffness = None
+    contact_damping: ContactDamping = None
+    base_force: BaseForce = 100.0
+    couple_fingers: CoupleFingers = False
+    name: Name = ""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModelHandParameters(HandParameters):
+    """A hand from a model file (URDF or SDF): its TCP, driven joints, motors and geometry, given, not derived."""
+
+    tcp_xyz: TcpXyz
+    tcp_rpy: TcpRpy
+    finger_joints: FingerJoints
+    finger_force: FingerForce
+    finger_speed: FingerSpeed
+    max_opening: MaxOpening
+    finger_depth: FingerDepth
+    closing_axis: ClosingAxis
+    lateral_friction: LateralFriction = 1.0
+
+    def hand(self, model: Path, name: str) -> dict[str, Any]:
+        """FloatingHand's keywords for the checked, loadable `model`."""
+        return dict(model=model, name=self.name or name, tcp_xyz=self.tcp_xyz, tcp_rpy=self.tcp_rpy,
+                    finger_joints=driven_joints(self.finger_joints), finger_force=self.finger_force,
+                    finger_speed=self.finger_speed, base_force=self.base_force,
+                    geometry=HandGeometry.checked(self.max_opening, self.finger_depth, self.closing_axis),
+                    surfaces=Surfaces.checked(self.lateral_friction, self.spinning_friction, self.contact_stiffness,
+                                              self.contact_damping), couple_fingers=self.couple_fingers)
 
 
 @dataclass(frozen=True)
@@ -238,45 +275,25 @@ class FloatingHand(Hand):
         )
 
 
+@dataclass(frozen=True, kw_only=True)
+class UrdfParameters(ModelHandParameters):
+    urdf: Annotated[str, Spec("the hand's URDF: a path, or relative to assets/ or pybullet_data")]
+    cache_dir: CacheDir = DEFAULT_CACHE
+
+
 @GRIPPERS.register("urdf_gripper")
 class UrdfGripper(FloatingHand):
-    """A hand on a free base, from a URDF. The base follows a constraint whose target moves at a bounded speed.
+    """A hand on a free base from a URDF: the TCP in its base link frame, each driven joint's [open, closed]
+    positions, the motors' limits and the hand's geometry for samplers. A URDF that names
+    `package://pybullet_data/` meshes is loaded through a copy in `cache_dir`."""
 
-    `tcp_xyz`/`tcp_rpy`: the TCP in the URDF base link frame (m, rad). `finger_joints` maps each driven
-    joint name to its [open, closed] positions (rad or m). `finger_force` is the motor force limit (N m or N),
-    `finger_speed` its velocity limit (rad/s or m/s), `base_force` the constraint's force limit (N).
-    `max_opening`, `finger_depth` and `closing_axis` are the hand's geometry for samplers (`geometry`). A URDF
-    that names `package://pybullet_data/` meshes is loaded through a copy in `cache_dir`.
-    """
+    Parameters = UrdfParameters
 
-    def __init__(
-        self,
-        urdf: Annotated[str, Spec("the hand's URDF: a path, or relative to assets/ or pybullet_data")],
-        tcp_xyz: TcpXyz,
-        tcp_rpy: TcpRpy,
-        finger_joints: FingerJoints,
-        finger_force: FingerForce,
-        finger_speed: FingerSpeed,
-        base_force: BaseForce,
-        max_opening: MaxOpening,
-        finger_depth: FingerDepth,
-        closing_axis: ClosingAxis,
-        lateral_friction: LateralFriction = 1.0,
-        spinning_friction: SpinningFriction = 0.1,
-        contact_stiffness: ContactStiffness = None,
-        contact_damping: ContactDamping = None,
-        couple_fingers: CoupleFingers = False,
-        name: Name = "",
-        cache_dir: CacheDir = DEFAULT_CACHE,
-    ) -> None:
-        path = resolve_asset(urdf, "gripper.urdf")
-        joints = driven_joints(finger_joints)
-        check_urdf("gripper.urdf", urdf, path, joints)
-        super().__init__(model=materialize(path, Path(cache_dir).resolve()), name=name or path.stem, tcp_xyz=tcp_xyz,
-                         tcp_rpy=tcp_rpy, finger_joints=joints, finger_force=finger_force, finger_speed=finger_speed,
-                         base_force=base_force, geometry=HandGeometry.checked(max_opening, finger_depth, closing_axis),
-                         surfaces=Surfaces.checked(lateral_friction, spinning_friction, contact_stiffness,
-                                                   contact_damping), couple_fingers=couple_fingers)
+    def __init__(self, **parameters: Any) -> None:
+        p = UrdfParameters(**parameters)
+        path = resolve_asset(p.urdf, "gripper.urdf")
+        check_urdf("gripper.urdf", p.urdf, path, driven_joints(p.finger_joints))
+        super().__init__(**p.hand(materialize(path, Path(p.cache_dir).resolve()), path.stem))
 
 
 def moved_links(client: BulletClient, body: int, joints: list[int]) -> set[int]:

@@ -13,23 +13,14 @@ solver iterations and time step), so the force limit is the force the pads press
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
 from graspexp.sim.assets import DEFAULT_CACHE, cached_file
-from graspexp.sim.grippers.base import (
-    BaseForce,
-    CacheDir,
-    ContactDamping,
-    ContactStiffness,
-    CoupleFingers,
-    FloatingHand,
-    Name,
-    SpinningFriction,
-    Surfaces,
-)
+from graspexp.sim.grippers.base import CacheDir, FloatingHand, HandParameters, Name, Surfaces
 from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.registries import GRIPPERS
 from graspexp.sim.world import PhysicsSettings
@@ -44,6 +35,27 @@ def required_finger_mass(finger_force: float, finger_speed: float, physics: Phys
     return finger_force * physics.time_step / (SATURATION * physics.solver_iterations * finger_speed)
 
 
+@dataclass(frozen=True, kw_only=True)
+class ParallelJawParameters(HandParameters):
+    max_opening: Annotated[float, Spec("distance between the pads fully open", "m", gt=0)] = 0.085
+    finger_length: Annotated[float, Spec("finger length along the approach", "m", gt=0)] = 0.05
+    finger_width: Annotated[float, Spec("finger width across the closing direction", "m", gt=0)] = 0.02
+    finger_thickness: Annotated[float, Spec("finger thickness along the closing direction", "m", gt=0)] = 0.01
+    palm_size: Annotated[tuple[float, float, float] | None, Spec(
+        "palm box (x, y, z); null: finger width + 1 cm, the open fingers' span + 1 cm, 3 cm", "m",
+        allowed="a list of 3 positive numbers or null")] = None
+    palm_mass: Annotated[float, Spec("palm mass", "kg", gt=0)] = 0.5
+    finger_mass: Annotated[float | None, Spec("mass of each finger; null: enough for the motor to press "
+                                              "with twice finger_force", "kg", gt=0)] = None
+    pad_friction: Annotated[float, Spec("friction coefficient of the pads (and the palm)", ge=0)] = 1.0
+    finger_force: Annotated[float, Spec("motor force limit per finger", "N", gt=0)] = 20.0
+    finger_speed: Annotated[float, Spec("motor velocity limit", "m/s", gt=0)] = 0.1
+    tcp_from_tip: Annotated[float | None, Spec("TCP distance from the fingertips; null: half the finger length",
+                                               "m", ge=0, le="gripper.finger_length")] = None
+    name: Name = "parallel_jaw"
+    cache_dir: CacheDir = DEFAULT_CACHE
+
+
 @GRIPPERS.register("parallel_jaw")
 class ParallelJaw(FloatingHand):
     """Two flat box fingers on a box palm, from dimensions in m, masses in kg, force in N and speed in m/s. The
@@ -53,51 +65,30 @@ class ParallelJaw(FloatingHand):
 
     `physics` is the run's, passed by the code (no config key sets it): the default finger mass is sized for it."""
 
-    def __init__(
-        self,
-        max_opening: Annotated[float, Spec("distance between the pads fully open", "m", gt=0)] = 0.085,
-        finger_length: Annotated[float, Spec("finger length along the approach", "m", gt=0)] = 0.05,
-        finger_width: Annotated[float, Spec("finger width across the closing direction", "m", gt=0)] = 0.02,
-        finger_thickness: Annotated[float, Spec("finger thickness along the closing direction", "m", gt=0)] = 0.01,
-        palm_size: Annotated[tuple[float, float, float] | None, Spec(
-            "palm box (x, y, z); null: finger width + 1 cm, the open fingers' span + 1 cm, 3 cm", "m",
-            allowed="a list of 3 positive numbers or null")] = None,
-        palm_mass: Annotated[float, Spec("palm mass", "kg", gt=0)] = 0.5,
-        finger_mass: Annotated[float | None, Spec("mass of each finger; null: enough for the motor to press "
-                                                  "with twice finger_force", "kg", gt=0)] = None,
-        pad_friction: Annotated[float, Spec("friction coefficient of the pads (and the palm)", ge=0)] = 1.0,
-        spinning_friction: SpinningFriction = 0.1,
-        contact_stiffness: ContactStiffness = None,
-        contact_damping: ContactDamping = None,
-        finger_force: Annotated[float, Spec("motor force limit per finger", "N", gt=0)] = 20.0,
-        finger_speed: Annotated[float, Spec("motor velocity limit", "m/s", gt=0)] = 0.1,
-        base_force: BaseForce = 100.0,
-        couple_fingers: CoupleFingers = False,
-        tcp_from_tip: Annotated[float | None, Spec("TCP distance from the fingertips; null: half the finger length",
-                                                   "m", ge=0, le="gripper.finger_length")] = None,
-        name: Name = "parallel_jaw",
-        cache_dir: CacheDir = DEFAULT_CACHE,
-        physics: PhysicsSettings = PhysicsSettings(),
-    ) -> None:
-        span = max_opening + 2.0 * finger_thickness
-        palm = (finger_width + 0.01, span + 0.01, 0.03) if palm_size is None else tuple(map(float, palm_size))
+    Parameters = ParallelJawParameters
+
+    def __init__(self, physics: PhysicsSettings = PhysicsSettings(), **parameters: Any) -> None:
+        p = ParallelJawParameters(**parameters)
+        span = p.max_opening + 2.0 * p.finger_thickness
+        palm = (p.finger_width + 0.01, span + 0.01, 0.03) if p.palm_size is None else tuple(map(float, p.palm_size))
         if min(palm) <= 0 or palm[1] < span - 1e-9:
             raise ConfigError("gripper.palm_size", list(palm), f"3 positive numbers, y at least max_opening + 2 "
                               f"finger_thickness ({span:.6g} m): the open fingers must not overhang the palm")
-        mass = max(MIN_FINGER_MASS, 2.0 * required_finger_mass(finger_force, finger_speed, physics)) \
-            if finger_mass is None else float(finger_mass)
-        from_tip = finger_length / 2.0 if tcp_from_tip is None else float(tcp_from_tip)
-        text = jaw_urdf(name, max_opening, (finger_width, finger_thickness, finger_length), palm, palm_mass, mass)
-        self.generated = cached_file(Path(cache_dir).resolve(), name, ".urdf", text.encode())
-        half = round(max_opening / 2.0, 9)
+        mass = max(MIN_FINGER_MASS, 2.0 * required_finger_mass(p.finger_force, p.finger_speed, physics)) \
+            if p.finger_mass is None else float(p.finger_mass)
+        from_tip = p.finger_length / 2.0 if p.tcp_from_tip is None else float(p.tcp_from_tip)
+        text = jaw_urdf(p.name, p.max_opening, (p.finger_width, p.finger_thickness, p.finger_length), palm,
+                        p.palm_mass, mass)
+        self.generated = cached_file(Path(p.cache_dir).resolve(), p.name, ".urdf", text.encode())
+        half = round(p.max_opening / 2.0, 9)
         joints = {"left_finger_joint": (half, 0.0), "right_finger_joint": (half, 0.0)}
         self.finger_mass = mass
-        super().__init__(model=self.generated, name=name, tcp_xyz=(0.0, 0.0, palm[2] + finger_length - from_tip),
-                         tcp_rpy=(0.0, 0.0, 0.0), finger_joints=joints, finger_force=finger_force,
-                         finger_speed=finger_speed, base_force=base_force,
-                         geometry=HandGeometry(float(max_opening), float(finger_length), (0.0, 1.0, 0.0)),
-                         surfaces=Surfaces.checked(pad_friction, spinning_friction, contact_stiffness, contact_damping),
-                         couple_fingers=couple_fingers)
+        super().__init__(model=self.generated, name=p.name, tcp_xyz=(0.0, 0.0, palm[2] + p.finger_length - from_tip),
+                         tcp_rpy=(0.0, 0.0, 0.0), finger_joints=joints, finger_force=p.finger_force,
+                         finger_speed=p.finger_speed, base_force=p.base_force,
+                         geometry=HandGeometry(float(p.max_opening), float(p.finger_length), (0.0, 1.0, 0.0)),
+                         surfaces=Surfaces.checked(p.pad_friction, p.spinning_friction, p.contact_stiffness,
+                                                   p.contact_damping), couple_fingers=p.couple_fingers)
 
 
 def box_inertia(mass: float, size: tuple[float, float, float]) -> tuple[float, float, float]:

@@ -2,37 +2,23 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 from pybullet_utils.bullet_client import BulletClient
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
 from graspexp.sim.assets import check_joints, find_mesh, parse_model, resolve_asset
-from graspexp.sim.grippers.base import (
-    BaseForce,
-    ClosingAxis,
-    ContactDamping,
-    ContactStiffness,
-    CoupleFingers,
-    FingerDepth,
-    FingerForce,
-    FingerJoints,
-    FingerSpeed,
-    FloatingHand,
-    LateralFriction,
-    MaxOpening,
-    Name,
-    SpinningFriction,
-    Surfaces,
-    TcpRpy,
-    TcpXyz,
-    driven_joints,
-)
-from graspexp.sim.grippers.hand import HandGeometry
+from graspexp.sim.grippers.base import FloatingHand, ModelHandParameters, driven_joints
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS
+
+
+@dataclass(frozen=True, kw_only=True)
+class SdfParameters(ModelHandParameters):
+    sdf: Annotated[str, Spec("the hand's SDF: a path, or relative to assets/ or pybullet_data")]
 
 
 @GRIPPERS.register("sdf_gripper")
@@ -41,33 +27,13 @@ class SdfGripper(FloatingHand):
     given in that model's base link frame. The parameters are the URDF hand's, with `sdf` for `urdf`; the
     pose the SDF gives its model is replaced by the one the trial asks for."""
 
-    def __init__(
-        self,
-        sdf: Annotated[str, Spec("the hand's SDF: a path, or relative to assets/ or pybullet_data")],
-        tcp_xyz: TcpXyz,
-        tcp_rpy: TcpRpy,
-        finger_joints: FingerJoints,
-        finger_force: FingerForce,
-        finger_speed: FingerSpeed,
-        base_force: BaseForce,
-        max_opening: MaxOpening,
-        finger_depth: FingerDepth,
-        closing_axis: ClosingAxis,
-        lateral_friction: LateralFriction = 1.0,
-        spinning_friction: SpinningFriction = 0.1,
-        contact_stiffness: ContactStiffness = None,
-        contact_damping: ContactDamping = None,
-        couple_fingers: CoupleFingers = False,
-        name: Name = "",
-    ) -> None:
-        path = resolve_asset(sdf, "gripper.sdf", "SDF")
-        joints = driven_joints(finger_joints)
-        check_sdf(sdf, path, joints)
-        super().__init__(model=path, name=name or path.stem, tcp_xyz=tcp_xyz, tcp_rpy=tcp_rpy, finger_joints=joints,
-                         finger_force=finger_force, finger_speed=finger_speed, base_force=base_force,
-                         geometry=HandGeometry.checked(max_opening, finger_depth, closing_axis),
-                         surfaces=Surfaces.checked(lateral_friction, spinning_friction, contact_stiffness,
-                                                   contact_damping), couple_fingers=couple_fingers)
+    Parameters = SdfParameters
+
+    def __init__(self, **parameters: Any) -> None:
+        p = SdfParameters(**parameters)
+        path = resolve_asset(p.sdf, "gripper.sdf", "SDF")
+        check_sdf(p.sdf, path, driven_joints(p.finger_joints))
+        super().__init__(**p.hand(path, path.stem))
 
     def _load_body(self, client: BulletClient, link: Pose) -> int:
         (body,) = client.loadSDF(str(self.model))
