@@ -1,19 +1,16 @@
 """The docs say what the code does: the config reference is generated from the settings' declarations, and
-the settings' own defaults are the ones conf/ ships."""
+debug=small does what the pages say."""
 
 from __future__ import annotations
 
-import dataclasses
-
-import pytest
-from omegaconf import OmegaConf
-
-from conftest import ROOT, compose_config
-from graspexp.core.settings import declared_fields
+from conftest import ROOT, compose_config, train_settings
+from graspexp.dataset import load_dataset, usable_rows
+from graspexp.learn.registries import CLASSIFIERS, FEATURES
+from graspexp.learn.training import TrainSettings, train_classifier
 from graspexp.reference import reference
-from graspexp.stages.settings import Settings
 
 REFERENCE = ROOT / "docs" / "reference" / "config.md"
+GRASPS = ROOT / "tests" / "data" / "model_before_layout_rows.csv"  # 40 collected grasps, 17 held
 
 
 def test_the_config_reference_is_current() -> None:
@@ -23,3 +20,18 @@ def test_the_config_reference_is_current() -> None:
 
 def test_the_readme_is_a_guide() -> None:
     assert len((ROOT / "README.md").read_bytes()) <= 12_000
+
+
+def test_debug_small_is_small_under_the_default_scheme() -> None:
+    """debug=small holds out 2 folds once under the default repeated_kfold (not its 5 x 3), and training a dataset
+    fits one pass that holds every row out once."""
+    cfg = compose_config(["debug=small"])
+    settings = train_settings(cfg)
+    assert settings.scheme == TrainSettings().scheme == "repeated_kfold"
+    assert (settings.outer_folds, settings.repeats, settings.cv_folds) == (2, 1, 2)
+
+    dataset = usable_rows(load_dataset(GRASPS))
+    tunable = CLASSIFIERS.build(cfg.classifier, features=FEATURES.build(cfg.features, rest_rpy=(0.0, 0.0, 0.0)), seed=0)
+    result = train_classifier(dataset, tunable, settings, seed=0)
+    assert result.metrics["passes"] == settings.repeats
+    assert sorted(result.held_out["grasp_id"]) == sorted(dataset["grasp_id"])

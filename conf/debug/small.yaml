@@ -1,8 +1,11 @@
 # @package _global_
-# A small run to try things, whatever the gripper, object and classifier: python run.py debug=small
-# 40 grasps and 10 fresh ones from the wide hemisphere (failures are common there, so both labels occur; another
-# sampler= replaces it), a 0.5 s hold, one process, one tuning candidate (the classifier's own params), two folds.
-# The tests start from it too.
+# A small run to try things, whatever the gripper, object and classifier: 40 grasps of the wide hemisphere, 10
+# fresh ones, a 0.5 s hold, one process, one tuning candidate, 2 folds x 1 repeat.
+#   python run.py debug=small
+# The wide hemisphere's failures are common, so both labels occur (another sampler= replaces it). The one tuning
+# candidate is the classifier's own params. The held-out estimate is 2 stratified folds, once (train.outer_folds,
+# train.repeats: not the default 5 folds x 3 repeats; with one repeat the train/*_std metrics are 0), each training
+# part tuned on 2 inner folds (train.cv_folds). The tests start from it too.
 defaults:
   - override /sampler: hemisphere_wide
 collect:
@@ -14,7 +17,8 @@ evaluate:
 protocol:
   hold_duration: 0.5
 train:
-  splits: 2
+  outer_folds: 2
+  repeats: 1
   cv_folds: 2
   n_jobs: 1
 classifier:
