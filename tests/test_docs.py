@@ -1,13 +1,15 @@
-"""The docs say what the code does: the config reference is generated from the settings' declarations, and
-debug=small does what the pages say."""
+"""The docs say what the code does: the config reference and the guides' options and registries tables are generated
+from conf/ and the declarations, and debug=small does what the pages say."""
 
 from __future__ import annotations
 
-from conftest import ROOT, compose_config, train_settings
+import pytest
+
+from conftest import CONF, ROOT, compose_config, train_settings
 from graspexp.dataset import load_dataset, usable_rows
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import TrainSettings, train_classifier
-from graspexp.reference import reference
+from graspexp.reference import BLOCK, PAGES, reference, rewrite, summary
 
 REFERENCE = ROOT / "docs" / "reference" / "config.md"
 GRASPS = ROOT / "tests" / "data" / "model_before_layout_rows.csv"  # 40 collected grasps, 17 held
@@ -18,13 +20,22 @@ def test_the_config_reference_is_current() -> None:
         "regenerate it: python -m graspexp.reference docs/reference/config.md"
 
 
+@pytest.mark.parametrize("page", PAGES)
+def test_the_guides_generated_tables_are_current(page: str) -> None:
+    """Each guide has a generated block and it is what conf/ and the registries give now (a new option file or
+    registered type changes it)."""
+    text = (ROOT / page).read_text()
+    assert BLOCK.search(text), f"{page} has no generated block"
+    assert rewrite(text) == text, "regenerate them: python -m graspexp.reference --pages"
+
+
 def test_the_readme_is_a_guide() -> None:
     assert len((ROOT / "README.md").read_bytes()) <= 12_000
 
 
-def test_debug_small_is_small_under_the_default_scheme() -> None:
-    """debug=small holds out 2 folds once under the default repeated_kfold (not its 5 x 3), and training a dataset
-    fits one pass that holds every row out once."""
+def test_debug_small_is_small_under_the_default_scheme_and_says_so() -> None:
+    """debug=small holds out 2 folds once under the default repeated_kfold (not its 5 x 3), training a dataset fits
+    one pass that holds every row out once, and the sentence the guides' tables show gives the same counts."""
     cfg = compose_config(["debug=small"])
     settings = train_settings(cfg)
     assert settings.scheme == TrainSettings().scheme == "repeated_kfold"
@@ -35,3 +46,7 @@ def test_debug_small_is_small_under_the_default_scheme() -> None:
     result = train_classifier(dataset, tunable, settings, seed=0)
     assert result.metrics["passes"] == settings.repeats
     assert sorted(result.held_out["grasp_id"]) == sorted(dataset["grasp_id"])
+
+    said = summary(CONF / "debug" / "small.yaml")
+    assert f"{settings.outer_folds} folds x {settings.repeats} repeat" in said
+    assert f"{cfg.collect.num_grasps} grasps" in said and f"{cfg.evaluate.num_grasps} fresh" in said

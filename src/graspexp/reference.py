@@ -1,10 +1,14 @@
 """The config reference, generated from the declarations the schemas are made of (graspexp.config) so it cannot
 drift: every key with its type, unit, default (as conf/ ships it) and meaning, every registered component type,
-and every option with its parameters and the keys it sets.
+and every option with its parameters and the keys it sets. The guides' tables of groups, options and registries
+(README.md, docs/getting-started.md, docs/how-to/extend.md) are generated blocks too, between
+`<!-- generated: NAME -->` and `<!-- end generated -->` lines, so a new option file or type shows there without
+anyone remembering to add it.
 
-    python -m graspexp.reference docs/reference/config.md
+    python -m graspexp.reference docs/reference/config.md     # the config reference
+    python -m graspexp.reference --pages                      # the guides' generated blocks, in place
 
-A test compares the committed page with a fresh one.
+Tests compare the committed pages with fresh ones.
 """
 
 from __future__ import annotations
@@ -12,11 +16,13 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import json
+import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 from graspexp.config import CONF_DIR, compose
 from graspexp.core.registry import Registry
@@ -24,6 +30,11 @@ from graspexp.core.settings import Field, allowed_text, declared_fields, describ
 from graspexp.stages.settings import COMPONENTS, Settings
 
 OTHER_GROUPS = ("debug", "experiment", "hydra/launcher")
+# The groups a newcomer picks options from, in the guides' order.
+OPTION_GROUPS = (*COMPONENTS, "protocol", "sim", "debug", "experiment")
+ROOT = CONF_DIR.parent
+PAGES = ("README.md", "docs/getting-started.md", "docs/how-to/extend.md")  # the guides with generated blocks
+BLOCK = re.compile(r"(<!-- generated: (?P<name>[a-z]+) -->\n).*?(?=<!-- end generated -->)", re.DOTALL)
 
 
 def shipped(overrides: list[str]) -> dict[str, Any]:
@@ -65,11 +76,16 @@ def _sets(group: str, option: str) -> str:
         "Sets no key: every value is a default."
 
 
+def option_type(group: str, option: str) -> str:
+    """The registered type a component option names."""
+    return shipped([f"{group}={option}"])[group]["type"]
+
+
 def _types(group: str, registry: Registry) -> list[str]:
     """The registered types of a group: where each lives, what it is, which options use it."""
     users: dict[str, list[str]] = {}
     for option in options(group):
-        users.setdefault(shipped([f"{group}={option}"])[group]["type"], []).append(f"`{option}`")
+        users.setdefault(option_type(group, option), []).append(f"`{option}`")
     rows = ["| type | defined in | what it is | options |", "|---|---|---|---|"]
     for name in registry.names():
         factory = registry.get(name)
@@ -78,16 +94,102 @@ def _types(group: str, registry: Registry) -> list[str]:
     return [*rows, ""]
 
 
-def _first_comment(path: Path) -> str:
-    """The comment an option file opens with, as one line (its usage lines left out)."""
+def _header(path: Path) -> list[str]:
+    """The comment lines an option file opens with, without `#` and Hydra's package line."""
     lines = []
     for line in path.read_text().splitlines():
         if not line.startswith("#"):
             break
-        text = line.lstrip("# ").strip()
-        if "@package" not in line and not text.startswith("python "):
-            lines.append(text)
-    return " ".join(lines)
+        if "@package" not in line:
+            lines.append(line.lstrip("# ").strip())
+    return lines
+
+
+def _is_usage(line: str) -> bool:
+    return line.startswith("python ")
+
+
+def _first_comment(path: Path) -> str:
+    """The comment an option file opens with, as one line (its usage lines left out)."""
+    return " ".join(line for line in _header(path) if not _is_usage(line))
+
+
+def summary(path: Path) -> str:
+    """An option file's first header sentence: what the guides' tables say it is. A sentence that ends in a colon
+    before a usage line (`in one command:`) ends with that command."""
+    lines = _header(path)
+    usage = next((i for i, line in enumerate(lines) if _is_usage(line)), len(lines))
+    text = re.split(r"(?<=\.)\s+(?=[A-Z(`])", " ".join(lines[:usage]), maxsplit=1)[0]
+    if text.endswith(":") and usage < len(lines):
+        text += " `" + re.split(r"\s{2,}", lines[usage])[0] + "`"
+    return text.replace("|", "\\|")
+
+
+def default_options() -> dict[str, str]:
+    """Each group's option in conf/config.yaml's defaults list (groups left out by default are absent)."""
+    entries = OmegaConf.load(CONF_DIR / "config.yaml").defaults
+    return {key: value for entry in entries if isinstance(entry, DictConfig) for key, value in entry.items()
+            if isinstance(value, str)}
+
+
+def _option_name(group: str, option: str, defaults: dict[str, str]) -> str:
+    return f"`{option}`" + (" (default)" if defaults.get(group) == option else "")
+
+
+def groups_table() -> str:
+    """One line per group a newcomer chooses from: its options and registered types (the README's form, short
+    because the README must stay a guide; getting-started has each option's sentence)."""
+    defaults = default_options()
+    rows = ["| group | options | registered types |", "|---|---|---|"]
+    for group in OPTION_GROUPS:
+        types = ", ".join(f"`{name}`" for name in COMPONENTS[group].names()) if group in COMPONENTS else "-"
+        rows.append(f"| `{group}` | {', '.join(_option_name(group, option, defaults) for option in options(group))} "
+                    f"| {types} |")
+    return "\n".join(rows) + "\n"
+
+
+def options_table() -> str:
+    """Every option of every group a newcomer chooses from: its registered type (for a component) and what it is."""
+    defaults = default_options()
+    rows = ["| group | option | type | what it is |", "|---|---|---|---|"]
+    for group in OPTION_GROUPS:
+        for number, option in enumerate(options(group)):
+            kind = f"`{option_type(group, option)}`" if group in COMPONENTS else "-"
+            name = _option_name(group, option, defaults)
+            rows.append(f"| {f'`{group}`' if number == 0 else ''} | {name} | {kind} | "
+                        f"{summary(CONF_DIR / group / f'{option}.yaml')} |")
+    return "\n".join(rows) + "\n"
+
+
+def _registry_home(registry: Registry) -> str:
+    """Where a registry is defined: the name a `registries` module of graspexp gives it."""
+    for module_name, module in sorted(sys.modules.items()):
+        if module_name.startswith("graspexp.") and module_name.endswith(".registries"):
+            for name, value in vars(module).items():
+                if value is registry:
+                    return f"`{name}` in `{module_name}`"
+    raise LookupError(f"no graspexp registries module defines the {registry.group} registry")
+
+
+def registries_table() -> str:
+    """Each component group's registry and its registered types with the module each is defined in: where a new
+    type goes."""
+    rows = ["| group | registry | registered types, by the module they are defined in |", "|---|---|---|"]
+    for group, registry in COMPONENTS.items():
+        modules: dict[str, list[str]] = {}
+        for name in registry.names():
+            modules.setdefault(registry.get(name).__module__, []).append(f"`{name}`")
+        types = "; ".join(f"{', '.join(names)} in `{module}`" for module, names in sorted(modules.items()))
+        rows.append(f"| `{group}` | {_registry_home(registry)} | {types} |")
+    return "\n".join(rows) + "\n"
+
+
+BLOCKS: dict[str, Callable[[], str]] = {"groups": groups_table, "options": options_table, "registries": registries_table}
+
+
+def rewrite(text: str) -> str:
+    """A page with each generated block's lines replaced by a fresh rendering; an unknown block name is a KeyError."""
+    return BLOCK.sub(lambda found: found.group(1) + BLOCKS[found.group("name")](), text)
 
 
 def reference() -> str:
@@ -129,8 +231,10 @@ def reference() -> str:
 
 
 if __name__ == "__main__":
-    text = reference()
-    if len(sys.argv) > 1:
-        Path(sys.argv[1]).write_text(text)
+    if sys.argv[1:] == ["--pages"]:
+        for page in PAGES:
+            (ROOT / page).write_text(rewrite((ROOT / page).read_text()))
+    elif len(sys.argv) > 1:
+        Path(sys.argv[1]).write_text(reference())
     else:
-        sys.stdout.write(text)
+        sys.stdout.write(reference())
