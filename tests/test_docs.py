@@ -1,7 +1,9 @@
 """The docs say what the code does: the config reference and the guides' options and registries tables are generated
-from conf/ and the declarations, and debug=small does what the pages say."""
+from conf/ and the declarations, and what the pages say debug=small and the held-out estimate do is what they do."""
 
 from __future__ import annotations
+
+import re
 
 import pytest
 
@@ -50,3 +52,14 @@ def test_debug_small_is_small_under_the_default_scheme_and_says_so() -> None:
     said = summary(CONF / "debug" / "small.yaml")
     assert f"{settings.outer_folds} folds x {settings.repeats} repeat" in said
     assert f"{cfg.collect.num_grasps} grasps" in said and f"{cfg.evaluate.num_grasps} fresh" in said
+
+
+def test_no_page_says_train_splits_counts_under_repeated_kfold() -> None:
+    """`train.splits` is read by `train.scheme=splits` only, so a paragraph naming it names that scheme too."""
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+    for page in pages:
+        if page == REFERENCE:
+            continue
+        for paragraph in re.split(r"\n\s*\n", page.read_text()):
+            if "train.splits" in paragraph:
+                assert "scheme=splits" in paragraph, f"{page.relative_to(ROOT)}: {paragraph[:200]}"
