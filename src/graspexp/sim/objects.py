@@ -3,6 +3,7 @@ with a convex decomposition and its own inertia; one of pybullet_data's procedur
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -17,7 +18,7 @@ from graspexp.sim.meshes import DECOMPOSITIONS, decompose, mass_properties, mesh
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import OBJECTS
 
-# The parameters every object type takes, declared once (the registry and the config reference read them).
+# What an object's parameters mean and accept, for every object type's Parameters below.
 Scale = Annotated[float, Spec("global scaling of the model", gt=0)]
 Mass = Annotated[float, Spec("mass", "kg", gt=0)]
 LateralFriction = Annotated[float, Spec("friction coefficient", ge=0)]
@@ -39,9 +40,32 @@ DEPTH_PER_HEIGHT = -0.2  # approach_depth null: the TCP stops a fifth of the hei
 # (the cube's 5 cm give its -0.01 m)
 
 
-@OBJECTS.register("urdf_object")
+@dataclass(frozen=True, kw_only=True)
+class ObjectParameters:
+    """The parameters every object type takes, declared once: a type's own `Parameters` subclass this and add
+    theirs, or give one another default (the registry, the config schema and the reference read the fields)."""
+
+    scale: Scale = 1.0
+    mass: Mass = 0.1
+    lateral_friction: LateralFriction = 1.0
+    spinning_friction: SpinningFriction = 0.1
+    rolling_friction: RollingFriction = 0.0
+    rest_rpy: RestRpy = None
+    rest_seed: RestSeed = 0
+    approach_depth: ApproachDepth = None
+    symmetry: Symmetry = 1
+    name: Name = ""
+
+
+@dataclass(frozen=True, kw_only=True)
+class UrdfObjectParameters(ObjectParameters):
+    urdf: Annotated[str, Spec("the object's URDF: a path, or relative to assets/ or pybullet_data")]
+    rest_rpy: RestRpy = (0.0, 0.0, 0.0)
+    approach_depth: ApproachDepth = -0.01
+
+
 class GraspObject:
-    """A rigid object loaded from a URDF.
+    """A rigid object from a loadable URDF, what every object type is to the world and the samplers.
 
     `rest_rpy` (rad) is the orientation it is dropped in, so it settles on the face a person would expect
     (the duck stands on its bottom only with roll pi/2); null drops it in a random orientation drawn from
@@ -50,47 +74,27 @@ class GraspObject:
     (negative: short of it): it depends on the object's size (null: a fifth of its height at rest, short of
     the centre), and the protocol can override it. `symmetry`: the object looks the same after 1/n of a turn
     about the vertical it rests with; features=symmetric folds grasp angles by it, and the simulation does not
-    read it. PyBullet gives the URDF's collision shapes the inertia of their bounding box at `mass`.
+    read it. PyBullet gives the URDF's collision shapes the inertia of their bounding box at `mass` unless a type
+    passes the principal moments (kg m^2) as `inertia`.
     """
 
-    def __init__(
-        self,
-        urdf: Annotated[str, Spec("the object's URDF: a path, or relative to assets/ or pybullet_data")],
-        scale: Scale = 1.0,
-        mass: Mass = 0.1,
-        lateral_friction: LateralFriction = 1.0,
-        spinning_friction: SpinningFriction = 0.1,
-        rolling_friction: RollingFriction = 0.0,
-        rest_rpy: RestRpy = (0.0, 0.0, 0.0),
-        rest_seed: RestSeed = 0,
-        approach_depth: ApproachDepth = -0.01,
-        symmetry: Symmetry = 1,
-        name: Name = "",
-    ) -> None:
-        path = resolve_asset(urdf, "object.urdf")
-        check_urdf("object.urdf", urdf, path)
-        self._setup(path, name or path.stem, scale, mass, lateral_friction, spinning_friction, rolling_friction,
-                    rest_rpy, rest_seed, approach_depth, symmetry)
-
-    def _setup(self, urdf: Path, name: str, scale: float, mass: float, lateral_friction: float,
-               spinning_friction: float, rolling_friction: float, rest_rpy: tuple[float, float, float] | None,
-               rest_seed: int, approach_depth: float | None, symmetry: int,
-               inertia: tuple[float, float, float] | None = None) -> None:
-        """What every object type sets up once its URDF is checked. `inertia`: principal moments (kg m^2) to
-        give PyBullet instead of its bounding-box guess."""
+    def __init__(self, *, urdf: Path, name: str, parameters: ObjectParameters,
+                 inertia: tuple[float, float, float] | None = None) -> None:
+        """For an object type's constructor, once its `urdf` is checked and loadable."""
+        p = parameters
         self.urdf = urdf
-        self.name = name
-        self.scale = float(scale)
-        self.mass = float(mass)
+        self.name = p.name or name
+        self.scale = float(p.scale)
+        self.mass = float(p.mass)
         self.friction = dict(
-            lateralFriction=float(lateral_friction),
-            spinningFriction=float(spinning_friction),
-            rollingFriction=float(rolling_friction),
+            lateralFriction=float(p.lateral_friction),
+            spinningFriction=float(p.spinning_friction),
+            rollingFriction=float(p.rolling_friction),
         )
-        self.rest_rpy = None if rest_rpy is None else tuple(rest_rpy)
-        self.rest_seed = int(rest_seed)
-        self.approach_depth = None if approach_depth is None else float(approach_depth)
-        self.symmetry = int(symmetry)
+        self.rest_rpy = None if p.rest_rpy is None else tuple(p.rest_rpy)
+        self.rest_seed = int(p.rest_seed)
+        self.approach_depth = None if p.approach_depth is None else float(p.approach_depth)
+        self.symmetry = int(p.symmetry)
         self._dynamics: dict[str, Any] = {"mass": self.mass, **self.friction}
         if inertia is not None:  # in the same call: a mass alone makes PyBullet recompute the bounding-box inertia
             self._dynamics["localInertiaDiagonal"] = list(inertia)
@@ -150,28 +154,38 @@ class GraspObject:
         return Pose(*client.getBasePositionAndOrientation(self.body)) * self._frame_in_com
 
 
+@OBJECTS.register("urdf_object")
+class UrdfObject(GraspObject):
+    """A rigid object loaded from a URDF."""
+
+    Parameters = UrdfObjectParameters
+
+    def __init__(self, **parameters: Any) -> None:
+        p = UrdfObjectParameters(**parameters)
+        path = resolve_asset(p.urdf, "object.urdf")
+        check_urdf("object.urdf", p.urdf, path)
+        super().__init__(urdf=path, name=path.stem, parameters=p)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RandomObjectParameters(ObjectParameters):
+    index: Annotated[int, Spec("which object: random_urdfs/<index, 3 digits>", ge=0, le=999)]
+    scale: Scale = 0.5
+
+
 @OBJECTS.register("random_urdf")
 class RandomObject(GraspObject):
     """One of pybullet_data's 1000 procedural objects (`random_urdfs/000` to `999`): a few convex blobs fused,
     0.1 kg in the file. Otherwise as a URDF object."""
 
-    def __init__(
-        self,
-        index: Annotated[int, Spec("which object: random_urdfs/<index, 3 digits>", ge=0, le=999)],
-        scale: Scale = 0.5,
-        mass: Mass = 0.1,
-        lateral_friction: LateralFriction = 1.0,
-        spinning_friction: SpinningFriction = 0.1,
-        rolling_friction: RollingFriction = 0.0,
-        rest_rpy: RestRpy = None,
-        rest_seed: RestSeed = 0,
-        approach_depth: ApproachDepth = None,
-        symmetry: Symmetry = 1,
-        name: Name = "",
-    ) -> None:
-        number = f"{int(index):03d}"
-        super().__init__(f"random_urdfs/{number}/{number}.urdf", scale, mass, lateral_friction, spinning_friction,
-                         rolling_friction, rest_rpy, rest_seed, approach_depth, symmetry, name or f"random_{index}")
+    Parameters = RandomObjectParameters
+
+    def __init__(self, **parameters: Any) -> None:
+        p = RandomObjectParameters(**parameters)
+        number = f"{int(p.index):03d}"
+        path = resolve_asset(f"random_urdfs/{number}/{number}.urdf", "object.index")
+        check_urdf("object.index", p.index, path)
+        super().__init__(urdf=path, name=f"random_{p.index}", parameters=p)
 
 
 MIN_SIDE, MAX_SIDE = 0.005, 1.0  # m: a graspable object's largest side, before any_size is needed
@@ -190,6 +204,20 @@ def check_size(mesh: trimesh.Trimesh, scale: float, any_size: bool) -> None:
                       "purpose, object.any_size=true")
 
 
+@dataclass(frozen=True, kw_only=True)
+class MeshObjectParameters(ObjectParameters):
+    mesh: Annotated[str, Spec("the mesh file (OBJ, STL, PLY): a path, or relative to assets/ or pybullet_data")]
+    decomposition: Annotated[str, Spec("the collision shape: coacd, vhacd (PyBullet's V-HACD) or hull (one convex "
+                                       "hull)", choices=DECOMPOSITIONS)] = "coacd"
+    decomposition_options: Annotated[dict[str, Any] | None, Spec(
+        "keyword arguments of the method (coacd.run_coacd: threshold, ...; pybullet.vhacd: resolution, ...); "
+        "null: coacd's threshold 0.1, vhacd's own defaults", allowed="a mapping or null")] = None
+    cache_dir: CacheDir = DEFAULT_CACHE
+    any_size: Annotated[bool, Spec(f"take a mesh whose largest side after scale is under {MIN_SIDE * 1000:g} mm or "
+                                   f"over {MAX_SIDE:g} m as it is (false: such a size is an error, as a mesh in mm "
+                                   "read as metres would be)")] = False
+
+
 @OBJECTS.register("mesh_object")
 class MeshObject(GraspObject):
     """An object from a mesh file alone (OBJ, STL or PLY; in m before `scale`). It must bound a solid. The visual
@@ -197,44 +225,24 @@ class MeshObject(GraspObject):
     `hull`: one convex hull), with `decomposition_options` as the method's keyword arguments, cached in
     `cache_dir` by the mesh's content hash; the inertia is the mesh's own at uniform density, not a box's."""
 
-    def __init__(
-        self,
-        mesh: Annotated[str, Spec("the mesh file (OBJ, STL, PLY): a path, or relative to assets/ or pybullet_data")],
-        scale: Scale = 1.0,
-        mass: Mass = 0.1,
-        decomposition: Annotated[str, Spec("the collision shape: coacd, vhacd (PyBullet's V-HACD) or hull (one "
-                                           "convex hull)", choices=DECOMPOSITIONS)] = "coacd",
-        decomposition_options: Annotated[dict[str, Any] | None, Spec(
-            "keyword arguments of the method (coacd.run_coacd: threshold, ...; pybullet.vhacd: resolution, ...); "
-            "null: coacd's threshold 0.1, vhacd's own defaults", allowed="a mapping or null")] = None,
-        lateral_friction: LateralFriction = 1.0,
-        spinning_friction: SpinningFriction = 0.1,
-        rolling_friction: RollingFriction = 0.0,
-        rest_rpy: RestRpy = None,
-        rest_seed: RestSeed = 0,
-        approach_depth: ApproachDepth = None,
-        symmetry: Symmetry = 1,
-        name: Name = "",
-        cache_dir: CacheDir = DEFAULT_CACHE,
-        any_size: Annotated[bool, Spec(f"take a mesh whose largest side after scale is under {MIN_SIDE * 1000:g} mm "
-                                       f"or over {MAX_SIDE:g} m as it is (false: such a size is an error, as a mesh "
-                                       "in mm read as metres would be)")] = False,
-    ) -> None:
-        path = resolve_asset(mesh, "object.mesh", "mesh")
-        self.mesh = read_mesh(path, "object.mesh", mesh)
-        check_size(self.mesh, scale, any_size)
+    Parameters = MeshObjectParameters
+
+    def __init__(self, **parameters: Any) -> None:
+        p = MeshObjectParameters(**parameters)
+        path = resolve_asset(p.mesh, "object.mesh", "mesh")
+        self.mesh = read_mesh(path, "object.mesh", p.mesh)
+        check_size(self.mesh, p.scale, p.any_size)
         source = path.read_bytes()
-        folder = Path(cache_dir).resolve()
-        self.collision, self.decomposed = decompose(self.mesh, source, path.stem, decomposition,
-                                                    decomposition_options, folder)
+        folder = Path(p.cache_dir).resolve()
+        self.collision, self.decomposed = decompose(self.mesh, source, path.stem, p.decomposition,
+                                                    p.decomposition_options, folder)
         visual = path if path.suffix.lower() in (".obj", ".stl") else \
             cached_file(folder, path.stem, ".obj", trimesh.exchange.obj.export_obj(self.mesh).encode())
-        inertial = mass_properties(self.mesh, mass)
-        text = mesh_urdf(name or path.stem, visual, self.collision, mass, inertial)
-        moments = tuple(moment * scale**2 for moment in inertial.moments)  # the same mass, scaled: inertia ~ s^2
-        self._setup(cached_file(folder, path.stem, ".urdf", text.encode()), name or path.stem, scale, mass,
-                    lateral_friction, spinning_friction, rolling_friction, rest_rpy, rest_seed, approach_depth,
-                    symmetry, moments)
+        inertial = mass_properties(self.mesh, p.mass)
+        text = mesh_urdf(p.name or path.stem, visual, self.collision, p.mass, inertial)
+        moments = tuple(moment * p.scale**2 for moment in inertial.moments)  # the same mass, scaled: inertia ~ s^2
+        super().__init__(urdf=cached_file(folder, path.stem, ".urdf", text.encode()), name=path.stem, parameters=p,
+                         inertia=moments)
 
     def _unscaled_surface(self) -> trimesh.Trimesh:
         return self.mesh.copy()
