@@ -63,6 +63,13 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["train.n_jobs=0"], ["train.n_jobs", "=0", "'auto'", CORES]),
     (["train.n_jobs=many"], ["train.n_jobs", "'many'", "'auto'"]),
     (["train.balance=sometimes"], ["train.balance", "'sometimes'", "true or false"]),
+    # Wrong-typed values, whatever the key: one line naming it (the schema's fields take any value; the settings
+    # judge it).
+    (["protocol.quiescent_hold=maybe"], ["protocol.quiescent_hold", "'maybe'", "true or false"]),
+    (["classifier.grid=5"], ["classifier.grid", "=5", "a mapping of parameter names to lists"]),
+    (["classifier.grid=[{max_depth:5}]"], ["classifier.grid", "max_depth", "lists of candidates"]),
+    (["gripper.tcp_xyz=3"], ["gripper.tcp_xyz", "=3", "a list of 3 numbers"]),
+    (["object.symmetry=two"], ["object.symmetry", "'two'", "an integer"]),
     (["train.target=robustness"], ["train.target", "'robustness'", "success, robust"]),
     (["+train.folds=5"], ["train.folds", "5", "cv_folds"]),
     (["sim.time_step=0"], ["sim.time_step", "=0", "> 0"]),

@@ -30,7 +30,7 @@ def audit(job: Job) -> None:
     s = job.settings
     dataset = job.dataset_from(s.audit.dataset, "audit.dataset")
     names = scene_names(dataset)
-    own = (str(s.gripper.get("name")), str(s.object.get("name")))
+    own = (job.scene.names["gripper"], job.scene.names["object"])
     if names != {own}:
         raise ConfigError("audit.dataset", str(s.audit.dataset), f"a dataset of gripper={own[0]} object={own[1]} "
                           f"(it holds {sorted(names)})", "audit with the same config the dataset was collected with")

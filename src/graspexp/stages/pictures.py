@@ -20,7 +20,7 @@ from graspexp.core.geometry import quaternion_from_euler
 from graspexp.dataset import POSE_COLUMNS, QUATERNION_COLUMNS
 from graspexp.sim.pictures import Picture, save_grasp_views, save_picture_grid
 from graspexp.sim.render import RenderSettings, mark_grasps, replay_grasp
-from graspexp.sim.simulator import SceneSpec, Simulator
+from graspexp.sim.simulator import Simulator
 
 POSITION_COLUMNS = POSE_COLUMNS[:3]  # the TCP's position in the object frame (m)
 
@@ -30,11 +30,12 @@ def scene_names(dataset: pd.DataFrame) -> set[tuple[str, str]]:
     return {(str(g), str(o)) for g, o in dataset[["gripper", "object"]].drop_duplicates().itertuples(index=False)}
 
 
-def of_scene(dataset: pd.DataFrame, spec: SceneSpec) -> bool:
-    """The rows were collected in this scene's gripper and object (a dataset without the names is taken as is)."""
+def of_scene(dataset: pd.DataFrame, names: Mapping[str, str]) -> bool:
+    """The rows were collected with the gripper and object `names` names (a scene's built components' names, as
+    every row records them); a dataset without the names is taken as is."""
     if not {"gripper", "object"} <= set(dataset.columns):
         return True
-    return scene_names(dataset) == {(str(spec.gripper.get("name")), str(spec.object.get("name")))}
+    return scene_names(dataset) == {(names["gripper"], names["object"])}
 
 
 def check_replayed(stored: Mapping[str, Any], again: Mapping[str, Any], where: str) -> None:

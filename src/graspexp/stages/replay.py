@@ -65,10 +65,11 @@ def stored_grasp(settings: Settings) -> StoredGrasp:
     if row.get("outcome") == GraspOutcome.FAILED.value:
         raise ConfigError("replay.grasp_id", r.grasp_id, "a grasp whose trial ran (this one's worker died twice: "
                           "its outcome is failed, nothing to compare)")
-    spec = _scene(settings, source)
-    if not of_scene(rows, spec):
-        raise ConfigError("replay.dataset", r.dataset, f"a dataset of gripper={spec.gripper.get('name')} "
-                          f"object={spec.object.get('name')} (it holds {sorted(scene_names(rows))})",
+    scene = _scene(settings, source)
+    spec, names = scene.spec, scene.names
+    if not of_scene(rows, names):
+        raise ConfigError("replay.dataset", r.dataset, f"a dataset of gripper={names['gripper']} "
+                          f"object={names['object']} (it holds {sorted(scene_names(rows))})",
                           "replay with the config it was collected with")
     if r.format == "mp4" and not settings.sim.gui and importlib.util.find_spec("imageio_ffmpeg") is None:
         raise ConfigError("replay.format", "mp4", "gif, or mp4 with imageio's ffmpeg plugin installed",
@@ -78,19 +79,18 @@ def stored_grasp(settings: Settings) -> StoredGrasp:
     return StoredGrasp(row, STREAMS[source.stem], spec, source)
 
 
-def _scene(settings: Settings, source: Path) -> SceneSpec:
+def _scene(settings: Settings, source: Path) -> Scene:
     """The scene (and seed) the dataset carries or its run directory holds (the GUI as asked now); else the
     current config's."""
     scene = carried_scene(str(source), "replay.dataset")
     if scene is None:
-        return Scene(settings).spec
+        return Scene(settings)
     try:
         run = Settings.from_config({**settings.config, **scene})
     except ConfigError as error:
         raise ConfigError("replay.dataset", str(source), f"a dataset whose scene this version of graspexp reads "
                           f"({error})") from error
-    spec = Scene(run).spec
-    return replace(spec, physics=replace(spec.physics, gui=settings.sim.gui))
+    return Scene(replace(run, sim=replace(run.sim, gui=settings.sim.gui)))
 
 
 def replay(job: Job) -> None:

@@ -42,7 +42,7 @@ def train(job: Job) -> None:
     best_path = atomic_write(job.run_dir / "best_params.json", lambda tmp: tmp.write_text(best))
     approach = save_approach_map(result.held_out, job.rest_rpy, title, job.run_dir / "approach_map_train.png")
     job.log_artifacts(plot, model_path, best_path, approach)
-    if s.render.enabled and of_scene(dataset, job.spec):
+    if s.render.enabled and of_scene(dataset, job.scene.names):
         started = time.perf_counter()
         with Simulator(job.spec) as simulator:
             job.log_artifacts(save_grasp_views_of(simulator, result.held_out, s.render, title,
