@@ -111,6 +111,14 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["object.scale=big"], ["object.scale", "'big'", "a number"]),
     (["object=mesh"], ["object.mesh", "???", "mesh file"]),
     (["object=mesh", "object.mesh=/no/such/mesh.obj"], ["object.mesh", "/no/such/mesh.obj", "mesh file", "not found"]),
+    # Object sets: empty, out of range, unknown, before anything is simulated.
+    (["object=random_set", "object.limit=0"], ["object.limit", "=0", ">= 1"]),
+    (["object=random_set", "object.split=test", "object.indices=[1,2,3]"], ["object.indices", "[1, 2, 3]",
+                                                                           "at least one object"]),
+    (["object=random_set", "object.indices=[5,1000]"], ["object.indices", "1000", "out of range"]),
+    (["object=random_set", "object.split=validation"], ["object.split", "'validation'", "'train'"]),
+    (["object=mesh_folder", "object.folder={empty_folder}"], ["object.folder", "no OBJ, STL or PLY"]),
+    (["object=mesh_folder", "object.folder=/no/such/folder"], ["object.folder", "not found"]),
     # A mesh in another unit than metres (a 6 cm box in mm, one in 0.1 mm): the size before anything is simulated.
     (["object=mesh", "object.mesh={box_mesh}", "object.scale=1000"], ["object.scale", "1000", "60 m",
                                                                       "object.any_size=true"]),
@@ -255,7 +263,8 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
             "box_mesh": "box.obj", "box_urdf": "box.urdf", "garbage_mesh": "garbage.stl", "open_mesh": "open.obj",
             "flat_mesh": "flat.obj", "jointless_sdf": "jointless.sdf", "visualless_urdf": "visualless.urdf"}
     assert all((d / name).is_file() for name in made.values())
-    return {"missing_file": str(d / "missing.parquet"), "executed": str(d / "executed"),
+    (d / "empty").mkdir()
+    return {"missing_file": str(d / "missing.parquet"), "executed": str(d / "executed"), "empty_folder": str(d / "empty"),
             **{key: str(d / name) for key, name in made.items()}}
 
 

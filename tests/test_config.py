@@ -19,8 +19,12 @@ from graspexp.sim.world import World
 from graspexp.stages.settings import Settings
 
 
+SETS = ("random_set", "presets", "mesh_folder")  # object options that are sets: tests/test_object_sets.py
+ALONE = [option for option in options("object") if option not in ("mesh", *SETS)]  # mesh needs a file
+
+
 @pytest.mark.parametrize("gripper", options("gripper"))
-@pytest.mark.parametrize("obj", [option for option in options("object") if option != "mesh"])  # mesh needs a file
+@pytest.mark.parametrize("obj", ALONE)
 def test_every_gripper_and_object_builds_a_world(gripper: str, obj: str) -> None:
     spec = spec_of(compose_config([f"gripper={gripper}", f"object={obj}"]))
     with World(spec.physics, OBJECTS.build(spec.object), GRIPPERS.build(spec.gripper, physics=spec.physics)) as world:

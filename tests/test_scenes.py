@@ -100,3 +100,15 @@ def test_a_replay_is_foldered_after_the_grasps_scene(small_cfg, two_cube: Path, 
     run(cfg, tmp_path / "2026-01-01_00-00-00_three-duck")
     assert (tmp_path / "2026-01-01_00-00-00_two-cube" / "grasp_0.gif").is_file()
     assert not (tmp_path / "2026-01-01_00-00-00_three-duck").exists()
+
+
+def test_an_mlflow_models_scene_is_judged_once_the_run_downloads_it(small_cfg, tmp_path: Path) -> None:
+    run(small_cfg(), tmp_path / "two_cube")  # tracked: its model is logged to the store
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
+    experiment = mlflow.get_experiment_by_name("graspexp").experiment_id
+    uri = mlflow.search_logged_models(experiment_ids=[experiment], output_format="list")[0].model_uri
+    with pytest.raises(ConfigError) as raised:
+        run(small_cfg("object=duck", "stage=evaluate", f"evaluate.model={uri}"), tmp_path / "duck")
+    assert "object=cube" in str(raised.value) and "object=duck" in str(raised.value)
+    statuses = {r.data.tags["object"]: r.info.status for r in mlflow.MlflowClient().search_runs([experiment])}
+    assert statuses == {"cube": "FINISHED", "duck": "FAILED"}  # inside the job's run, which says so

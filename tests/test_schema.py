@@ -17,7 +17,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from conftest import CONF, ROOT, compose_config, options
-from graspexp.config import schema_defaults
+from graspexp.config import check_keys, schema_defaults
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import declared_fields
 from graspexp.stages.settings import COMPONENTS, Settings
@@ -127,3 +127,27 @@ def test_a_wrong_typed_value_is_one_line_naming_the_key(override: str, words: li
         Settings.from_config(compose_config([override]))
     message = str(raised.value)
     assert "\n" not in message and all(word in message for word in words), message
+
+
+@pytest.mark.parametrize("arguments", [
+    ["gripper.tcp_xyz.0=0.1"],  # an element of a list
+    ["classifier.params.max_depth=3"],  # a key of a free-form mapping: Hydra's advice to add it with + is right
+    ["gripper=tree", "collect.num_grasps=2"],  # an option that does not exist: Hydra lists the ones that do
+    ["object=mesh", "object.scale=0.001"],  # a key beside one still missing (object.mesh=???)
+    ["-m", "gripper=two,parallel_jaw", "gripper.finger_mass=0.1"],  # a key only one swept option declares
+    ["+collect.anything=1"],
+])
+def test_what_the_key_check_leaves_to_hydra_or_lets_through(arguments: list[str]) -> None:
+    check_keys(arguments, CONF)
+
+
+@pytest.mark.parametrize(("arguments", "words"), [
+    (["collect.num_grasp=10"], ["collect.num_grasp=10", "did you mean collect.num_grasps"]),
+    (["stge=train"], ["stge", "did you mean stage"]),
+    (["-m", "collect.num_grasp=1,2"], ["collect.num_grasp='1,2'"]),
+    (["object=mesh", "object.mesh_file=a.stl"], ["object.mesh_file", "did you mean object.mesh"]),
+])
+def test_an_undeclared_key_names_the_closest(arguments: list[str], words: list[str]) -> None:
+    with pytest.raises(ConfigError) as raised:
+        check_keys(arguments, CONF)
+    assert all(word in str(raised.value) for word in words), str(raised.value)

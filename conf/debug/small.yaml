@@ -19,6 +19,7 @@ protocol:
 train:
   outer_folds: 2
   repeats: 1
+  splits: 2             # under train.scheme=splits: 2 splits, not 3
   cv_folds: 2
   n_jobs: 1
 classifier:

@@ -49,6 +49,7 @@ def main(cfg: DictConfig) -> float | None:
     """Run the job Hydra composed; returns the metric a sweeper optimises (eval balanced accuracy)."""
     from hydra.core.hydra_config import HydraConfig
 
+    from graspexp.config import set_sections
     from graspexp.stages import run
     from graspexp.tracking.sweep import record_failure, record_interrupt, sweep_job
 
@@ -57,18 +58,22 @@ def main(cfg: DictConfig) -> float | None:
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _interrupt)  # a scheduler's SIGTERM ends the job like Ctrl-C
     job = sweep_job(hydra_cfg)
-    resume = f"finished grasps are kept in {run_dir}/chunks; resume with the same command plus collect.resume=true"
-    # The sections the command line sets, which a file's scene does not replace (graspexp.stages.scene).
-    chosen = {override.split("=")[0].lstrip("+~").split(".")[0] for override in hydra_cfg.overrides.task}
+    folder = {"run": run_dir}  # renamed by the job when it runs another scene than the configured one
+
+    def resume() -> str:
+        return f"finished grasps are kept in {folder['run']}/chunks; resume with the same command plus " \
+               "collect.resume=true"
+
+    chosen = set_sections(hydra_cfg.overrides.task)  # which a file's scene does not replace (graspexp.stages.scene)
     try:
-        return run(cfg, run_dir, job, chosen).get("eval/balanced_accuracy")
+        return run(cfg, run_dir, job, chosen, lambda path: folder.update(run=path)).get("eval/balanced_accuracy")
     except KeyboardInterrupt:
         if job is not None:
             record_interrupt(cfg, job)  # the MLflow run is KILLED already; so is its sweep now
-        print(f"interrupted: {resume}", file=sys.stderr)
+        print(f"interrupted: {resume()}", file=sys.stderr)
         sys.exit(INTERRUPTED)
     except GraspexpError as error:
-        message = f"{error}; {resume}" if isinstance(error, RunFault) and error.resumable else str(error)
+        message = f"{error}; {resume()}" if isinstance(error, RunFault) and error.resumable else str(error)
         _log_to_file(message)  # the terminal shows it once, as the error: line
         print(f"error: {message}", file=sys.stderr)
         if job is None:

@@ -113,39 +113,69 @@ def _plain(value: Any) -> Any:
 def check_keys(arguments: Sequence[str], config_dir: Path = CONF_DIR) -> None:
     """A ConfigError for the first command-line override of a key the config does not declare, with the closest
     declared keys, before Hydra answers it with advice to append it (`+key=...`), which is never what a typo
-    meant. Keys inside free-form mappings (a classifier's params) and `+`/`~` overrides are Hydra's to judge."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
+    meant. Keys inside free-form mappings (a classifier's params) or lists, `+`/`~` overrides and whatever Hydra
+    itself refuses (an unknown option, bad syntax) are Hydra's to judge. A key a swept group gives only some of
+    its options is judged against each of them."""
     from hydra.errors import HydraException
-    from omegaconf import DictConfig, OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
 
+    given = [argument for argument in arguments if "=" in argument and argument[0] != "-"]
     try:
-        overrides = OverridesParser.create().parse_overrides([a for a in arguments if "=" in a and a[0] != "-"])
-    except HydraException:
-        return  # Hydra says what is wrong with the syntax
-    keys = [o for o in overrides if "." in o.key_or_group and not o.key_or_group.startswith("hydra.")
-            and not (o.is_add() or o.is_delete() or o.is_force_add())]
-    if not keys:
-        return
-    groups = [f"{o.key_or_group}={next(iter(o.sweep_string_iterator())) if o.is_sweep_override() else o.value()}"
-              for o in overrides if "." not in o.key_or_group and (config_dir / o.key_or_group).is_dir()]
-    cfg = compose(groups, config_dir)
-    for override in keys:
-        parent, _, leaf = override.key_or_group.rpartition(".")
-        node = OmegaConf.select(cfg, parent, default=None)
-        if isinstance(node, DictConfig) and (leaf in node or OmegaConf.get_type(node) is dict):
-            continue  # a declared key, or one in a free-form mapping
-        close = difflib.get_close_matches(override.key_or_group, sorted(_keys(cfg)), n=3, cutoff=0.6)
-        hint = f"did you mean {' or '.join(close)}?" if close else "no declared key is close"
-        raise ConfigError(override.key_or_group, override.value(), f"a declared config key ({hint} every key is "
-                          "in docs/reference/config.md)")
+        overrides = _parsed(given)
+        keys = [(o, argument.split("=", 1)[1] if o.is_sweep_override() else o.value())
+                for o, argument in zip(overrides, given)
+                if not o.key_or_group.startswith("hydra") and not (o.is_add() or o.is_delete() or o.is_force_add())
+                and not (config_dir / o.key_or_group).is_dir()]
+        if not keys:
+            return
+        choices = {o.key_or_group: list(o.sweep_string_iterator()) if o.is_sweep_override() else [str(o.value())]
+                   for o in overrides if (config_dir / o.key_or_group).is_dir()}
+        configs = [compose([f"{group}={options[0]}" for group, options in choices.items()], config_dir)]
+        for group, options in choices.items():  # each other option of a swept group, the rest at their first
+            configs += [compose([f"{other}={values[0] if other != group else option}"
+                                 for other, values in choices.items()], config_dir) for option in options[1:]]
+    except (HydraException, OmegaConfBaseException):
+        return  # Hydra's own message says what is wrong
+    for override, value in keys:
+        if any(_declared(cfg, override.key_or_group) for cfg in configs):
+            continue
+        close = difflib.get_close_matches(override.key_or_group, sorted(_keys(configs[0])), n=3, cutoff=0.6)
+        hint = f"did you mean {' or '.join(close)}?" if close else "no declared key is close;"
+        raise ConfigError(override.key_or_group, value, f"a declared config key ({hint} every key is in "
+                          "docs/reference/config.md)")
+
+
+def set_sections(overrides: Sequence[str]) -> set[str]:
+    """The top-level sections command-line overrides choose or set (`gripper=two`, `object.mass=0.2`), leaving out
+    Hydra's own and the keys that do not change a scene (where generated files go, whether a window shows it)."""
+    return {o.key_or_group.split(".")[0] for o in _parsed(overrides) if not o.key_or_group.startswith("hydra")
+            and o.key_or_group.rpartition(".")[2] not in ("cache_dir", "gui")}
+
+
+def _parsed(overrides: Sequence[str]) -> list[Any]:
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    return OverridesParser.create().parse_overrides(list(overrides))
+
+
+def _declared(cfg: Any, key: str) -> bool:
+    """The key is in the composed config, or inside a free-form mapping or a list there, which take any key."""
+    from omegaconf import DictConfig, ListConfig, OmegaConf
+
+    parent, _, leaf = key.rpartition(".")
+    node = OmegaConf.select(cfg, parent, default=None, throw_on_missing=False) if parent else cfg
+    if isinstance(node, ListConfig):
+        return leaf.isdigit()
+    return isinstance(node, DictConfig) and (leaf in node.keys() or (parent != "" and OmegaConf.get_type(node) is dict))
 
 
 def _keys(node: Any, prefix: str = "") -> Iterator[str]:
-    """Every dotted key of a composed config."""
+    """Every dotted key of a composed config (a value still missing, `???`, included)."""
     from omegaconf import DictConfig
 
-    for key in node:
+    for key in node.keys():
         path = f"{prefix}{key}"
         yield path
-        if isinstance(node[key], DictConfig):
-            yield from _keys(node[key], f"{path}.")
+        child = node._get_node(key)
+        if isinstance(child, DictConfig) and not child._is_missing():
+            yield from _keys(child, f"{path}.")

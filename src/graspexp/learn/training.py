@@ -36,8 +36,10 @@ from sklearn.base import clone
 from sklearn.metrics import get_scorer
 from sklearn.model_selection import (
     FixedThresholdClassifier,
+    GroupShuffleSplit,
     ParameterGrid,
     RepeatedStratifiedKFold,
+    StratifiedGroupKFold,
     StratifiedKFold,
     StratifiedShuffleSplit,
     TunedThresholdClassifierCV,
@@ -161,12 +163,33 @@ def balance_classes(df: pd.DataFrame, y: pd.Series, seed: int) -> pd.DataFrame:
     return pd.concat(parts).sort_values("grasp_id", ignore_index=True)
 
 
-def _passes(settings: TrainSettings, seed: int) -> tuple[Any, int]:
-    """The outer splitter and how many of its consecutive splits make one pass."""
+def outer_splits(data: pd.DataFrame, y: np.ndarray, settings: TrainSettings,
+            seed: int) -> tuple[list[tuple[np.ndarray, np.ndarray]], int]:
+    """The outer (training part, held-out part) index pairs and how many consecutive ones make one pass. Rows of
+    several objects (an object set's) are split by object, so no object is in both parts of a pair: the estimate
+    is then of grasps on objects the model has not seen."""
+    objects = data["object"].to_numpy() if "object" in data and data["object"].nunique() > 1 else None
+    if objects is None:
+        if settings.scheme == "splits":
+            splitter: Any = StratifiedShuffleSplit(n_splits=settings.splits, test_size=settings.test_size,
+                                                   random_state=seed)
+        else:
+            splitter = RepeatedStratifiedKFold(n_splits=settings.outer_folds, n_repeats=settings.repeats,
+                                               random_state=seed)
+        return list(splitter.split(data, y)), 1 if settings.scheme == "splits" else settings.outer_folds
     if settings.scheme == "splits":
-        return StratifiedShuffleSplit(n_splits=settings.splits, test_size=settings.test_size, random_state=seed), 1
-    folds = RepeatedStratifiedKFold(n_splits=settings.outer_folds, n_repeats=settings.repeats, random_state=seed)
-    return folds, settings.outer_folds
+        grouped = GroupShuffleSplit(n_splits=settings.splits, test_size=settings.test_size, random_state=seed)
+        return list(grouped.split(data, y, objects)), 1
+    count = len(set(objects))
+    if count < settings.outer_folds:
+        raise ConfigError("train.outer_folds", settings.outer_folds, f"at most the {count} objects of the dataset "
+                          "(its folds are split by object)")
+    pairs = []
+    for repeat in range(settings.repeats):  # each repeat a new shuffle of the objects into folds
+        state = int(np.random.default_rng([seed, repeat]).integers(2**31))
+        folds = StratifiedGroupKFold(n_splits=settings.outer_folds, shuffle=True, random_state=state)
+        pairs += list(folds.split(data, y, objects))
+    return pairs, settings.outer_folds
 
 
 def _inner_folds(settings: TrainSettings, seed: int) -> StratifiedKFold:
@@ -272,9 +295,8 @@ def train_classifier(df: pd.DataFrame, tunable: TunableClassifier, settings: Tra
     score over the outer training parts, fitted to all usable rows."""
     data = usable_rows(df)
     y = labels_for(data, settings).to_numpy(dtype=bool)
-    splitter, per_pass = _passes(settings, seed)
-    parts = [_part(data.iloc[train], settings, seed, data.iloc[test], y[test])
-             for train, test in splitter.split(data, y)]
+    pairs, per_pass = outer_splits(data, y, settings, seed)
+    parts = [_part(data.iloc[train], settings, seed, data.iloc[test], y[test]) for train, test in pairs]
     candidates = _candidates(tunable)
     with Parallel(n_jobs=settings.n_jobs) as parallel:
         scores, scored = _inner_scores(parallel, tunable, parts, settings, seed)

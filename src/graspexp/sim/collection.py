@@ -128,6 +128,16 @@ def find_resumable(roots: list[Path], store: ChunkStore) -> Path | None:
     return max(matches, key=lambda path: path.stat().st_mtime, default=None)
 
 
+@dataclass(frozen=True)
+class Part:
+    """One scene's share of a collection (an object of a set, or the only one): the scene, the grasp ids it
+    wants and the store its chunks are written to."""
+
+    spec: SceneSpec
+    grasp_ids: list[int]
+    store: ChunkStore
+
+
 def run_chunked(
     spec: SceneSpec,
     task: Task,
@@ -137,39 +147,64 @@ def run_chunked(
     fresh_processes: bool = False,
 ) -> pd.DataFrame:
     """Every id's rows, reusing finished chunks in `store` and writing each new chunk as it finishes."""
-    forgotten = store.forget_failed()
-    if forgotten:
-        log.info("running again %d grasps an earlier run recorded as failed", forgotten)
-    done = store.done_ids()
-    todo = [i for i in grasp_ids if i not in done]
-    if len(todo) < len(grasp_ids):
-        log.info("resuming: %d of %d grasps already done in %s", len(grasp_ids) - len(todo), len(grasp_ids), store.folder)
-    chunks = [todo[i : i + CHUNK_SIZE] for i in range(0, len(todo), CHUNK_SIZE)]
-    bar = tqdm(total=len(grasp_ids), initial=len(grasp_ids) - len(todo), desc="grasps", unit="grasp",
-               disable=not pool.progress, leave=False)
+    return run_parts([Part(spec, grasp_ids, store)], task, pool, fresh_processes)[0]
+
+
+def run_parts(parts: list[Part], task: Task, pool: Pool, fresh_processes: bool = False) -> list[pd.DataFrame]:
+    """Each part's rows, its finished chunks reused and each new chunk written to its store as it finishes. One
+    pool runs every part's chunks: a worker keeps the worlds of the last few scenes it simulated."""
+    chunks: list[tuple[int, list[int]]] = []
+    for index, part in enumerate(parts):
+        forgotten = part.store.forget_failed()
+        if forgotten:
+            log.info("running again %d grasps an earlier run recorded as failed", forgotten)
+        done = part.store.done_ids()
+        todo = [i for i in part.grasp_ids if i not in done]
+        if len(todo) < len(part.grasp_ids):
+            log.info("resuming: %d of %d grasps already done in %s", len(part.grasp_ids) - len(todo),
+                     len(part.grasp_ids), part.store.folder)
+        chunks += [(index, todo[i : i + CHUNK_SIZE]) for i in range(0, len(todo), CHUNK_SIZE)]
+    total = sum(len(part.grasp_ids) for part in parts)
+    left = {index: sum(1 for owner, _ in chunks if owner == index) for index in range(len(parts))}
+    bar = tqdm(total=total, initial=total - sum(len(chunk) for _, chunk in chunks), unit="grasp", leave=False,
+               desc="grasps" if len(parts) == 1 else f"{len(parts) - sum(map(bool, left.values()))}/{len(parts)} "
+                                                      "objects, grasps", disable=not pool.progress)
+    specs = [part.spec for part in parts]
     with bar:
-        results = _in_process(spec, task, chunks) if pool.workers <= 1 and not fresh_processes else \
-            _in_pool(spec, task, chunks, pool.workers)
-        for rows in results:
-            store.write(rows)
+        results = _in_process(specs, task, chunks) if pool.workers <= 1 and not fresh_processes else \
+            _in_pool(specs, task, chunks, pool.workers)
+        for index, rows in results:
+            parts[index].store.write(rows)
             bar.update(len(rows))
-    wanted = set(grasp_ids)
-    frame = store.frame()
-    frame = frame[frame["grasp_id"].isin(wanted)].reset_index(drop=True)
-    failed = int((frame["outcome"] == GraspOutcome.FAILED.value).sum()) if "outcome" in frame else 0
-    if 2 * failed > len(frame):
-        raise WorkerFault(f"{failed} of {len(frame)} grasps could not be run: the worker processes running them "
-                          "died twice each (the log names them; the kernel's log says whether it ran out of memory, "
-                          "then fewer collect.workers help)")
-    return frame
+            left[index] -= 1
+            if len(parts) > 1:
+                bar.set_description(f"{len(parts) - sum(map(bool, left.values()))}/{len(parts)} objects, grasps")
+    frames = []
+    for part in parts:
+        frame = part.store.frame()
+        frames.append(frame[frame["grasp_id"].isin(set(part.grasp_ids))].reset_index(drop=True))
+    failed = sum(int((frame["outcome"] == GraspOutcome.FAILED.value).sum()) for frame in frames if "outcome" in frame)
+    if 2 * failed > sum(map(len, frames)):
+        raise WorkerFault(f"{failed} of {sum(map(len, frames))} grasps could not be run: the worker processes running "
+                          "them died twice each (the log names them; the kernel's log says whether it ran out of "
+                          "memory, then fewer collect.workers help)")
+    return frames
 
 
-def _in_process(spec: SceneSpec, task: Task, chunks: list[list[int]]) -> Iterator[list[dict[str, Any]]]:
-    if not chunks:
-        return
-    with Simulator(spec) as simulator:
-        for chunk in chunks:
-            yield task(simulator, chunk)
+def _in_process(specs: list[SceneSpec], task: Task,
+                chunks: list[tuple[int, list[int]]]) -> Iterator[tuple[int, list[dict[str, Any]]]]:
+    """The chunks in order, in this process: one scene's world at a time (the chunks come part by part)."""
+    current: tuple[int, Simulator] | None = None
+    try:
+        for index, chunk in chunks:
+            if current is None or current[0] != index:
+                if current is not None:
+                    current[1].close()
+                current = (index, Simulator(specs[index]))
+            yield index, task(current[1], chunk)
+    finally:
+        if current is not None:
+            current[1].close()
 
 
 class _SpawnProcess(SpawnProcess):
@@ -196,31 +231,32 @@ class _SpawnContext(SpawnContext):
 SPAWN = _SpawnContext()  # every pool's processes, in any parent: run.py, a joblib worker, a notebook
 
 
-def _in_pool(spec: SceneSpec, task: Task, chunks: list[list[int]], workers: int) -> Iterator[list[dict[str, Any]]]:
+def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[tuple[int, list[int]]],
+             workers: int) -> Iterator[tuple[int, list[dict[str, Any]]]]:
     """Chunks through a process pool, at most `workers` in flight so a dying worker takes few with it.
     A pool that breaks before any worker is ready never ran a chunk: its chunks are not struck, and the
     second such pool in a row is a WorkerFault."""
     pending = list(reversed(chunks))
-    strikes: dict[int, int] = {}
+    strikes: dict[tuple[int, int], int] = {}
     unstarted = 0  # pools in a row that broke before a worker was ready
     while pending:
         ready = SPAWN.Event()
-        pool = ProcessPoolExecutor(workers, mp_context=SPAWN, initializer=init_worker, initargs=(spec, ready))
-        running: dict[Future, list[int]] = {}
+        pool = ProcessPoolExecutor(workers, mp_context=SPAWN, initializer=init_worker, initargs=(specs, ready))
+        running: dict[Future, tuple[int, list[int]]] = {}
         try:
             while pending or running:
                 while pending and len(running) < workers:
-                    chunk = pending.pop()
-                    running[pool.submit(run_chunk, task, chunk)] = chunk
+                    index, chunk = pending.pop()
+                    running[pool.submit(run_chunk, task, index, chunk)] = (index, chunk)
                 finished, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in finished:
-                    chunk = running.pop(future)
+                    owned = running.pop(future)
                     try:
                         rows = future.result()
                     except BrokenProcessPool:
-                        running[future] = chunk  # struck below, with the others in flight
+                        running[future] = owned  # struck below, with the others in flight
                         raise
-                    yield rows
+                    yield owned[0], rows
         except BrokenProcessPool:
             if not ready.is_set():
                 unstarted += 1
@@ -232,14 +268,15 @@ def _in_pool(spec: SceneSpec, task: Task, chunks: list[list[int]], workers: int)
                 pending.extend(running.values())
                 continue
             unstarted = 0
-            for chunk in running.values():
-                strikes[chunk[0]] = strikes.get(chunk[0], 0) + 1
-                if strikes[chunk[0]] >= 2:
+            for index, chunk in running.values():
+                key = (index, chunk[0])
+                strikes[key] = strikes.get(key, 0) + 1
+                if strikes[key] >= 2:
                     log.error("grasps %d-%d failed twice (worker died); recorded as failed", chunk[0], chunk[-1])
-                    yield [_failed_row(spec, i) for i in chunk]
+                    yield index, [_failed_row(specs[index], i) for i in chunk]
                 else:
                     log.warning("a worker died; retrying grasps %d-%d once", chunk[0], chunk[-1])
-                    pending.append(chunk)
+                    pending.append((index, chunk))
         finally:
             _stop(pool)
 

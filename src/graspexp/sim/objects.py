@@ -205,8 +205,9 @@ def check_size(mesh: trimesh.Trimesh, scale: float, any_size: bool) -> None:
 
 
 @dataclass(frozen=True, kw_only=True)
-class MeshObjectParameters(ObjectParameters):
-    mesh: Annotated[str, Spec("the mesh file (OBJ, STL, PLY): a path, or relative to assets/ or pybullet_data")]
+class MeshParameters(ObjectParameters):
+    """What an object from a mesh takes beyond every object's parameters: how its collision shape is made."""
+
     decomposition: Annotated[str, Spec("the collision shape: coacd, vhacd (PyBullet's V-HACD) or hull (one convex "
                                        "hull)", choices=DECOMPOSITIONS)] = "coacd"
     decomposition_options: Annotated[dict[str, Any] | None, Spec(
@@ -216,6 +217,11 @@ class MeshObjectParameters(ObjectParameters):
     any_size: Annotated[bool, Spec(f"take a mesh whose largest side after scale is under {MIN_SIDE * 1000:g} mm or "
                                    f"over {MAX_SIDE:g} m as it is (false: such a size is an error, as a mesh in mm "
                                    "read as metres would be)")] = False
+
+
+@dataclass(frozen=True, kw_only=True)
+class MeshObjectParameters(MeshParameters):
+    mesh: Annotated[str, Spec("the mesh file (OBJ, STL, PLY): a path, or relative to assets/ or pybullet_data")]
 
 
 @OBJECTS.register("mesh_object")

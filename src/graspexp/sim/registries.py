@@ -6,6 +6,6 @@ from graspexp.core.registry import Registry
 
 # A gripper may take the run's physics settings (graspexp.sim.world.PhysicsSettings), e.g. to size its parts for them.
 GRIPPERS = Registry("gripper", ["graspexp.sim.grippers"], runtime=("physics",))
-OBJECTS = Registry("object", ["graspexp.sim.objects"])
+OBJECTS = Registry("object", ["graspexp.sim.objects", "graspexp.sim.object_sets"])
 # A sampler may take the hand's geometry and the object's surface at rest (graspexp.sim.samplers.build_sampler).
 SAMPLERS = Registry("sampler", ["graspexp.sim.samplers"], runtime=("surface", "hand"), named=True)

@@ -4,6 +4,7 @@ that started it) before its first trial, so it stays light: the simulator, not p
 from __future__ import annotations
 
 import signal
+from collections import OrderedDict
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -16,25 +17,37 @@ if TYPE_CHECKING:
 
 Task = Callable[[Simulator, list[int]], list[dict[str, Any]]]  # a chunk of grasp ids -> its rows
 
-_simulator: Simulator | None = None
+WORLDS = 3  # the scenes' worlds a worker keeps: a set's chunks come object by object, so a few suffice
+_specs: list[SceneSpec] = []
+_simulators: OrderedDict[int, Simulator] = OrderedDict()
 
 
-def init_worker(spec: SceneSpec, ready: Event) -> None:
-    """One simulator per worker process, built once and reused for every chunk it is given; `ready` is set
-    once it is built, so the parent tells a pool that never started from one whose trials kill workers.
+def init_worker(specs: list[SceneSpec], ready: Event) -> None:
+    """The scenes a pool's chunks are of; the first one's simulator is built now, the others on their first
+    chunk, the least recently used closed beyond WORLDS. `ready` is set once the first is built, so the parent
+    tells a pool that never started from one whose trials kill workers.
 
     Each worker is one simulation thread (numpy/BLAS pools would only oversubscribe the cores), and
     leaves Ctrl-C to the parent, which stops the pool and keeps what has finished.
     """
-    global _simulator
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threadpool_limits(1)
-    _simulator = Simulator(spec)
+    _specs[:] = specs
+    _simulator(0)
     ready.set()
 
 
-def run_chunk(task: Task, ids: list[int]) -> list[dict[str, Any]]:
-    return task(_simulator, ids)
+def _simulator(index: int) -> Simulator:
+    if index not in _simulators:
+        _simulators[index] = Simulator(_specs[index])
+        while len(_simulators) > WORLDS:
+            _simulators.popitem(last=False)[1].close()
+    _simulators.move_to_end(index)
+    return _simulators[index]
+
+
+def run_chunk(task: Task, index: int, ids: list[int]) -> list[dict[str, Any]]:
+    return task(_simulator(index), ids)
 
 
 def collect_task(simulator: Simulator, ids: list[int], stream: int) -> list[dict[str, Any]]:

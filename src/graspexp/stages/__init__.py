@@ -11,7 +11,7 @@ after the scene used.
 from __future__ import annotations
 
 import logging
-from collections.abc import Collection, Mapping
+from collections.abc import Callable, Collection, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -40,12 +40,13 @@ STAGES: dict[str, tuple[Stage, ...]] = {
 }
 
 
-def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None,
-        chosen: Collection[str] | None = None) -> dict[str, float]:
+def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None, chosen: Collection[str] = (),
+        moved: Callable[[Path], None] | None = None) -> dict[str, float]:
     """Run the stages `cfg.stage` names; returns every stage-prefixed metric (also in metrics.json).
 
     In a multirun, `sweep` makes the job's MLflow run a child of the sweep's parent run. `chosen`: the config
-    sections the command line set, which a file's scene does not replace (None: all of them).
+    sections the command line set, which a file's scene does not replace. `moved` is told the run folder's new
+    path when it is renamed after the scene it runs.
     """
     configured = Settings.from_config(cfg)
     if configured.stage not in STAGES:
@@ -53,8 +54,10 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None,
     scene = Scene(of_source(configured, chosen))
     stages = STAGES[scene.settings.stage]
     check(scene, run_dir, [stage.name for stage in stages])  # before anything is simulated, logged or written
-    run_dir = _named_after(run_dir, configured, scene)
-    job = Job(scene, run_dir, sweep)
+    renamed = _named_after(run_dir, configured, scene)
+    if renamed != run_dir and moved is not None:
+        moved(renamed)
+    job = Job(scene, renamed, sweep)
     with job.tracked(opens_run=all(stage.opens_run for stage in stages)):
         for stage in stages:
             log.info("stage %s", stage.name)

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from graspexp.core.errors import ConfigError
+from graspexp.core.settings import declared_fields
 from graspexp.dataset import POSE_COLUMNS, load_dataset
 from graspexp.learn.classifiers import check_classifier
 from graspexp.learn.models import is_model_uri, load_model
@@ -29,7 +30,10 @@ from graspexp.stages.settings import Settings
 def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     """Raise ConfigError for the first problem of a job running `stages` into `run_dir`."""
     settings = scene.settings
-    gripper, obj = scene.gripper, scene.object  # built once for the job: each checks its URDF
+    if scene.is_set:
+        _check_set(scene, stages)
+    # Built once for the job (each checks its files); a set's first member stands for its objects here.
+    gripper, obj = scene.gripper, scene.members[0].object
     # the sampler checks the hand and the surface it needs; the object's own frame will do, nothing settles here
     build_sampler(settings.sampler, gripper.geometry, lambda: RestingSurface.of(obj, settings.sampler["type"]))
     FEATURES.build(settings.features)
@@ -93,3 +97,20 @@ def _check_collection(settings: Settings, stages: Sequence[str]) -> None:
     if settings.train.target == "robust" and collect.perturbations == 0 and needs_scores:
         raise ConfigError("train.target", "robust", "grasps with robustness scores",
                           "collect them with collect.perturbations=K (K > 0)")
+
+
+SET_STAGES = ("collect", "train")  # what an object set runs so far: held-out-object evaluation is to come
+
+
+def _check_set(scene: Scene, stages: Sequence[str]) -> None:
+    """An object set collects (collect.num_grasps per object, random sampling) and trains with held-out estimates
+    grouped by object; the rest reads one object."""
+    other = [stage for stage in stages if stage not in SET_STAGES]
+    if other:
+        raise ConfigError("stage", scene.settings.stage, f"collect or train for an object set (not {', '.join(other)})",
+                          "evaluation on held-out objects is not built yet: run stage=collect, then stage=train")
+    if scene.settings.collect.sampling != "random":
+        raise ConfigError("collect.sampling", scene.settings.collect.sampling, "random for an object set")
+    if "train" in stages and "rest_rpy" in declared_fields(FEATURES.get(scene.settings.features["type"])):
+        raise ConfigError("features", scene.settings.features["type"], "a feature set that reads no object's rest "
+                          "for an object set (pose or rotation): its members rest each their own way")

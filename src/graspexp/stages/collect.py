@@ -15,9 +15,9 @@ from graspexp.dataset import GraspOutcome, load_dataset, write_dataset
 from graspexp.learn.active import ChoosingModel, collect_actively
 from graspexp.learn.coverage import coverage
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
-from graspexp.sim.collection import simulate_grasps
-from graspexp.sim.registries import GRIPPERS
+from graspexp.sim.collection import Part, run_parts, simulate_grasps
 from graspexp.sim.simulator import COLLECT_STREAM, Simulator
+from graspexp.sim.worker import collect_task
 from graspexp.stages.job import Job, Stage, expected_poses
 
 log = logging.getLogger("graspexp")
@@ -25,10 +25,15 @@ log = logging.getLogger("graspexp")
 
 def collect(job: Job) -> None:
     settings = job.settings.collect
-    store = job.resumed_store("collect", COLLECT_STREAM)
-    simulate = partial(simulate_grasps, job.spec, stream=COLLECT_STREAM, store=store, pool=settings.pool)
-    df = _collect_actively(job, simulate) if settings.sampling == "active" else \
-        simulate(list(range(settings.num_grasps)))
+    if settings.sampling == "active":
+        store = job.resumed_store("collect", COLLECT_STREAM)
+        df = _collect_actively(job, partial(simulate_grasps, job.spec, stream=COLLECT_STREAM, store=store,
+                                            pool=settings.pool))
+    else:  # collect.num_grasps per object: a set's members are simulated as runs of each alone would be
+        ids = list(range(settings.num_grasps))
+        parts = [Part(scene.spec, ids, store) for scene, store in job.member_stores("collect", COLLECT_STREAM)]
+        df = pd.concat(run_parts(parts, partial(collect_task, stream=COLLECT_STREAM), settings.pool),
+                       ignore_index=True)
     path = write_dataset(df, job.run_dir, scene=job.scene.record)
     found = {"grasps": len(df), "success_rate": float(df["success"].mean())}
     found.update({f"outcome_{o.value}": float((df["outcome"] == o.value).mean()) for o in GraspOutcome})

@@ -8,12 +8,13 @@ from typing import Any
 
 from graspexp.dataset import check_finite, usable_rows, write_dataset
 from graspexp.learn.evaluation import evaluate_model, save_evaluation
-from graspexp.learn.models import load_model
+from graspexp.learn.models import is_model_uri, load_model
 from graspexp.learn.training import labels_for
 from graspexp.sim.collection import simulate_grasps
 from graspexp.sim.simulator import EVALUATE_STREAM, Simulator
 from graspexp.stages.job import Job, Stage, expected_poses
 from graspexp.stages.pictures import save_grasp_snapshots, save_grasp_views_of
+from graspexp.stages.scene import check_model_scene
 
 log = logging.getLogger("graspexp")
 
@@ -22,7 +23,10 @@ def _model(job: Job) -> Any:
     source = job.settings.evaluate.model
     if source is None:
         return job.model if job.model is not None else load_model(job.run_dir / "model.skops")
-    return load_model(source)
+    model = load_model(source)
+    if is_model_uri(source):
+        check_model_scene(model, job.settings)
+    return model
 
 
 def evaluate(job: Job) -> None:

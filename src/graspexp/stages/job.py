@@ -89,15 +89,23 @@ class Job:
         text = json.dumps(self.metrics, indent=2, sort_keys=True)
         atomic_write(self.run_dir / "metrics.json", lambda tmp: tmp.write_text(text))
 
-    def chunk_store(self, name: str, stream: int) -> ChunkStore:
-        return ChunkStore(self.run_dir / "chunks" / name, fingerprint(self.spec, f"{name}:{stream}"))
+    def chunk_store(self, name: str, stream: int, spec: SceneSpec | None = None) -> ChunkStore:
+        return ChunkStore(self.run_dir / "chunks" / name, fingerprint(spec or self.spec, f"{name}:{stream}"))
 
-    def resumed_store(self, name: str, stream: int) -> ChunkStore:
+    def member_stores(self, name: str, stream: int) -> list[tuple[Scene, ChunkStore]]:
+        """Each object's scene and resumed store: the job's own for a single object, `<name>-<member>` per
+        member of a set (so a member's chunks resume whatever set they were collected in)."""
+        if not self.scene.is_set:
+            return [(self.scene, self.resumed_store(name, stream))]
+        return [(member, self.resumed_store(f"{name}-{member.settings.object['name']}", stream, member.spec))
+                for member in self.scene.members]
+
+    def resumed_store(self, name: str, stream: int, spec: SceneSpec | None = None) -> ChunkStore:
         """This job's chunk store for `name`; with `collect.resume`, holding the finished chunks of an earlier
         run with the same scene (the latest under outputs/, or the run directory given), so only the missing
         grasps are simulated. Evaluation's fresh grasps resume the same way: comparing classifiers on one
         dataset then simulates its fresh grasps once."""
-        store = self.chunk_store(name, stream)
+        store = self.chunk_store(name, stream, spec)
         resume, paths = self.settings.collect.resume, self.settings.paths
         if resume:
             earlier = Path(str(resume)) / "chunks" / name if resume is not True else \

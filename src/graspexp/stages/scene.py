@@ -4,27 +4,29 @@ the stages and the run's name share them; worker processes build their own from 
 Datasets and models carry the scene they were made in (`record`), so a stage that reads another run's file takes
 that scene, not the configured default: a PR2-on-cube model is evaluated on PR2-on-cube grasps, and its run is
 named and tagged so. A scene the command line sets that differs from the file's is an error naming both, unless
-the stage's `other_scene` flag asks for it.
+evaluate.other_scene asks to evaluate a model on another scene (a new object, say).
 """
 
 from __future__ import annotations
 
 import logging
 from collections.abc import Collection, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 from omegaconf import OmegaConf
 
-from graspexp.core.errors import ConfigError
+from graspexp.core.errors import ConfigError, GraspexpError
 from graspexp.dataset import dataset_scene
 from graspexp.learn.models import is_model_uri, load_model, model_scene
+from graspexp.sim.object_sets import ObjectSet
 from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.simulator import SceneSpec
 from graspexp.sim.world import rest_orientation
 from graspexp.stages.settings import Settings
+from graspexp.tracking.naming import configured_names
 
 log = logging.getLogger("graspexp")
 
@@ -55,24 +57,53 @@ class Scene:
     def object(self) -> Any:
         return OBJECTS.build(self.settings.object)
 
+    @property
+    def is_set(self) -> bool:
+        """The object option is a set of objects (graspexp.sim.object_sets)."""
+        return isinstance(self.object, ObjectSet)
+
+    @cached_property
+    def members(self) -> tuple[Scene, ...]:
+        """One scene per object: a set's members that can be prepared (built, their decomposition made and
+        cached, their rest found), each exactly the scene of a run of that object alone; a single object's own.
+        A member that cannot be is named in a warning and left out, unless more than half cannot."""
+        if not self.is_set:
+            return (self,)
+        prepared, failed = [], []
+        for member in self.object.members:
+            scene = Scene(replace(self.settings, object=member))
+            try:
+                scene.rest_rpy
+            except GraspexpError as error:
+                failed.append(f"{member.get('name')} ({error})")
+                continue
+            prepared.append(scene)
+        for problem in failed:
+            log.warning("object %s left out of the set: %s", *problem.split(" ", 1))
+        if 2 * len(failed) > len(self.object.members):
+            raise ConfigError("object", self.object.name, "a set most of whose objects can be prepared",
+                              f"{len(failed)} of {len(self.object.members)} cannot, first {failed[0]}")
+        return tuple(prepared)
+
     @cached_property
     def rest_rpy(self) -> tuple[float, float, float]:
         """The orientation the object rests in: approach maps measure directions from its vertical (a rest that
         is found is settled for, so once)."""
+        if self.is_set:
+            raise ConfigError("object", self.object.name, "a single object: its members rest each their own way",
+                              "features and pictures that read an object's rest take one object, not a set")
         return rest_orientation(self.settings.sim, self.object)
 
     @property
     def record(self) -> dict[str, Any]:
         """The scene as plain data, with the seed its grasp ids were drawn from, for the files the job writes."""
-        config = self.settings.config
-        return {key: config[key] for key in (*SECTIONS, "seed") if key in config}
+        return _scene_of(self.settings.config)
 
     @property
     def names(self) -> dict[str, str]:
         """The gripper's and the object's names (as every dataset row records them), the sampler's option name and
         the classifier's type."""
-        return {"gripper": self.gripper.name, "object": self.object.name, "sampler": str(self.settings.sampler["name"]),
-                "classifier": str(self.settings.classifier["type"])}
+        return {**configured_names(self.settings.config), "gripper": self.gripper.name, "object": self.object.name}
 
 
 def described(scene: Mapping[str, Any]) -> str:
@@ -84,25 +115,31 @@ def described(scene: Mapping[str, Any]) -> str:
 
 def carried_scene(source: str, key: str) -> dict[str, Any] | None:
     """The scene a dataset or model file carries, else the one of the run directory it sits in, else None."""
-    if key == "evaluate.model":
-        scene = model_scene(load_model(source))
-    else:
-        scene = dataset_scene(source, key) if Path(source).is_file() else None
+    scene = model_scene(load_model(source)) if key == "evaluate.model" else \
+        dataset_scene(source, key) if Path(source).is_file() else None
     run_config = Path(source).parent / RUN_CONFIG
-    if scene is None and not is_model_uri(source) and run_config.is_file():
-        values = OmegaConf.to_container(OmegaConf.load(run_config), resolve=True)
-        scene = {key: values[key] for key in (*SECTIONS, "seed") if key in values}
+    if scene is None and run_config.is_file():
+        scene = _scene_of(OmegaConf.to_container(OmegaConf.load(run_config), resolve=True))
     return scene
 
 
-def of_source(settings: Settings, chosen: Collection[str] | None = None) -> Settings:
-    """The settings with the scene of the file the job's stage reads (train.dataset, evaluate.model) where the
-    command line did not set its sections (`chosen`: the sections it set; None: every section is as the caller
-    wants it). A section set that differs from the file's is a ConfigError unless `other_scene` allows it."""
+def _scene_of(config: Mapping[str, Any]) -> dict[str, Any]:
+    """What of a composed config is its scene: its SECTIONS and the seed its grasp ids are drawn from."""
+    return {key: config[key] for key in (*SECTIONS, "seed") if key in config}
+
+
+def of_source(settings: Settings, chosen: Collection[str] = ()) -> Settings:
+    """The settings with the scene of the file the job's stage reads (train.dataset, evaluate.model, audit.dataset)
+    where the command line did not set its sections (`chosen`: the sections it set, graspexp.config.set_sections).
+    A section set that differs from the file's is a ConfigError, unless evaluate.other_scene allows it (a model's
+    scene is its data's: training or auditing in another is always a mistake). An MLflow model URI is left to
+    `check_model_scene`, once the job's run has downloaded it; a file that does not exist, to the checks."""
     stage, values = settings.stage, dict(settings.config)
-    read = {"train": ("train.dataset", settings.train.dataset, settings.train.other_scene),
-            "evaluate": ("evaluate.model", settings.evaluate.model, settings.evaluate.other_scene)}
-    if stage not in read or read[stage][1] is None:
+    read = {"train": ("train.dataset", settings.train.dataset, False),
+            "evaluate": ("evaluate.model", settings.evaluate.model, settings.evaluate.other_scene),
+            "audit": ("audit.dataset", settings.audit.dataset, False)}
+    if stage not in read or read[stage][1] is None or is_model_uri(read[stage][1]) or \
+            not Path(read[stage][1]).is_file():
         return settings
     key, source, allowed = read[stage]
     scene = carried_scene(str(source), key)
@@ -110,24 +147,59 @@ def of_source(settings: Settings, chosen: Collection[str] | None = None) -> Sett
         log.warning("%s=%s carries no scene: the configured one (%s) is taken as its own", key, source,
                     described(values))
         return settings
-    differs = [section for section in SECTIONS if section in scene and _differs(scene[section], values[section])]
+    differs = _differing(scene, values)
     asked = [section for section in differs if chosen is None or section in chosen]
-    what = "a model" if key == "evaluate.model" else "a dataset"
-    wanted = {**scene, **{section: values[section] for section in asked}}
-    if asked and not allowed:
-        raise ConfigError(key, str(source), f"{what} of the scene the command line sets; it was made with "
-                          f"{described(scene)} and this job asks for {described(wanted)} (differing in "
-                          f"{', '.join(asked)})",
-                          f"drop the {', '.join(asked)} overrides to use its own scene, or add "
-                          f"{key.split('.')[0]}.other_scene=true to use it in this scene on purpose")
-    if asked:
-        log.warning("%s: %s of %s used on another scene on purpose, %s (differing in %s)", key, what,
-                    described(scene), described(wanted), ", ".join(asked))
+    _judge(key, str(source), scene, values, asked, allowed)
     taken = [section for section in differs if section not in asked]
     if not taken:
         return settings
     log.info("%s: its own scene taken, %s (%s)", key, described(scene), ", ".join(taken))
-    return Settings.from_config({**values, **{section: scene[section] for section in taken}})
+    return Settings.from_config({**values, **{section: _kept(scene[section], values[section]) for section in taken}})
+
+
+def _kept(theirs: Mapping[str, Any], ours: Mapping[str, Any]) -> dict[str, Any]:
+    """The file's section, with this job's keys that are not of the scene (its cache folder, its window)."""
+    return {**theirs, **{key: ours[key] for key in NOT_SCENE if key in ours}}
+
+
+def check_model_scene(model: Any, settings: Settings) -> None:
+    """A model downloaded in the job's run (an MLflow URI) is of the job's scene, unless evaluate.other_scene asks
+    for another: its scene could not be taken before the job chose its own."""
+    scene = model_scene(model)
+    if scene is not None:
+        _judge("evaluate.model", str(settings.evaluate.model), scene, settings.config,
+               _differing(scene, settings.config), settings.evaluate.other_scene)
+
+
+def _differing(scene: Mapping[str, Any], values: Mapping[str, Any]) -> list[str]:
+    return [section for section in SECTIONS if section in scene and _differs(scene[section], values[section])]
+
+
+def _judge(key: str, source: str, scene: Mapping[str, Any], values: Mapping[str, Any], asked: list[str],
+           allowed: bool) -> None:
+    """A ConfigError naming both scenes when the sections `asked` differ from the file's, unless `allowed`; then
+    a warning that says so."""
+    if not asked:
+        return
+    what = "a model" if key == "evaluate.model" else "a dataset"
+    wanted = {**scene, **{section: values[section] for section in asked}}
+    if not allowed:
+        raise ConfigError(key, source, f"{what} of the scene the command line sets; it was made with "
+                          f"{described(scene)} and this job asks for {described(wanted)} (differing in "
+                          f"{_differences(scene, values, asked)})",
+                          f"drop the {', '.join(asked)} overrides to use its own scene"
+                          + (", or add evaluate.other_scene=true to evaluate it on this one on purpose"
+                             if key == "evaluate.model" else ""))
+    log.warning("%s: %s of %s used on another scene on purpose, %s (differing in %s)", key, what, described(scene),
+                described(wanted), ", ".join(asked))
+
+
+def _differences(scene: Mapping[str, Any], values: Mapping[str, Any], sections: list[str]) -> str:
+    """The first few keys whose values differ, file's then job's: `protocol.hold_duration 0.5 vs 3.0`."""
+    found = [f"{section}.{key} {scene[section][key]!r} vs {values[section][key]!r}" for section in sections
+             for key in scene[section].keys() & values[section].keys() - NOT_SCENE
+             if _differs(scene[section][key], values[section][key])]
+    return ", ".join(sorted(found)[:3]) + (f" and {len(found) - 3} more" if len(found) > 3 else "")
 
 
 def _differs(theirs: Any, ours: Any) -> bool:

@@ -90,8 +90,6 @@ class TrainStageSettings(TrainSettings):
                                         "object, sampler, protocol and sim it was collected with) is the job's, "
                                         "unless the command line sets them",
                                         allowed="a dataset file path, or null")] = None
-    other_scene: Annotated[bool, Spec("train on train.dataset in a scene the command line sets that differs from "
-                                      "the dataset's own (false: that is an error naming both)")] = False
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,8 @@ def train(job: Job) -> None:
     dataset = job.dataset_from(s.train.dataset, "train.dataset")
     source = str(s.train.dataset or job.run_dir / "dataset.parquet")
     check_trainable(dataset, s.train, source)
-    features = FEATURES.build(s.features, rest_rpy=job.rest_rpy)
+    single = not job.scene.is_set  # a set's objects rest each their own way: no one rest for features and maps
+    features = FEATURES.build(s.features, **({"rest_rpy": job.rest_rpy} if single else {}))
     missing = [column for column in input_columns(features) if column not in dataset.columns]
     if missing:
         raise ConfigError("train.dataset", source, f"a dataset with the columns features={s.features['type']} reads; "
@@ -40,15 +41,17 @@ def train(job: Job) -> None:
     model_path = save_model(result.model, job.run_dir / "model.skops")
     best = json.dumps(result.best_params, indent=2, default=str)
     best_path = atomic_write(job.run_dir / "best_params.json", lambda tmp: tmp.write_text(best))
-    approach = save_approach_map(result.held_out, job.rest_rpy, title, job.run_dir / "approach_map_train.png")
-    job.log_artifacts(plot, model_path, best_path, approach)
-    if s.render.enabled and of_scene(dataset, job.scene.names):
+    job.log_artifacts(plot, model_path, best_path)
+    if single:
+        job.log_artifacts(save_approach_map(result.held_out, job.rest_rpy, title,
+                                            job.run_dir / "approach_map_train.png"))
+    if s.render.enabled and single and of_scene(dataset, job.scene.names):
         started = time.perf_counter()
         with Simulator(job.spec) as simulator:
             job.log_artifacts(save_grasp_views_of(simulator, result.held_out, s.render, title,
                                                   job.run_dir / "grasps_3d_train.png"))
         log.info("pictures of the training grasps in %.1f s", time.perf_counter() - started)
-    elif s.render.enabled:
+    elif s.render.enabled and single:
         log.warning("no grasps_3d_train.png: the dataset's grasps were collected with another gripper or object")
     job.tracker.log_model(result.model, dataset[model_features(result.model)].head(20))
     log.info("train accuracy %.3f +- %.3f, ROC AUC %.3f +- %.3f, best %s", result.metrics["accuracy_mean"],

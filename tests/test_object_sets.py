@@ -1,0 +1,89 @@
+"""Object sets: many objects in one collection, each member's rows those of a run of that object alone; held-out
+estimates split by object; a member that cannot be prepared left out, not the set."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import trimesh
+
+from conftest import compose_config
+from graspexp.core.errors import ConfigError
+from graspexp.learn.training import outer_splits
+from graspexp.stages import run
+from graspexp.stages.scene import Scene
+from graspexp.stages.settings import Settings
+
+TINY = ["debug=small", "gripper=two", "stage=collect", "collect.num_grasps=6", "tracking.enabled=false",
+        "collect.workers=2"]
+
+
+def test_a_members_rows_are_those_of_a_run_of_that_object_alone(tmp_path: Path) -> None:
+    run(compose_config([*TINY, "object=random_set", "object.split=test", "object.limit=2"]), tmp_path / "set")
+    rows = pd.read_parquet(tmp_path / "set" / "dataset.parquet")
+    assert rows["object"].tolist() == ["random_0"] * 6 + ["random_10"] * 6  # collect.num_grasps per object
+    run(compose_config([*TINY, "object=random", "object.index=10", "collect.workers=1"]), tmp_path / "alone")
+    alone = pd.read_parquet(tmp_path / "alone" / "dataset.parquet")
+    member = rows[rows["object"] == "random_10"].reset_index(drop=True)
+    pd.testing.assert_frame_equal(member, alone)  # every column, every float bit for bit
+    assert sorted(path.name for path in (tmp_path / "set" / "chunks").iterdir()) == ["collect-random_0",
+                                                                                      "collect-random_10"]
+
+
+def test_the_random_split_is_pybullet_datas() -> None:
+    def members(*overrides: str) -> list[str]:
+        settings = Settings.from_config(compose_config(["object=random_set", *overrides]))
+        return [member["name"] for member in Scene(settings).object.members]
+
+    train, test = members("object.split=train"), members("object.split=test")
+    assert len(train) == 900 and len(test) == 100 and not set(train) & set(test)
+    assert test[:3] == ["random_0", "random_10", "random_20"] and train[:2] == ["random_1", "random_2"]
+    assert members("object.split=test", "object.indices=[5,10,990]") == ["random_10", "random_990"]
+    assert len(members("object.limit=7")) == 7
+
+
+@pytest.mark.parametrize("scheme", ["repeated_kfold", "splits"])
+def test_held_out_parts_share_no_object_with_their_training_parts(scheme: str) -> None:
+    rng = np.random.default_rng(0)
+    data = pd.DataFrame({"object": np.repeat([f"o{i}" for i in range(8)], 20), "x": rng.normal(size=160)})
+    y = rng.random(160) < 0.5
+    settings = Settings.from_config(compose_config([f"train.scheme={scheme}"])).train
+    pairs, per_pass = outer_splits(data, y, settings, seed=0)
+    assert len(pairs) == (settings.outer_folds * settings.repeats if scheme == "repeated_kfold" else settings.splits)
+    for train, test in pairs:
+        assert not set(data["object"].iloc[train]) & set(data["object"].iloc[test])
+    if scheme == "repeated_kfold":  # each pass holds every object out once
+        for start in range(0, len(pairs), per_pass):
+            assert sorted(i for _, test in pairs[start:start + per_pass] for i in test) == list(range(160))
+
+
+def test_a_member_that_cannot_be_prepared_is_left_out_with_a_warning(tmp_path: Path,
+                                                                      caplog: pytest.LogCaptureFixture) -> None:
+    folder = tmp_path / "meshes"
+    folder.mkdir()
+    for name in ("box_a", "box_b"):
+        trimesh.creation.box(extents=(0.04, 0.05, 0.06)).export(folder / f"{name}.obj")
+    (folder / "broken.stl").write_text("not a mesh")
+    overrides = [*TINY, "object=mesh_folder", f"object.folder={folder}", "object.decomposition=hull",
+                 f"paths.outputs={tmp_path}"]
+    with caplog.at_level(logging.WARNING, logger="graspexp"):
+        run(compose_config(overrides), tmp_path / "run")
+    assert any("broken" in record.message and "left out" in record.message for record in caplog.records)
+    assert set(pd.read_parquet(tmp_path / "run" / "dataset.parquet")["object"]) == {"box_a", "box_b"}
+    (folder / "box_b.obj").unlink()
+    (folder / "broken_too.ply").write_text("neither")
+    with pytest.raises(ConfigError, match="2 of 3 cannot"):
+        run(compose_config(overrides), tmp_path / "run2")
+
+
+def test_an_object_set_runs_only_what_is_built_for_it(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="stage"):
+        run(compose_config(["object=random_set", "object.limit=2", "stage=all", "tracking.enabled=false"]),
+            tmp_path / "run")
+    with pytest.raises(ConfigError, match="features"):
+        run(compose_config(["object=random_set", "object.limit=2", "stage=train", "features=grasp",
+                            "tracking.enabled=false"]), tmp_path / "run")
