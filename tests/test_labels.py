@@ -123,4 +123,4 @@ def test_audit_refuses_a_dataset_of_another_combination(small_cfg, tmp_path: Pat
 
     with pytest.raises(ConfigError, match="audit.dataset"):
         run(small_cfg("stage=audit", f"audit.dataset={tmp_path / 'data' / 'dataset.parquet'}", "object=duck",
-                      "tracking.enabled=false"), tmp_path / "audit")
+                      "tracking.enabled=false"), tmp_path / "audit", chosen={"object"})  # as run.py says it

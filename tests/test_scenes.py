@@ -102,7 +102,7 @@ def test_a_replay_is_foldered_after_the_grasps_scene(small_cfg, two_cube: Path, 
     assert not (tmp_path / "2026-01-01_00-00-00_three-duck").exists()
 
 
-def test_an_mlflow_models_scene_is_judged_once_the_run_downloads_it(small_cfg, tmp_path: Path) -> None:
+def test_an_mlflow_models_scene_is_judged_once_the_run_downloads_it_and_a_report_has_a_folder_of_its_own(small_cfg, tmp_path: Path) -> None:
     run(small_cfg(), tmp_path / "two_cube")  # tracked: its model is logged to the store
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
     experiment = mlflow.get_experiment_by_name("graspexp").experiment_id
@@ -112,3 +112,5 @@ def test_an_mlflow_models_scene_is_judged_once_the_run_downloads_it(small_cfg, t
     assert "object=cube" in str(raised.value) and "object=duck" in str(raised.value)
     statuses = {r.data.tags["object"]: r.info.status for r in mlflow.MlflowClient().search_runs([experiment])}
     assert statuses == {"cube": "FINISHED", "duck": "FAILED"}  # inside the job's run, which says so
+    run(small_cfg("stage=report"), tmp_path / "2026-01-01_00-00-00_two-cube")  # a report is of no scene
+    assert (tmp_path / "2026-01-01_00-00-00_report" / "report.md").is_file()
