@@ -82,8 +82,29 @@ def test_a_member_that_cannot_be_prepared_is_left_out_with_a_warning(tmp_path: P
 
 def test_an_object_set_runs_only_what_is_built_for_it(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="stage"):
-        run(compose_config(["object=random_set", "object.limit=2", "stage=all", "tracking.enabled=false"]),
+        run(compose_config(["object=random_set", "object.limit=2", "stage=audit", "tracking.enabled=false"]),
             tmp_path / "run")
     with pytest.raises(ConfigError, match="features"):
         run(compose_config(["object=random_set", "object.limit=2", "stage=train", "features=grasp",
                             "tracking.enabled=false"]), tmp_path / "run")
+
+
+def test_a_model_of_training_objects_is_evaluated_on_objects_it_has_not_seen(tmp_path: Path) -> None:
+    small = ["debug=small", "gripper=two", "tracking.enabled=false", "collect.workers=2", "evaluate.num_grasps=5",
+             "classifier.grid=[{n_estimators:[10]}]", "train.outer_folds=2", "collect.num_grasps=12"]
+    train_objects = ["object=random_set", "object.split=train", "object.indices=[4,5]"]
+    run(compose_config([*small, *train_objects, "stage=collect"]), tmp_path / "train")
+    run(compose_config([*small, "stage=train", f"train.dataset={tmp_path / 'train' / 'dataset.parquet'}"]),
+        tmp_path / "model")
+    model = tmp_path / "model" / "model.skops"
+    held_out = ["object=random_set", "object.split=test", "object.indices=[40,50]"]
+    metrics = run(compose_config([*small, *held_out, "stage=evaluate", f"evaluate.model={model}"]),
+                  tmp_path / "eval", chosen={"object"})
+    table = pd.read_csv(tmp_path / "eval" / "objects.csv")
+    assert table["object"].tolist() == ["random_40", "random_50"] and (table["grasps"] <= 5).all()
+    assert metrics["eval/objects"] == 2 and metrics["eval/top_1_success"] == pytest.approx(table["top_1_success"].mean())
+    assert metrics["eval/base_rate"] == pytest.approx(table["base_rate"].mean())
+    assert metrics["eval/oracle"] == pytest.approx(table["oracle"].mean())
+    with pytest.raises(ConfigError, match="random_5"):  # an evaluation object it was trained on
+        run(compose_config([*small, "object=random_set", "object.indices=[5,50]", "stage=evaluate",
+                            f"evaluate.model={model}"]), tmp_path / "overlap", chosen={"object"})

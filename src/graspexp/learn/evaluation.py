@@ -119,14 +119,38 @@ def evaluate_model(model: Any, fresh: pd.DataFrame, truth: pd.Series, expected: 
     return Evaluation(scored, metrics, feature_importance(model, fresh, label, settings.importance_repeats, seed))
 
 
-def save_evaluation(evaluation: Evaluation, rest_rpy: tuple[float, ...], title: str, folder: Path) -> list[Path]:
+def per_object(scored: pd.DataFrame, top_k: int) -> tuple[dict[str, float], pd.DataFrame]:
+    """Planning on each object of a set, as a planner meets a new object: the grasp the model ranks first among
+    the object's candidates (top-1, by `expected_probability`, ties by grasp id), its top `top_k`, and what a
+    random pick (the sampler's base rate) and an oracle (at least one candidate succeeds) would do. The figures
+    are means over objects; the table has one row per object."""
+    rows = []
+    for name, grasps in scored.sort_values(["expected_probability", "grasp_id"], ascending=[False, True]) \
+            .groupby("object", sort=True):
+        label = grasps["label"].to_numpy(dtype=bool)
+        rows.append({"object": name, "grasps": len(grasps), "base_rate": float(label.mean()),
+                     "top_1_success": float(label[0]), f"top_{top_k}_success": float(label[:top_k].mean()),
+                     "oracle": float(label.any()),
+                     "roc_auc": roc_auc(grasps["label"], grasps["predicted_probability"])})
+    table = pd.DataFrame(rows)
+    graspable = table[table["oracle"] == 1.0]
+    metrics = {"objects": float(len(table)), "top_1_success": float(table["top_1_success"].mean()),
+               f"top_{top_k}_success_per_object": float(table[f"top_{top_k}_success"].mean()),
+               "base_rate": float(table["base_rate"].mean()), "oracle": float(table["oracle"].mean()),
+               "top_1_success_of_oracle": float(graspable["top_1_success"].mean()) if len(graspable) else np.nan}
+    return metrics, table
+
+
+def save_evaluation(evaluation: Evaluation, rest_rpy: tuple[float, ...] | None, title: str,
+                    folder: Path) -> list[Path]:
     """The evaluate stage's files: the importance table and the figures (ROC curve and calibration only
-    when both labels occur; the approach map for the object resting in `rest_rpy`)."""
+    when both labels occur; the approach map for the object resting in `rest_rpy`, none for a set of objects)."""
     scored, importance = evaluation.scored, evaluation.importance
     paths = [atomic_write(folder / "feature_importance.csv", lambda tmp: importance.to_csv(tmp, index=False)),
              save_confusion_matrix(scored["label"], scored["predicted"], title, folder / "confusion_matrix_eval.png"),
-             save_approach_map(scored, rest_rpy, title, folder / "approach_map_eval.png"),
              save_importance(importance, title, folder / "feature_importance_eval.png")]
+    if rest_rpy is not None:
+        paths.append(save_approach_map(scored, rest_rpy, title, folder / "approach_map_eval.png"))
     if scored["label"].nunique() == 2:
         paths += [save_roc_curve(scored, title, folder / "roc_curve_eval.png"),
                   save_calibration(scored, title, folder / "calibration_eval.png")]

@@ -99,16 +99,16 @@ def _check_collection(settings: Settings, stages: Sequence[str]) -> None:
                           "collect them with collect.perturbations=K (K > 0)")
 
 
-SET_STAGES = ("collect", "train")  # what an object set runs so far: held-out-object evaluation is to come
+SET_STAGES = ("collect", "train", "evaluate")  # what an object set runs; audit, replay, pictures read one object
 
 
 def _check_set(scene: Scene, stages: Sequence[str]) -> None:
-    """An object set collects (collect.num_grasps per object, random sampling) and trains with held-out estimates
-    grouped by object; the rest reads one object."""
+    """An object set collects (collect.num_grasps per object, random sampling), trains with held-out estimates
+    grouped by object and evaluates per object; audits and replays read one object."""
     other = [stage for stage in stages if stage not in SET_STAGES]
     if other:
-        raise ConfigError("stage", scene.settings.stage, f"collect or train for an object set (not {', '.join(other)})",
-                          "evaluation on held-out objects is not built yet: run stage=collect, then stage=train")
+        raise ConfigError("stage", scene.settings.stage, f"collect, train or evaluate for an object set (not "
+                          f"{', '.join(other)})", "audit or replay one object of it: object=<its option>")
     if scene.settings.collect.sampling != "random":
         raise ConfigError("collect.sampling", scene.settings.collect.sampling, "random for an object set")
     if "train" in stages and "rest_rpy" in declared_fields(FEATURES.get(scene.settings.features["type"])):

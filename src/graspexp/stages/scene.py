@@ -148,8 +148,9 @@ def of_source(settings: Settings, chosen: Collection[str] = ()) -> Settings:
                     described(values))
         return settings
     differs = _differing(scene, values)
-    asked = [section for section in differs if chosen is None or section in chosen]
-    _judge(key, str(source), scene, values, asked, allowed)
+    asked = [section for section in differs if section in chosen]
+    if allowed or not _novel(key, scene, values, asked):
+        _judge(key, str(source), scene, values, asked, allowed)
     taken = [section for section in differs if section not in asked]
     if not taken:
         return settings
@@ -167,8 +168,37 @@ def check_model_scene(model: Any, settings: Settings) -> None:
     for another: its scene could not be taken before the job chose its own."""
     scene = model_scene(model)
     if scene is not None:
-        _judge("evaluate.model", str(settings.evaluate.model), scene, settings.config,
-               _differing(scene, settings.config), settings.evaluate.other_scene)
+        asked, allowed = _differing(scene, settings.config), settings.evaluate.other_scene
+        if allowed or not _novel("evaluate.model", scene, settings.config, asked):
+            _judge("evaluate.model", str(settings.evaluate.model), scene, settings.config, asked, allowed)
+
+
+def _novel(key: str, scene: Mapping[str, Any], values: Mapping[str, Any], asked: list[str]) -> bool:
+    """A model trained on one set of objects evaluated on another set that shares none of them: the novel-object
+    study, which needs no flag. An overlap is an error naming the shared objects (evaluate.other_scene allows it)."""
+    if key != "evaluate.model" or asked != ["object"]:
+        return False
+    trained, evaluated = _set_members(scene["object"]), _set_members(values["object"])
+    if trained is None or evaluated is None:
+        return False
+    shared = sorted(set(trained) & set(evaluated))
+    if shared:
+        raise ConfigError("object", values["object"].get("name"), f"objects the model was not trained on; "
+                          f"{len(shared)} of these {len(evaluated)} are among its {len(trained)} training objects "
+                          f"({', '.join(shared[:5])}{' ...' if len(shared) > 5 else ''})",
+                          "evaluate on held-out objects (e.g. object.split=test for a model of the train split), or "
+                          "add evaluate.other_scene=true to evaluate on them on purpose")
+    log.info("evaluate.model: a model of %d objects evaluated on %d objects it has not seen", len(trained),
+             len(evaluated))
+    return True
+
+
+def _set_members(config: Mapping[str, Any]) -> list[str] | None:
+    """The names of an object set's members, or None for a single object."""
+    factory = OBJECTS.get(str(config.get("type")))
+    if not (isinstance(factory, type) and issubclass(factory, ObjectSet)):
+        return None
+    return [member["name"] for member in OBJECTS.build(config).members]
 
 
 def _differing(scene: Mapping[str, Any], values: Mapping[str, Any]) -> list[str]:
