@@ -148,8 +148,10 @@ def check_keys(arguments: Sequence[str], config_dir: Path = CONF_DIR) -> None:
 def set_sections(overrides: Sequence[str]) -> set[str]:
     """The top-level sections command-line overrides choose or set (`gripper=two`, `object.mass=0.2`), leaving out
     Hydra's own and the keys that do not change a scene (where generated files go, whether a window shows it)."""
+    from graspexp.stages.scene import NOT_SCENE
+
     return {o.key_or_group.split(".")[0] for o in _parsed(overrides) if not o.key_or_group.startswith("hydra")
-            and o.key_or_group.rpartition(".")[2] not in ("cache_dir", "gui")}
+            and o.key_or_group.rpartition(".")[2] not in NOT_SCENE}
 
 
 def _parsed(overrides: Sequence[str]) -> list[Any]:

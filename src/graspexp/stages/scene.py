@@ -26,7 +26,7 @@ from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.simulator import SceneSpec
 from graspexp.sim.world import rest_orientation
 from graspexp.stages.settings import Settings
-from graspexp.tracking.naming import configured_names
+from graspexp.tracking.naming import configured_names, sampler_name
 
 log = logging.getLogger("graspexp")
 
@@ -108,9 +108,8 @@ class Scene:
 
 def described(scene: Mapping[str, Any]) -> str:
     """A scene in a few words: gripper=two object=cube sampler=hemisphere."""
-    sampler = scene["sampler"]
     return f"gripper={scene['gripper'].get('name')} object={scene['object'].get('name')} " \
-           f"sampler={sampler.get('name', sampler.get('type'))}"
+           f"sampler={sampler_name(scene['sampler'])}"
 
 
 def carried_scene(source: str, key: str) -> dict[str, Any] | None:

@@ -33,10 +33,15 @@ class SweepJob:
                 "sweep.varied": " ".join(f"{key}={value}" for key, value in self.varied)}
 
 
+def sampler_name(sampler: Mapping[str, Any]) -> str:
+    """A sampler option's name, or for a config written before samplers had one, its type."""
+    return str(sampler.get("name", sampler["type"]))
+
+
 def configured_names(config: Mapping[str, Any]) -> dict[str, str]:
     """The names a composed config gives its components, for a job whose components were never built."""
     return {"gripper": str(config["gripper"]["name"]), "object": str(config["object"]["name"]),
-            "sampler": str(config["sampler"].get("name", config["sampler"]["type"])),
+            "sampler": sampler_name(config["sampler"]),
             "classifier": str(config["classifier"]["type"])}
 
 
