@@ -21,6 +21,7 @@ if TYPE_CHECKING:  # simulation workers import the names and outcomes here, and 
 POSE_COLUMNS = ["rel_x", "rel_y", "rel_z", "roll", "pitch", "yaw"]  # the TCP in the object frame: m, rad
 QUATERNION_COLUMNS = ["qx", "qy", "qz", "qw"]  # the TCP orientation in the object frame (x, y, z, w)
 MODEL_INPUT_COLUMNS = [*POSE_COLUMNS, *QUATERNION_COLUMNS]  # every dataset column a feature set may read
+SURFACE_PREFIX = "surface_"  # columns a geometry model reads, computed from an object's surface (graspexp.learn.geometry)
 FINAL_POSE_COLUMNS = ["final_x", "final_y", "final_z", "final_qx", "final_qy", "final_qz", "final_qw"]
 REQUIRED_COLUMNS = [*POSE_COLUMNS, "grasp_id", "success"]
 # A parquet file's metadata key for the scene its rows were simulated in (gripper, object, sampler, protocol, sim as

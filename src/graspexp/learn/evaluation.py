@@ -7,12 +7,14 @@ permutation importance of each feature; the evaluate stage's figures are written
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
 import pandas as pd
+from sklearn.base import clone
 from threadpoolctl import threadpool_limits
 
 from graspexp.core.files import atomic_write
@@ -139,6 +141,31 @@ def per_object(scored: pd.DataFrame, top_k: int) -> tuple[dict[str, float], pd.D
                "base_rate": float(table["base_rate"].mean()), "oracle": float(table["oracle"].mean()),
                "top_1_success_of_oracle": float(graspable["top_1_success"].mean()) if len(graspable) else np.nan}
     return metrics, table
+
+
+def learning_curve(models: Mapping[str, Any], rows: pd.DataFrame, label: pd.Series, fresh: pd.DataFrame,
+                   expected: pd.DataFrame, truth: pd.Series, sizes: Sequence[int], top_k: int,
+                   seed: int) -> pd.DataFrame:
+    """How many objects a model needs: each of `models` (fitted pipelines, their tuned parameters kept) fitted
+    again on the training `rows` of the first n objects of a seeded order, for each n of `sizes` up to the
+    objects there are, and scored on the `fresh` grasps of the held-out objects as evaluation scores them."""
+    order = np.random.default_rng(seed).permutation(np.array(sorted(rows["object"].astype(str).unique())))
+    label = np.asarray(label, dtype=bool)
+    found = []
+    for count in sorted({min(int(size), len(order)) for size in sizes}):
+        chosen = rows["object"].astype(str).isin(order[:count]).to_numpy()
+        if len(np.unique(label[chosen])) < 2:
+            continue  # one label only: nothing to learn from
+        for name, model in models.items():
+            fitted = clone(model_pipeline(model)).fit(rows[chosen], label[chosen])
+            probability = success_probability(fitted, fresh)
+            scored = fresh[["object", "grasp_id"]].assign(label=np.asarray(truth, dtype=bool),
+                                                           predicted_probability=probability,
+                                                           expected_probability=success_probability(fitted, expected))
+            planning, _ = per_object(scored, top_k)
+            found.append({"model": name, **planning, "training_objects": count, "grasps": int(chosen.sum()),
+                          "roc_auc": roc_auc(scored["label"], probability)})
+    return pd.DataFrame(found)
 
 
 def save_evaluation(evaluation: Evaluation, rest_rpy: tuple[float, ...] | None, title: str,

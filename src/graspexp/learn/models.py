@@ -25,12 +25,13 @@ from sklearn.pipeline import Pipeline
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.files import atomic_write
-from graspexp.dataset import MODEL_INPUT_COLUMNS
+from graspexp.dataset import MODEL_INPUT_COLUMNS, SURFACE_PREFIX
 
 # Types beyond skops' defaults that graspexp's classifiers are made of. Add a new classifier's here
 # only after reading what `skops.io.get_untrusted_types` reports for one of its saved models.
 TRUSTED_TYPES = (
     "graspexp.learn.features.GraspFeatures",  # feature sets rotation, grasp
+    "graspexp.learn.geometry.SurfaceFeatures",  # feature set geometry
     "graspexp.features.GraspFeatures",  # the same, in a model saved before the layers moved (see MOVED_MODULES)
     "sklearn.tree._tree.Tree",  # random_forest
     "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor",  # hist_gradient_boosting
@@ -71,7 +72,8 @@ def model_scene(model: object) -> dict[str, Any] | None:
 
 def load_model(source: str | Path) -> Pipeline | FixedThresholdClassifier:
     """A model from a .skops file or an MLflow model URI, made only of trusted types and reading only
-    the grasp features graspexp records (MODEL_INPUT_COLUMNS), so it can score fresh grasps."""
+    the grasp features graspexp records (MODEL_INPUT_COLUMNS) or computes from a surface (SURFACE_PREFIX), so it
+    can score fresh grasps."""
     if not is_model_uri(source):
         return _load_file(Path(source), str(source))
     with tempfile.TemporaryDirectory() as folder:
@@ -131,7 +133,8 @@ def _check_features(model: object, source: str) -> None:
         raise ConfigError(KEY, source, "a fitted graspexp model: a scikit-learn pipeline that selects its columns "
                           "(or one behind a tuned decision threshold)",
                           "train one with stage=train")
-    other = [column for column in features if column not in MODEL_INPUT_COLUMNS]
+    other = [column for column in features if column not in MODEL_INPUT_COLUMNS and
+             not column.startswith(SURFACE_PREFIX)]
     if other:
         raise ConfigError(KEY, source,
                           f"a model trained on the grasp features {MODEL_INPUT_COLUMNS}; it also reads {other}",

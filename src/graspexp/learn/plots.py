@@ -101,3 +101,23 @@ def save_importance(table: pd.DataFrame, title: str, path: Path) -> Path:
     ax.set_xlabel("drop in ROC AUC when shuffled")
     _title(ax, title if table["importance_mean"].notna().any() else f"{title} (one label only: no importance)")
     return save_figure(fig, path)
+
+
+def save_learning_curve(curve: pd.DataFrame, title: str, path: Path) -> Path:
+    """Top-1 success (of all held-out objects, and of those the oracle grasps) and ROC AUC against the number of
+    training objects, one line per model; the random pick's top-1 for reference."""
+    fig, (top, auc) = plt.subplots(1, 2, figsize=(8, 3.4), layout="constrained")
+    for name, rows in curve.groupby("model", sort=False):
+        line = top.plot(rows["training_objects"], rows["top_1_success"], marker="o", label=f"{name}: all objects")[0]
+        top.plot(rows["training_objects"], rows["top_1_success_of_oracle"], marker="o", linestyle="--",
+                 color=line.get_color(), label=f"{name}: the oracle's objects")
+        auc.plot(rows["training_objects"], rows["roc_auc"], marker="o", color=line.get_color(), label=name)
+    top.axhline(float(curve["base_rate"].iloc[0]), color="grey", linestyle=":", label="random pick")
+    for ax, label in ((top, "top-1 success"), (auc, "ROC AUC")):
+        ax.set_xscale("log")
+        ax.set_xlabel("training objects")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(textwrap.fill(title, 80), fontsize=9)
+    return save_figure(fig, path)

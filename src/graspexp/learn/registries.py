@@ -4,5 +4,5 @@ from __future__ import annotations
 
 from graspexp.core.registry import Registry
 
-FEATURES = Registry("features", ["graspexp.learn.features"], runtime=("rest_rpy",))
+FEATURES = Registry("features", ["graspexp.learn.features", "graspexp.learn.geometry"], runtime=("rest_rpy", "hand"))
 CLASSIFIERS = Registry("classifier", ["graspexp.learn.classifiers"], runtime=("features", "seed"))

@@ -17,13 +17,14 @@ from graspexp.core.errors import ConfigError
 from graspexp.core.settings import declared_fields
 from graspexp.dataset import POSE_COLUMNS, load_dataset
 from graspexp.learn.classifiers import check_classifier
+from graspexp.learn.geometry import surface_step
 from graspexp.learn.models import is_model_uri, load_model
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import check_trainable, out_of_bag
 from graspexp.sim.samplers import RestingSurface, build_sampler
 from graspexp.stages.collect import reference_grasps
 from graspexp.stages.replay import stored_grasp
-from graspexp.stages.scene import Scene
+from graspexp.stages.scene import Scene, evaluation_scene
 from graspexp.stages.settings import Settings
 
 
@@ -36,7 +37,15 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     gripper, obj = scene.gripper, scene.members[0].object
     # the sampler checks the hand and the surface it needs; the object's own frame will do, nothing settles here
     build_sampler(settings.sampler, gripper.geometry, lambda: RestingSurface.of(obj, settings.sampler["type"]))
-    FEATURES.build(settings.features)
+    features = FEATURES.build(settings.features, hand=gripper.geometry)
+    if surface_step(features) is not None and settings.collect.sampling == "active" and "collect" in stages:
+        raise ConfigError("collect.sampling", "active", "random with features=geometry",
+                          "active rounds rank candidates by their pose alone; use a pose feature set for them")
+    if settings.evaluate.objects is not None:
+        _check_evaluated_objects(scene)
+    if any(count < 1 for count in settings.evaluate.learning_curve):
+        raise ConfigError("evaluate.learning_curve", list(settings.evaluate.learning_curve),
+                          "a list of training object counts, each at least 1")
     check_classifier(settings.classifier, settings.seed)
     out_of_bag(CLASSIFIERS.build(settings.classifier, features=list(POSE_COLUMNS), seed=settings.seed),
                settings.train)  # train.tuning=oob needs a classifier that bags
@@ -100,6 +109,14 @@ def _check_collection(settings: Settings, stages: Sequence[str]) -> None:
 
 
 SET_STAGES = ("collect", "train", "evaluate")  # what an object set runs; audit, replay, pictures read one object
+
+
+def _check_evaluated_objects(scene: Scene) -> None:
+    """evaluate.objects changes an object set's keys, so the objects evaluated are another set."""
+    if not scene.is_set:
+        raise ConfigError("evaluate.objects", scene.settings.evaluate.objects, "null for a single object; with an "
+                          "object set, the keys evaluation changes, e.g. {split: test}")
+    evaluation_scene(scene).members  # built, checked and prepared now: a bad key fails before anything is simulated
 
 
 def _check_set(scene: Scene, stages: Sequence[str]) -> None:

@@ -19,6 +19,7 @@ from graspexp.sim.collection import Part, run_parts, simulate_grasps
 from graspexp.sim.simulator import COLLECT_STREAM, Simulator
 from graspexp.sim.worker import collect_task
 from graspexp.stages.job import Job, Stage, expected_poses
+from graspexp.stages.surfaces import write_surfaces
 
 log = logging.getLogger("graspexp")
 
@@ -35,6 +36,7 @@ def collect(job: Job) -> None:
         df = pd.concat(run_parts(parts, partial(collect_task, stream=COLLECT_STREAM), settings.pool),
                        ignore_index=True)
     path = write_dataset(df, job.run_dir, scene=job.scene.record)
+    write_surfaces(job.scene.members, job.run_dir)  # what a geometry model reads of each object
     found = {"grasps": len(df), "success_rate": float(df["success"].mean())}
     found.update({f"outcome_{o.value}": float((df["outcome"] == o.value).mean()) for o in GraspOutcome})
     found["unstable_rate"] = found["outcome_unstable"]
@@ -71,7 +73,8 @@ def reference_grasps(source: str, gripper: str | None = None, obj: str | None = 
 def _collect_actively(job: Job, simulate: Callable[[list[int]], pd.DataFrame]) -> pd.DataFrame:
     """collect.sampling=active: rounds that simulate the candidates the job's classifier is least sure of."""
     s = job.settings
-    tunable = CLASSIFIERS.build(s.classifier, features=FEATURES.build(s.features, rest_rpy=job.rest_rpy), seed=s.seed)
+    tunable = CLASSIFIERS.build(s.classifier, features=FEATURES.build(s.features, rest_rpy=job.rest_rpy,
+                                                                 hand=job.scene.gripper.geometry), seed=s.seed)
     with Simulator(job.spec) as simulator:  # one scene scores every round's pool
         return collect_actively(s.active, s.collect.num_grasps, simulate,
                                 partial(expected_poses, simulator, COLLECT_STREAM),

@@ -5,21 +5,25 @@ from __future__ import annotations
 import logging
 import time
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from graspexp.core.files import atomic_write
 from graspexp.dataset import check_finite, usable_rows, write_dataset
-from graspexp.learn.evaluation import evaluate_model, per_object, save_evaluation
+from graspexp.learn.evaluation import evaluate_model, learning_curve, per_object, save_evaluation
+from graspexp.learn.plots import save_learning_curve
 from graspexp.learn.models import is_model_uri, load_model
 from graspexp.learn.training import labels_for
 from graspexp.sim.collection import Part, run_parts, simulate_grasps
 from graspexp.sim.simulator import EVALUATE_STREAM, Simulator
 from graspexp.sim.worker import collect_task
 from graspexp.stages.job import Job, Stage, expected_poses
-from graspexp.stages.pictures import save_grasp_snapshots, save_grasp_views_of
-from graspexp.stages.scene import check_model_scene
+from graspexp.stages.pictures import save_first_ranked, save_grasp_snapshots, save_grasp_views_of
+from graspexp.stages.scene import Scene, check_model_scene, evaluation_scene
+from graspexp.stages.surfaces import described, write_surfaces
+from graspexp.stages.train import BASELINE_FILE
 
 log = logging.getLogger("graspexp")
 
@@ -34,11 +38,22 @@ def _model(job: Job) -> Any:
     return model
 
 
+def _baseline(job: Job) -> Any:
+    """A geometry model's pose-only baseline: trained in this job, else the file beside the model's (None: none)."""
+    if job.baseline is not None:
+        return job.baseline
+    source = job.settings.evaluate.model
+    folder = job.run_dir if source is None else None if is_model_uri(source) else Path(source).parent
+    path = None if folder is None else folder / BASELINE_FILE
+    return load_model(path) if path is not None and path.is_file() else None
+
+
 def evaluate(job: Job) -> None:
     s = job.settings
     model = _model(job)
-    if job.scene.is_set:
-        evaluate_set(job, model)
+    scene = evaluation_scene(job.scene)
+    if scene.is_set:
+        evaluate_set(job, scene, model)
         return
     ids = list(range(s.evaluate.num_grasps))
     store = job.resumed_store("evaluate", EVALUATE_STREAM)
@@ -47,14 +62,18 @@ def evaluate(job: Job) -> None:
     check_finite(fresh, "collect.resume" if s.collect.resume else "hydra.run.dir", str(store.folder))
     fresh = usable_rows(fresh)
     truth = labels_for(fresh, s.train)
+    surfaces = write_surfaces((job.scene,), job.run_dir)
     with Simulator(job.spec) as simulator:
-        expected = expected_poses(simulator, EVALUATE_STREAM, fresh["grasp_id"].tolist())
-        evaluation = evaluate_model(model, fresh, truth, expected, s.evaluate, s.seed)
+        expected = expected_poses(simulator, EVALUATE_STREAM, fresh["grasp_id"].tolist()).assign(
+            object=fresh["object"].to_numpy())
+        evaluation = evaluate_model(model, described(fresh, model, surfaces, KEY), truth,
+                                    described(expected, model, surfaces, KEY), s.evaluate, s.seed)
         path = write_dataset(evaluation.scored, job.run_dir, "evaluation", scene=job.scene.record)
         job.log_metrics("eval", evaluation.metrics)
         title = f"{job.name}: fresh grasps"
         files = save_evaluation(evaluation, job.rest_rpy, title, job.run_dir)
         job.log_artifacts(path, *files)
+        _baseline_figures(job, fresh, expected, truth)
         if s.render.enabled:  # after the collection, in this process: the workers never render
             started = time.perf_counter()
             job.log_artifacts(save_grasp_views_of(simulator, evaluation.scored, s.render, title,
@@ -71,12 +90,27 @@ def evaluate(job: Job) -> None:
              found["roc_auc"], found["top_k"], found["top_k_success"], found["success_rate"], found["top_k_lift"])
 
 
-def evaluate_set(job: Job, model: Any) -> None:
+def _baseline_figures(job: Job, fresh: pd.DataFrame, expected: pd.DataFrame, truth: pd.Series,
+                      per_objects: bool = False) -> dict[str, float] | None:
+    """The pose-only baseline's figures on the same fresh grasps, logged as eval_baseline/* (None: no baseline)."""
+    baseline = _baseline(job)
+    if baseline is None:
+        return None
+    s = job.settings
+    evaluation = evaluate_model(baseline, fresh, truth, expected, s.evaluate, s.seed)
+    if per_objects:
+        evaluation.metrics.update(per_object(evaluation.scored, s.evaluate.top_k)[0])
+    job.log_metrics("eval_baseline", evaluation.metrics)
+    return evaluation.metrics
+
+
+def evaluate_set(job: Job, scene: Scene, model: Any) -> None:
     """A set of objects (new to the model, in a novel-object study): evaluate.num_grasps fresh candidates per
-    object, all simulated, scored and ranked; the pooled figures, and planning per object (objects.csv)."""
+    object, all simulated, scored and ranked; the pooled figures, and planning per object (objects.csv), beside
+    a geometry model's pose-only baseline."""
     s = job.settings
     ids = list(range(s.evaluate.num_grasps))
-    members = job.member_stores("evaluate", EVALUATE_STREAM)
+    members = job.member_stores("evaluate", EVALUATE_STREAM, scene)
     frames = run_parts([Part(member.spec, ids, store) for member, store in members],
                        partial(collect_task, stream=EVALUATE_STREAM), s.collect.pool)
     fresh, expected = [], []
@@ -84,21 +118,49 @@ def evaluate_set(job: Job, model: Any) -> None:
         check_finite(rows, "collect.resume" if s.collect.resume else "hydra.run.dir", str(store.folder))
         rows = usable_rows(rows)
         with Simulator(member.spec) as simulator:
-            expected.append(expected_poses(simulator, EVALUATE_STREAM, rows["grasp_id"].tolist()))
+            expected.append(expected_poses(simulator, EVALUATE_STREAM, rows["grasp_id"].tolist()).assign(
+                object=rows["object"].to_numpy()))
         fresh.append(rows)
-    fresh_rows = pd.concat(fresh, ignore_index=True)
-    evaluation = evaluate_model(model, fresh_rows, labels_for(fresh_rows, s.train),
-                                pd.concat(expected, ignore_index=True), s.evaluate, s.seed)
+    fresh_rows, expected_rows = pd.concat(fresh, ignore_index=True), pd.concat(expected, ignore_index=True)
+    truth = labels_for(fresh_rows, s.train)
+    surfaces = write_surfaces(scene.members, job.run_dir)
+    fresh_rows, expected_rows = (described(rows, model, surfaces, KEY) for rows in (fresh_rows, expected_rows))
+    evaluation = evaluate_model(model, fresh_rows, truth, expected_rows, s.evaluate, s.seed)
     found, table = per_object(evaluation.scored, s.evaluate.top_k)
     evaluation.metrics.update(found)
-    path = write_dataset(evaluation.scored, job.run_dir, "evaluation", scene=job.scene.record)
+    path = write_dataset(evaluation.scored, job.run_dir, "evaluation", scene=scene.record)
     objects = atomic_write(job.run_dir / "objects.csv", lambda tmp: table.to_csv(tmp, index=False))
     job.log_metrics("eval", evaluation.metrics)
-    job.log_artifacts(path, objects, *save_evaluation(evaluation, None, f"{job.name}: fresh grasps", job.run_dir))
+    title = f"{job.name}: fresh grasps"
+    job.log_artifacts(path, objects, *save_evaluation(evaluation, None, title, job.run_dir))
+    baseline = _baseline_figures(job, fresh_rows, expected_rows, truth, per_objects=True)
+    if s.evaluate.learning_curve:
+        job.log_artifacts(*_learning_curve(job, model, fresh_rows, expected_rows, truth))
+    if s.render.enabled:
+        job.log_artifacts(save_first_ranked(scene.members, evaluation.scored, EVALUATE_STREAM, s.render, title,
+                                            job.run_dir / "grasps_eval.png"))
     log.info("eval on %d objects: ROC AUC %.3f, balanced accuracy %.3f; top-1 success %.3f (random pick %.3f, "
              "oracle %.3f, top-1 of the oracle's objects %.3f)", found["objects"], evaluation.metrics["roc_auc"],
              evaluation.metrics["balanced_accuracy"], found["top_1_success"], found["base_rate"], found["oracle"],
              found["top_1_success_of_oracle"])
+    if baseline is not None:
+        log.info("pose-only baseline: ROC AUC %.3f, top-1 success %.3f, of the oracle's objects %.3f",
+                 baseline["roc_auc"], baseline["top_1_success"], baseline["top_1_success_of_oracle"])
 
 
+def _learning_curve(job: Job, model: Any, fresh: pd.DataFrame, expected: pd.DataFrame, truth: pd.Series) -> list[Path]:
+    """The model and its baseline refit on the first n training objects for each n of evaluate.learning_curve,
+    scored on these fresh grasps: learning_curve.csv and .png."""
+    s = job.settings
+    source = s.train.dataset or job.run_dir / "dataset.parquet"
+    rows = usable_rows(job.dataset_from(s.train.dataset, "train.dataset"))
+    rows = described(rows, model, Path(source).parent, "train.dataset")
+    models = {"model": model, **({"pose-only baseline": b} if (b := _baseline(job)) is not None else {})}
+    curve = learning_curve(models, rows, labels_for(rows, s.train), fresh, expected, truth, s.evaluate.learning_curve,
+                           s.evaluate.top_k, s.seed)
+    table = atomic_write(job.run_dir / "learning_curve.csv", lambda tmp: curve.to_csv(tmp, index=False))
+    return [table, save_learning_curve(curve, f"{job.name}: learning curve", job.run_dir / "learning_curve.png")]
+
+
+KEY = "evaluate.model"
 STAGE = Stage("evaluate", evaluate)

@@ -37,6 +37,7 @@ class Job:
     metrics: dict[str, float] = field(default_factory=dict)
     dataset: pd.DataFrame | None = None
     model: Any = None
+    baseline: Any = None  # a geometry model's pose-only baseline, trained beside it
 
     @cached_property
     def tracker(self) -> Tracker:
@@ -92,13 +93,14 @@ class Job:
     def chunk_store(self, name: str, stream: int, spec: SceneSpec | None = None) -> ChunkStore:
         return ChunkStore(self.run_dir / "chunks" / name, fingerprint(spec or self.spec, f"{name}:{stream}"))
 
-    def member_stores(self, name: str, stream: int) -> list[tuple[Scene, ChunkStore]]:
+    def member_stores(self, name: str, stream: int, scene: Scene | None = None) -> list[tuple[Scene, ChunkStore]]:
         """Each object's scene and resumed store: the job's own for a single object, `<name>-<member>` per
-        member of a set (so a member's chunks resume whatever set they were collected in)."""
-        if not self.scene.is_set:
-            return [(self.scene, self.resumed_store(name, stream))]
+        member of a set (the job's, or `scene`'s), so a member's chunks resume whatever set they were collected in."""
+        scene = scene or self.scene
+        if not scene.is_set:
+            return [(scene, self.resumed_store(name, stream))]
         return [(member, self.resumed_store(f"{name}-{member.settings.object['name']}", stream, member.spec))
-                for member in self.scene.members]
+                for member in scene.members]
 
     def resumed_store(self, name: str, stream: int, spec: SceneSpec | None = None) -> ChunkStore:
         """This job's chunk store for `name`; with `collect.resume`, holding the finished chunks of an earlier

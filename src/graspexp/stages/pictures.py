@@ -8,9 +8,9 @@ deterministic): another ending is a ReplayMismatch, raised once its pictures are
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -21,6 +21,9 @@ from graspexp.dataset import POSE_COLUMNS, QUATERNION_COLUMNS
 from graspexp.sim.pictures import Picture, save_grasp_views, save_picture_grid
 from graspexp.sim.render import RenderSettings, mark_grasps, replay_grasp
 from graspexp.sim.simulator import Simulator
+
+if TYPE_CHECKING:
+    from graspexp.stages.scene import Scene
 
 POSITION_COLUMNS = POSE_COLUMNS[:3]  # the TCP's position in the object frame (m)
 
@@ -95,3 +98,23 @@ def save_grasp_snapshots(simulator: Simulator, scored: pd.DataFrame, stream: int
     for row in pd.concat([best, wrong]).itertuples(index=False):
         check_replayed(row._asdict(), replayed[int(row.grasp_id)].row, "the fresh grasps")
     return written
+
+
+def save_first_ranked(members: Sequence[Scene], scored: pd.DataFrame, stream: int, render: RenderSettings,
+                      title: str, path: Path, count: int = 8) -> Path:
+    """grasps_eval.png of an object set: on each of the first `count` objects (by name), the grasp the model ranks
+    first among its candidates, executed again and pictured when the fingers have closed and when the trial ends."""
+    first = scored.sort_values(["expected_probability", "grasp_id"], ascending=[False, True]) \
+        .groupby("object", sort=True).head(1).sort_values("object").head(count)
+    scenes = {member.object.name: member for member in members}
+    closed, ended = [], []
+    for row in first.itertuples(index=False):
+        with Simulator(scenes[str(row.object)].spec) as simulator:
+            shot = replay_grasp(simulator, stream, int(row.grasp_id), render.width, render.height)
+        check_replayed(row._asdict(), shot.row, f"the fresh grasps of {row.object}")
+        closed.append(Picture(shot.frames[0].rgb if len(shot.frames) > 1 else None,
+                              f"{row.object}: {row.outcome}, p {row.expected_probability:.2f}"))
+        ended.append(Picture(shot.frames[-1].rgb, shot.captions[-1]))
+    rows = [("each object's grasp ranked first (p of the expected pose): fingers closed", closed),
+            ("... when the trial ended", ended)]
+    return save_picture_grid(rows, f"{title}: the first-ranked grasp on {len(first)} held-out objects", path)

@@ -177,19 +177,38 @@ def _novel(key: str, scene: Mapping[str, Any], values: Mapping[str, Any], asked:
     study, which needs no flag. An overlap is an error naming the shared objects (evaluate.other_scene allows it)."""
     if key != "evaluate.model" or asked != ["object"]:
         return False
-    trained, evaluated = _set_members(scene["object"]), _set_members(values["object"])
+    return _held_out("object", values["object"].get("name"), scene["object"], values["object"])
+
+
+def _held_out(key: str, value: Any, trained_on: Mapping[str, Any], evaluated_on: Mapping[str, Any]) -> bool:
+    """Whether both are object sets (then sharing no object, else a ConfigError naming `key`, `value` and the
+    shared objects)."""
+    trained, evaluated = _set_members(trained_on), _set_members(evaluated_on)
     if trained is None or evaluated is None:
         return False
     shared = sorted(set(trained) & set(evaluated))
     if shared:
-        raise ConfigError("object", values["object"].get("name"), f"objects the model was not trained on; "
-                          f"{len(shared)} of these {len(evaluated)} are among its {len(trained)} training objects "
-                          f"({', '.join(shared[:5])}{' ...' if len(shared) > 5 else ''})",
+        raise ConfigError(key, value, f"objects the model was not trained on; {len(shared)} of these {len(evaluated)} are among "
+                          f"its {len(trained)} training objects ({', '.join(shared[:5])}"
+                          f"{' ...' if len(shared) > 5 else ''})",
                           "evaluate on held-out objects (e.g. object.split=test for a model of the train split), or "
                           "add evaluate.other_scene=true to evaluate on them on purpose")
-    log.info("evaluate.model: a model of %d objects evaluated on %d objects it has not seen", len(trained),
-             len(evaluated))
+    log.info("a model of %d objects evaluated on %d objects it has not seen", len(trained), len(evaluated))
     return True
+
+
+def evaluation_scene(scene: Scene) -> Scene:
+    """The scene evaluation simulates: the job's, or with evaluate.objects its object set's keys changed so (the
+    held-out objects of a novel-object study), sharing none of the job's objects unless evaluate.other_scene."""
+    settings = scene.settings
+    changes = settings.evaluate.objects
+    if changes is None:
+        return scene
+    evaluated = {**settings.object, **changes}
+    OBJECTS.check(evaluated)
+    if not settings.evaluate.other_scene:
+        _held_out("evaluate.objects", changes, settings.object, evaluated)
+    return Scene(replace(settings, object=evaluated, config={**settings.config, "object": evaluated}))
 
 
 def _set_members(config: Mapping[str, Any]) -> list[str] | None:

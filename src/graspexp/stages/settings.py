@@ -34,6 +34,7 @@ from graspexp.sim.world import PhysicsSettings
 from graspexp.tracking.report import ReportSettings
 from graspexp.tracking.tracker import TrackingSettings
 
+POSE_FEATURES = ("pose", "rotation")  # the feature sets that read only the grasp's pose: a geometry model's baseline
 COMPONENTS: dict[str, Registry] = {"gripper": GRIPPERS, "object": OBJECTS, "sampler": SAMPLERS, "features": FEATURES,
                                    "classifier": CLASSIFIERS}
 
@@ -90,6 +91,9 @@ class TrainStageSettings(TrainSettings):
                                         "object, sampler, protocol and sim it was collected with) is the job's, "
                                         "unless the command line sets them",
                                         allowed="a dataset file path, or null")] = None
+    baseline: Annotated[str | None, Spec("features=geometry: also train this pose-only feature set on the same rows "
+                                         "and folds, the baseline evaluation reports beside it (null: none)",
+                                         choices=(*POSE_FEATURES, None))] = "rotation"
 
 
 @dataclass(frozen=True)
@@ -104,6 +108,14 @@ class EvaluateStageSettings(EvaluateSettings):
     other_scene: Annotated[bool, Spec("evaluate evaluate.model on purpose in a scene the command line sets that "
                                       "differs from the model's own, e.g. a new object (false: an error naming both)"
                                       )] = False
+    objects: Annotated[dict[str, Any] | None, Spec("an object set's keys that evaluation changes, so one command "
+                                                   "trains on some objects and evaluates on others, e.g. {split: "
+                                                   "test}; they may share none (null: evaluate on the job's objects)",
+                                                   allowed="a mapping of object keys, or null")] = None
+    learning_curve: Annotated[tuple[int, ...], Spec("object sets: refit the model on the first n training objects "
+                                                    "(seeded order) for each n, scored on the evaluation objects "
+                                                    "(learning_curve.png); empty: none",
+                                                    allowed="a list of object counts >= 1")] = ()
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,10 @@ from __future__ import annotations
 import json
 import logging
 import time
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.files import atomic_write
@@ -12,10 +16,14 @@ from graspexp.learn.features import input_columns
 from graspexp.learn.models import model_features, save_model, with_scene
 from graspexp.learn.plots import save_approach_map, save_confusion_matrix
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
-from graspexp.learn.training import check_trainable, train_classifier
+from graspexp.learn.geometry import surface_step
+from graspexp.learn.training import TrainResult, check_trainable, train_classifier
 from graspexp.sim.simulator import Simulator
 from graspexp.stages.job import Job, Stage
 from graspexp.stages.pictures import of_scene, save_grasp_views_of
+from graspexp.stages.surfaces import described
+
+BASELINE_FILE = "baseline.skops"  # a geometry model's pose-only baseline, beside model.skops
 
 log = logging.getLogger("graspexp")
 
@@ -26,15 +34,17 @@ def train(job: Job) -> None:
     source = str(s.train.dataset or job.run_dir / "dataset.parquet")
     check_trainable(dataset, s.train, source)
     single = not job.scene.is_set  # a set's objects rest each their own way: no one rest for features and maps
-    features = FEATURES.build(s.features, **({"rest_rpy": job.rest_rpy} if single else {}))
+    features = FEATURES.build(s.features, hand=job.scene.gripper.geometry,
+                              **({"rest_rpy": job.rest_rpy} if single else {}))
+    dataset = described(dataset, features, Path(source).parent, "train.dataset")
     missing = [column for column in input_columns(features) if column not in dataset.columns]
     if missing:
         raise ConfigError("train.dataset", source, f"a dataset with the columns features={s.features['type']} reads; "
                           f"missing {missing}", "collect it again, or train with features=pose")
-    tunable = CLASSIFIERS.build(s.classifier, features=features, seed=s.seed)
-    result = train_classifier(dataset, tunable, s.train, s.seed)
-    with_scene(result.model, job.scene.record)  # the scene its rows were collected in (that of train.dataset)
-    job.log_metrics("train", result.metrics)
+    result = _trained(job, dataset, features, "train")
+    if surface_step(features) is not None and s.train.baseline is not None:  # what the pose alone predicts
+        job.baseline = _trained(job, dataset, FEATURES.build({"type": s.train.baseline}), "train_baseline").model
+        job.log_artifacts(save_model(job.baseline, job.run_dir / BASELINE_FILE))
     title = f"{job.name}: held-out folds"
     plot = save_confusion_matrix(result.held_out["label"], result.held_out["predicted"], title,
                                  job.run_dir / "confusion_matrix_train.png")
@@ -58,6 +68,16 @@ def train(job: Job) -> None:
              result.metrics["accuracy_std"], result.metrics["roc_auc_mean"], result.metrics["roc_auc_std"],
              result.best_params)
     job.model = result.model
+
+
+def _trained(job: Job, dataset: pd.DataFrame, features: Any, stage: str) -> TrainResult:
+    """The job's classifier on `features`, its held-out figures logged under `stage`, carrying the scene its rows
+    were collected in (that of train.dataset)."""
+    s = job.settings
+    result = train_classifier(dataset, CLASSIFIERS.build(s.classifier, features=features, seed=s.seed), s.train, s.seed)
+    with_scene(result.model, job.scene.record)
+    job.log_metrics(stage, result.metrics)
+    return result
 
 
 STAGE = Stage("train", train)

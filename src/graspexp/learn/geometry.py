@@ -1,0 +1,280 @@
+"""Scoring a grasp from the object's geometry near the hand, so one model scores grasps on objects it never saw.
+
+The pose feature sets learn one object's map from TCP pose to success; on another object the same pose means
+nothing. `features=geometry` describes a grasp by what the hand would hold: the object's surface points
+expressed in the hand's frame, the way GPD does (ten Pas et al., "Grasp Pose Detection in Point Clouds", IJRR
+2017), summarised at low resolution. The hand's frame is the TCP's: z along the approach, `closing_axis` along
+which the fingers close (TCP x for a hand without one), and their cross product. In it:
+
+- three occupancy images (closing x approach, closing x across, across x approach) of a box around the closing
+  region, `resolution` cells a side: which cells hold surface points (collisions and the object's shape);
+- scalars: the object's width along the closing axis between the fingers and the offset of its middle from
+  the TCP, the share of the surface between the fingers and inside each open finger's volume, how well the
+  surface normals at the two contacts face the fingers, how far the nearest point between the fingers lies
+  along the approach, the TCP's height above the ground, the approach's angle to the vertical and the
+  closing axis' tilt from the horizontal.
+
+Everything is measured relative to the hand, or to `up` (the world's vertical in the object's frame as it
+rests), so it does not change when the object and the hand move together, and it changes with the object.
+An object's surface travels with its dataset (`surfaces/<object>.npz` beside dataset.parquet): learning never
+imports the simulator, and a notebook scores grasps on a point cloud it brings with `score_grasps`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.compose import ColumnTransformer
+
+from graspexp.core.errors import ConfigError
+from graspexp.core.files import atomic_write
+from graspexp.core.geometry import quaternion_from_euler, rotation_matrices
+from graspexp.core.settings import Spec
+from graspexp.dataset import SURFACE_PREFIX
+from graspexp.learn.evaluation import success_probability
+from graspexp.learn.features import TCP_COLUMNS, select_columns
+from graspexp.learn.models import model_pipeline
+from graspexp.learn.registries import FEATURES
+
+SURFACES = "surfaces"  # the folder beside a dataset holding one `<object>.npz` per object
+SCALARS = ["width", "centring", "between", "finger_plus", "finger_minus", "facing_plus", "facing_minus", "nearest",
+           "tcp_height", "approach_angle", "closing_tilt"]
+IMAGES = ("closing_approach", "closing_across", "across_approach")
+BATCH = 64  # grasps transformed at once: (BATCH, points, 3) floats stay small for large clouds
+CONTACT_BAND = 0.003  # m: the points this close to a side's outermost one are that side's contact
+NORMAL_NEIGHBOURS = 12  # points whose spread gives an estimated normal
+
+
+@dataclass(frozen=True)
+class Surface:
+    """An object's surface as a hand meets it: `points` (n, 3, m) and unit outward `normals` (n, 3) in the frame
+    its grasps are given in, and `up`, the world's vertical in that frame (the ground lies below the lowest point)."""
+
+    points: np.ndarray
+    normals: np.ndarray
+    up: np.ndarray
+
+    @classmethod
+    def checked(cls, points: Any, normals: Any = None, up: Sequence[float] = (0.0, 0.0, 1.0),
+                key: str = "points") -> Surface:
+        """A surface from what a caller brings: normals estimated from the points' neighbours when not given."""
+        cloud = np.asarray(points, dtype=float)
+        if cloud.ndim != 2 or cloud.shape[1] != 3 or len(cloud) < NORMAL_NEIGHBOURS:
+            raise ConfigError(key, f"an array of shape {cloud.shape}",
+                              f"surface points as an (n, 3) array in metres, n >= {NORMAL_NEIGHBOURS}")
+        if not np.isfinite(cloud).all():
+            raise ConfigError(key, "an array holding NaN or infinity", "finite surface points (m)")
+        if normals is None:
+            facing = estimated_normals(cloud)
+        else:
+            facing = np.asarray(normals, dtype=float)
+            if facing.shape != cloud.shape or not np.isfinite(facing).all():
+                raise ConfigError("normals", f"an array of shape {facing.shape}",
+                                  f"one finite normal per point, shape {cloud.shape}, or None to estimate them")
+            facing = facing / np.maximum(np.linalg.norm(facing, axis=1, keepdims=True), 1e-12)
+        vertical = np.asarray(up, dtype=float)
+        if vertical.shape != (3,) or not np.linalg.norm(vertical) > 0:
+            raise ConfigError("up", list(np.ravel(vertical)), "the world's vertical as a non-zero [x, y, z]")
+        return cls(cloud, facing, vertical / np.linalg.norm(vertical))
+
+    @classmethod
+    def at_rest(cls, points: np.ndarray, normals: np.ndarray, rest_rpy: Sequence[float]) -> Surface:
+        """An object's surface in its own frame, resting in `rest_rpy`: the world's vertical is R(rest)^T z."""
+        rotation = rotation_matrices(np.array([quaternion_from_euler(tuple(rest_rpy))]))[0]
+        return cls(np.asarray(points, dtype=float), np.asarray(normals, dtype=float), rotation[2].copy())
+
+    def save(self, path: Path) -> Path:
+        def write(tmp: Path) -> None:
+            with tmp.open("wb") as file:
+                np.savez(file, points=self.points, normals=self.normals, up=self.up)
+
+        return atomic_write(path, write)
+
+    @classmethod
+    def load(cls, path: Path) -> Surface:
+        with np.load(path) as data:
+            return cls(data["points"], data["normals"], data["up"])
+
+
+def estimated_normals(points: np.ndarray) -> np.ndarray:
+    """Unit normals of a point cloud: each point's least-spread direction among its neighbours, turned away from
+    the cloud's centre (right for the convex and nearly convex objects one grasps)."""
+    from sklearn.neighbors import NearestNeighbors
+
+    _, neighbours = NearestNeighbors(n_neighbors=NORMAL_NEIGHBOURS).fit(points).kneighbors(points)
+    local = points[neighbours] - points[neighbours].mean(axis=1, keepdims=True)
+    normals = np.linalg.svd(local, full_matrices=False)[2][:, -1]
+    outward = np.einsum("ij,ij->i", normals, points - points.mean(axis=0)) < 0
+    normals[outward] *= -1.0
+    return normals
+
+
+def surface_path(folder: Path, obj: str) -> Path:
+    return folder / SURFACES / f"{obj}.npz"
+
+
+def load_surfaces(folder: Path, objects: Sequence[str], key: str) -> dict[str, Surface]:
+    """The surfaces of `objects` from the `surfaces/` folder beside a dataset; a missing one is a ConfigError."""
+    missing = [obj for obj in objects if not surface_path(folder, obj).is_file()]
+    if missing:
+        raise ConfigError(key, str(folder), f"a dataset with its objects' surfaces beside it ({SURFACES}/<object>.npz); "
+                          f"missing for {sorted(missing)[:5]}", "collect it again, or use a pose feature set")
+    return {obj: Surface.load(surface_path(folder, obj)) for obj in objects}
+
+
+class SurfaceFeatures(TransformerMixin, BaseEstimator):
+    """The geometry feature set's first step. It passes on the `surface_*` columns (`with_surface_columns` computes
+    them from a surface before the model sees the rows, once, not in every fold) and holds how they are made: the
+    hand's `max_opening` (m), `finger_depth` (m) and `closing_axis`, the images' `resolution`, and whether to
+    make the `images` at all."""
+
+    def __init__(self, max_opening: float = 0.08, finger_depth: float = 0.04,
+                 closing_axis: tuple[float, float, float] | None = (0.0, 1.0, 0.0), resolution: int = 6,
+                 images: bool = True) -> None:
+        self.max_opening = max_opening
+        self.finger_depth = finger_depth
+        self.closing_axis = closing_axis
+        self.resolution = resolution
+        self.images = images
+
+    def names(self) -> list[str]:
+        """The columns, in order: the scalars, then each image's cells row by row."""
+        cells = [f"{image}_{i}_{j}" for image in IMAGES for i in range(self.resolution)
+                 for j in range(self.resolution)] if self.images else []
+        return [SURFACE_PREFIX + name for name in SCALARS + cells]
+
+    def fit(self, X: Any, y: Any = None) -> SurfaceFeatures:
+        self.n_features_in_ = np.asarray(X).shape[1]
+        return self
+
+    def transform(self, X: Any) -> np.ndarray:
+        values = np.asarray(X, dtype=float)
+        if values.ndim != 2 or values.shape[1] != len(self.names()):
+            raise ValueError(f"SurfaceFeatures takes the {len(self.names())} columns {self.names()[:3]}..., got an "
+                             f"array of shape {values.shape}")
+        return values
+
+    def get_feature_names_out(self, input_features: Any = None) -> np.ndarray:
+        return np.array(self.names(), dtype=object)
+
+    def describe(self, grasps: pd.DataFrame | np.ndarray, surface: Surface) -> np.ndarray:
+        """(n, len(names())) features of grasps given as TCP poses (rel_x, rel_y, rel_z, qx, qy, qz, qw) in the
+        surface's frame."""
+        poses = np.asarray(grasps[TCP_COLUMNS] if isinstance(grasps, pd.DataFrame) else grasps, dtype=float)
+        if poses.ndim != 2 or poses.shape[1] != len(TCP_COLUMNS):
+            raise ConfigError("grasps", f"an array of shape {poses.shape}",
+                              f"one TCP pose per row: {', '.join(TCP_COLUMNS)} (m, quaternion x, y, z, w)")
+        features = np.full((len(poses), len(self.names())), np.nan)  # NaN for a pose that is not (an unstable trial's)
+        finite = np.flatnonzero(np.isfinite(poses).all(axis=1))
+        for start in range(0, len(finite), BATCH):
+            features[finite[start:start + BATCH]] = self._batch(poses[finite[start:start + BATCH]], surface)
+        return features
+
+    def _batch(self, poses: np.ndarray, surface: Surface) -> np.ndarray:
+        rotation = rotation_matrices(poses[:, 3:])  # columns: the TCP's axes in the surface's frame
+        closing = np.asarray(self.closing_axis if self.closing_axis is not None else (1.0, 0.0, 0.0))
+        hand_axes = np.stack([closing, np.cross([0.0, 0.0, 1.0], closing), [0.0, 0.0, 1.0]])  # closing, across, approach
+        axes = np.einsum("nij,kj->nki", rotation, hand_axes)  # (n, 3 hand axes, 3): in the surface's frame
+        local = np.einsum("nmj,nkj->nmk", surface.points[None] - poses[:, None, :3], axes)  # (n, m, 3)
+        facing = np.einsum("mj,nj->nm", surface.normals, axes[:, 0])  # normals along the closing axis
+        half, depth = self.max_opening / 2.0, self.finger_depth
+        u, v, w = local[..., 0], local[..., 1], local[..., 2]
+        column = (np.abs(v) <= depth / 2.0) & (w >= -depth) & (w <= depth / 2.0)  # the fingers' sweep, any u
+        between = column & (np.abs(u) <= half)
+        plus, minus = column & (u > half) & (u <= half + depth / 2.0), column & (u < -half) & (u >= -half - depth / 2.0)
+        count = float(len(surface.points))
+        held = between.any(axis=1)
+        high = np.where(held, np.where(between, u, -np.inf).max(axis=1), 0.0)
+        low = np.where(held, np.where(between, u, np.inf).min(axis=1), 0.0)
+        near_plus = between & (u >= high[:, None] - CONTACT_BAND)
+        near_minus = between & (u <= low[:, None] + CONTACT_BAND)
+        heights = surface.points @ surface.up
+        scalars = np.column_stack([
+            high - low,
+            (high + low) / 2.0,
+            between.sum(axis=1) / count,
+            plus.sum(axis=1) / count,
+            minus.sum(axis=1) / count,
+            _mean_where(facing, near_plus),
+            _mean_where(-facing, near_minus),
+            np.clip(np.where(between, w, np.inf).min(axis=1), -2.0 * depth, 2.0 * depth),
+            poses[:, :3] @ surface.up - heights.min(),
+            np.arccos(np.clip(-axes[:, 2] @ surface.up, -1.0, 1.0)),
+            np.arcsin(np.clip(np.abs(axes[:, 0] @ surface.up), 0.0, 1.0)),
+        ])
+        if not self.images:
+            return scalars
+        box = (half * 1.5, depth, depth)  # half-extents along closing, across and approach
+        images = [_occupancy(local[..., a], local[..., b], box[a], box[b], local, box, self.resolution)
+                  for a, b in ((0, 2), (0, 1), (1, 2))]
+        return np.hstack([scalars, *images])
+
+
+def _mean_where(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Each row's mean of `values` where `mask` holds; 0 for a row where it never does."""
+    counts = mask.sum(axis=1)
+    return np.where(counts > 0, np.where(mask, values, 0.0).sum(axis=1) / np.maximum(counts, 1), 0.0)
+
+
+def _occupancy(first: np.ndarray, second: np.ndarray, first_half: float, second_half: float, local: np.ndarray,
+               box: tuple[float, float, float], resolution: int) -> np.ndarray:
+    """(n, resolution^2) 0/1 cells of the box's projection on two of its axes that hold a point inside the box."""
+    inside = (np.abs(local) <= np.asarray(box)).all(axis=2)
+    i, j = (np.clip(((np.clip(values, -half, half) + half) / (2 * half) * resolution).astype(int), 0, resolution - 1)
+            for values, half in ((first, first_half), (second, second_half)))
+    cells = np.zeros((len(local), resolution * resolution))
+    rows = np.broadcast_to(np.arange(len(local))[:, None], inside.shape)
+    cells[rows[inside], (i * resolution + j)[inside]] = 1.0
+    return cells
+
+
+def surface_step(model_or_features: Any) -> SurfaceFeatures | None:
+    """The SurfaceFeatures a geometry model or feature set holds (None for a pose one)."""
+    pipeline = model_pipeline(model_or_features)
+    select = pipeline.steps[0][1] if hasattr(pipeline, "steps") else pipeline
+    if not isinstance(select, ColumnTransformer):
+        return None
+    transformers = getattr(select, "transformers_", select.transformers)
+    return next((step for _, step, _ in transformers if isinstance(step, SurfaceFeatures)), None)
+
+
+def with_surface_columns(rows: pd.DataFrame, step: SurfaceFeatures, surfaces: Mapping[str, Surface]) -> pd.DataFrame:
+    """`rows` with the `surface_*` columns of `step`, each row described on the surface of its `object`."""
+    features = np.zeros((len(rows), len(step.names())))
+    for obj, index in rows.groupby("object", sort=False).indices.items():
+        features[index] = step.describe(rows.iloc[index], surfaces[str(obj)])
+    return pd.concat([rows.reset_index(drop=True), pd.DataFrame(features, columns=step.names())], axis=1)
+
+
+def score_grasps(model: Any, grasps: pd.DataFrame | np.ndarray, points: Any, normals: Any = None,
+                 up: Sequence[float] = (0.0, 0.0, 1.0)) -> np.ndarray:
+    """Success probabilities of `grasps` on a point cloud, by a saved geometry model (`load_model(path)`).
+
+    `grasps`: TCP poses, a DataFrame with rel_x, rel_y, rel_z, qx, qy, qz, qw or an (n, 7) array, in the frame
+    of `points` ((m, 3), metres, on the object's surface). `normals` (m, 3) face outwards; None estimates them.
+    `up` is the world's vertical in that frame. No simulator is involved.
+    """
+    step = surface_step(model)
+    if step is None:
+        raise ConfigError("model", type(model_pipeline(model)).__name__, "a model trained with features=geometry",
+                          "a pose model scores the object it was trained on: give it dataset rows")
+    surface = Surface.checked(points, normals, up)
+    columns = pd.DataFrame(step.describe(grasps, surface), columns=step.names())
+    return success_probability(model, columns)
+
+
+@FEATURES.register("geometry")
+def geometry(hand: Any,
+             resolution: Annotated[int, Spec("cells a side of each of the three occupancy images", ge=2, le=16)] = 6,
+             images: Annotated[bool, Spec("the occupancy images beside the scalars")] = True) -> ColumnTransformer:
+    """The object's surface near the hand (the job gives its HandGeometry): scalars and occupancy images."""
+    step = SurfaceFeatures(float(hand.max_opening), float(hand.finger_depth),
+                           None if hand.closing_axis is None else tuple(map(float, hand.closing_axis)),
+                           int(resolution), bool(images))
+    return select_columns(step.names(), step)
