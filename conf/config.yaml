@@ -14,7 +14,7 @@ defaults:
   - report: default
   - _self_
   - optional experiment: null
-  - optional debug: null       # debug=small: a run of seconds
+  - debug: none               # debug=small: a run of seconds
   - override hydra/callbacks: mlflow_sweep   # a multirun = one MLflow parent run, its jobs children
 
 seed: 0

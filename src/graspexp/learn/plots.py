@@ -115,6 +115,8 @@ def save_learning_curve(curve: pd.DataFrame, title: str, path: Path) -> Path:
     top.axhline(float(curve["base_rate"].iloc[0]), color="grey", linestyle=":", label="random pick")
     for ax, label in ((top, "top-1 success"), (auc, "ROC AUC")):
         ax.set_xscale("log")
+        ax.set_xticks(sorted(curve["training_objects"].unique()), map(str, sorted(curve["training_objects"].unique())))
+        ax.minorticks_off()
         ax.set_xlabel("training objects")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)

@@ -29,6 +29,12 @@ FRESH_METRICS = {"Grasps": "eval/grasps", "Accuracy": "eval/accuracy", "Majority
                  "Balanced accuracy": "eval/balanced_accuracy"}
 COLLECT_METRICS = {"Grasps": "collect/grasps", "Success rate": "collect/success_rate",
                    "Coverage": "collect/coverage"}  # shown when some run measured coverage (collect.coverage_reference)
+# Shown when some run evaluated on an object set (planning on held-out objects), the pose-only baseline's beside.
+NOVEL_METRICS = {"Objects": "eval/objects", "ROC AUC": "eval/roc_auc", "Top-1 success": "eval/top_1_success",
+                 "Top-1 of the oracle's objects": "eval/top_1_success_of_oracle", "Random pick": "eval/base_rate",
+                 "Oracle": "eval/oracle", "Baseline ROC AUC": "eval_baseline/roc_auc",
+                 "Baseline top-1": "eval_baseline/top_1_success",
+                 "Baseline top-1 of the oracle's": "eval_baseline/top_1_success_of_oracle"}
 MISSING = "n/a"
 # What a person looks at first: each job logs these again as `Headline/<stage>_<name>` (before the stage's own: the
 # compare view's plot takes a run's first logged metric), and a sweep's parent their means over its finished jobs.
@@ -148,6 +154,11 @@ def render_markdown(title: str, rows: Sequence[Row], left_out: Sequence[str], ch
         parts.insert(-1, "## The collected grasps: success rate, and coverage of the reference's successful grasps")
         parts.insert(-1, _table([*keys, *COLLECT_METRICS], [[*key(row), *(_number(row.metrics.get(m), 0 if m ==
                                 "collect/grasps" else 3) for m in COLLECT_METRICS.values())] for row in rows]))
+    if any("eval/top_1_success" in row.metrics for row in rows):
+        parts.insert(-1, "## Planning on held-out objects: the candidate ranked first on each, against a random pick, "
+                         "the oracle (a candidate succeeds) and the pose-only baseline")
+        parts.insert(-1, _table([*keys, *NOVEL_METRICS], [[*key(row), *(_number(row.metrics.get(m), 0 if m ==
+                                "eval/objects" else 3) for m in NOVEL_METRICS.values())] for row in rows]))
     if left_out:
         parts.append("Left out, did not finish:\n\n" + "\n".join(f"- {entry}" for entry in left_out))
     return "\n\n".join(parts) + "\n"
