@@ -9,13 +9,14 @@ import pytest
 from conftest import compose_config, options, spec_of, train_settings, validate
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import cores, plain
-from graspexp.dataset import MODEL_INPUT_COLUMNS
+from graspexp.dataset import MODEL_INPUT_COLUMNS, SURFACE_PREFIX
 from graspexp.learn.features import input_columns
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import RestingSurface, build_sampler
 from graspexp.sim.world import World
+from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
 
 
@@ -55,8 +56,8 @@ def test_every_sampler_builds_and_samples_unit_directions(sampler: str) -> None:
 @pytest.mark.parametrize("features", options("features"))
 def test_every_classifier_builds_with_every_feature_set(classifier: str, features: str) -> None:
     cfg = compose_config([f"classifier={classifier}", f"features={features}"])
-    select = FEATURES.build(cfg.features)
-    assert set(input_columns(select)) <= set(MODEL_INPUT_COLUMNS)
+    select = FEATURES.build(cfg.features, hand=Scene(Settings.from_config(cfg)).gripper.geometry)
+    assert all(column in MODEL_INPUT_COLUMNS or column.startswith(SURFACE_PREFIX) for column in input_columns(select))
     tunable = CLASSIFIERS.build(cfg.classifier, features=select, seed=0)
     assert tunable.grid and all(key.startswith("classifier__") for key in tunable.grid[0])
     assert tunable.pipeline.steps[0][1] is select and tunable.pipeline.steps[-1][0] == "classifier"

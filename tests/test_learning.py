@@ -27,9 +27,11 @@ from graspexp.learn.models import load_model, model_pipeline, save_model
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import TrainSettings, balance_classes, train_classifier, tuned_params
 from graspexp.sim.collection import ChunkStore, fingerprint, simulate_grasps
+from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.pose import Pose
 from graspexp.sim.simulator import EVALUATE_STREAM
 from graspexp.stages import run
+from graspexp.stages.surfaces import described
 
 # One candidate each, small enough for 40 grasps: the shipped grids are for a few hundred.
 TINY_GRIDS = {
@@ -41,7 +43,8 @@ TINY_GRIDS = {
     "mlp": [{"hidden_layer_sizes": [[16]], "alpha": [0.1]}],
     "knn": [{"n_neighbors": [5]}],
 }
-FEATURE_COUNTS = {"pose": 6, "rotation": 9, "grasp": 16, "symmetric": 24}  # symmetric: of the cube
+# symmetric: of the cube; geometry: 11 scalars and three 6 x 6 images
+FEATURE_COUNTS = {"pose": 6, "rotation": 9, "grasp": 16, "symmetric": 24, "geometry": 11 + 3 * 36}
 FAST = TrainSettings(outer_folds=3, repeats=2, cv_folds=2, balance=False)
 METRICS = {"accuracy", "balanced_accuracy", "precision", "recall", "f1", "roc_auc", "average_precision", "brier"}
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -58,18 +61,23 @@ def grasps(tmp_path_factory: pytest.TempPathFactory) -> tuple[pd.DataFrame, pd.D
     fresh = usable_rows(simulate_grasps(spec, list(range(24)), EVALUATE_STREAM, store))
     dataset = usable_rows(pd.read_parquet(folder / "dataset.parquet"))
     assert dataset["success"].nunique() == 2 and fresh["success"].nunique() == 2  # both labels, or nothing to learn
-    return dataset, fresh
+    # with the surface columns features=geometry reads, as the stages add them (the pose sets do not read them)
+    return tuple(described(rows, feature_set("geometry"), folder, "train.dataset") for rows in (dataset, fresh))
+
+
+HAND = HandGeometry(0.08, 0.03, (0.0, 1.0, 0.0))  # what a feature set of the geometry is given of a hand
 
 
 def feature_set(features: str):
     """A feature set as the shipped config builds it for the cube (the grasps fixture's object)."""
-    return FEATURES.build(compose_config([f"features={features}", "object=cube"]).features, rest_rpy=(0.0, 0.0, 0.0))
+    return FEATURES.build(compose_config([f"features={features}", "object=cube"]).features, rest_rpy=(0.0, 0.0, 0.0),
+                          hand=HAND)
 
 
 def tunable(classifier: str, features: str, seed: int = 0):
     cfg = compose_config([f"classifier={classifier}", f"features={features}", "object=cube"])
     return CLASSIFIERS.build({**plain(cfg.classifier), "grid": TINY_GRIDS[classifier]},
-                             features=FEATURES.build(cfg.features), seed=seed)
+                             features=FEATURES.build(cfg.features, hand=HAND), seed=seed)
 
 
 def test_every_classifier_has_a_tiny_grid() -> None:
