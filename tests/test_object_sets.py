@@ -11,9 +11,9 @@ import pandas as pd
 import pytest
 import trimesh
 
-from conftest import compose_config
+from conftest import compose_config, train_settings
 from graspexp.core.errors import ConfigError
-from graspexp.learn.training import outer_splits
+from graspexp.learn.training import _inner_folds, outer_splits
 from graspexp.stages import run
 from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
@@ -59,6 +59,18 @@ def test_held_out_parts_share_no_object_with_their_training_parts(scheme: str) -
     if scheme == "repeated_kfold":  # each pass holds every object out once
         for start in range(0, len(pairs), per_pass):
             assert sorted(i for _, test in pairs[start:start + per_pass] for i in test) == list(range(160))
+
+
+def test_inner_folds_share_no_object_with_the_rows_they_tune_on() -> None:
+    rows = pd.DataFrame({"object": np.repeat([f"random_{i}" for i in range(6)], 10), "grasp_id": np.arange(60)})
+    y = np.tile([True, False], 30)
+    settings = train_settings(compose_config(["train.cv_folds=3"]))
+    folds = _inner_folds(rows, y, settings, seed=0)
+    assert len(folds) == 3
+    for train, test in folds:
+        assert not set(rows["object"].iloc[train]) & set(rows["object"].iloc[test])
+    with pytest.raises(ConfigError, match="train.cv_folds"):
+        _inner_folds(rows.iloc[:20], y[:20], settings, seed=0)  # two objects for three folds
 
 
 def test_a_member_that_cannot_be_prepared_is_left_out_with_a_warning(tmp_path: Path,

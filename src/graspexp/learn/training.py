@@ -78,7 +78,8 @@ class TrainSettings:
     repeats: Annotated[int, Spec("repeated_kfold: repeats, each a new shuffle", ge=1)] = 3
     splits: Annotated[int, Spec("splits: stratified train/test splits", ge=1)] = 3
     test_size: Annotated[float, Spec("splits: the held-out share of each", gt=0, lt=1)] = 0.2
-    tuning: Annotated[str, Spec("how each training part's candidates are scored: cv (cv_folds inner folds), oob "
+    tuning: Annotated[str, Spec("how each training part's candidates are scored: cv (cv_folds inner folds, split "
+                                "by object for an object set), oob "
                                 "(a bagged forest's out-of-bag predictions, one fit per candidate), auto (oob for a "
                                 "forest that bootstraps, cv otherwise)", choices=TUNINGS)] = "auto"
     cv_folds: Annotated[int, Spec("inner folds tuning each training part (tuning=cv) and a tuned decision "
@@ -168,7 +169,7 @@ def outer_splits(data: pd.DataFrame, y: np.ndarray, settings: TrainSettings,
     """The outer (training part, held-out part) index pairs and how many consecutive ones make one pass. Rows of
     several objects (an object set's) are split by object, so no object is in both parts of a pair: the estimate
     is then of grasps on objects the model has not seen."""
-    objects = data["object"].to_numpy() if "object" in data and data["object"].nunique() > 1 else None
+    objects = _objects(data)
     if objects is None:
         if settings.scheme == "splits":
             splitter: Any = StratifiedShuffleSplit(n_splits=settings.splits, test_size=settings.test_size,
@@ -192,8 +193,23 @@ def outer_splits(data: pd.DataFrame, y: np.ndarray, settings: TrainSettings,
     return pairs, settings.outer_folds
 
 
-def _inner_folds(settings: TrainSettings, seed: int) -> StratifiedKFold:
-    return StratifiedKFold(n_splits=settings.cv_folds, shuffle=True, random_state=seed)
+def _inner_folds(rows: pd.DataFrame, y: np.ndarray, settings: TrainSettings,
+                 seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """A training part's inner folds, split by object for rows of several objects (like the outer ones), so
+    tuning too is scored on objects the candidate was not fitted to."""
+    objects = _objects(rows)
+    if objects is None:
+        return list(StratifiedKFold(n_splits=settings.cv_folds, shuffle=True, random_state=seed).split(rows, y))
+    if len(set(objects)) < settings.cv_folds:
+        raise ConfigError("train.cv_folds", settings.cv_folds, f"at most the {len(set(objects))} objects of a "
+                          "training part (its inner folds are split by object)")
+    return list(StratifiedGroupKFold(n_splits=settings.cv_folds, shuffle=True, random_state=seed).split(rows, y,
+                                                                                                        objects))
+
+
+def _objects(data: pd.DataFrame) -> np.ndarray | None:
+    """Each row's object, for rows of several objects (an object set's); None for one object's."""
+    return data["object"].to_numpy() if "object" in data and data["object"].nunique() > 1 else None
 
 
 def training_rows(data: pd.DataFrame, settings: TrainSettings, seed: int) -> tuple[pd.DataFrame, np.ndarray]:
@@ -245,7 +261,8 @@ def _refit(model: Pipeline, part: _Part, settings: TrainSettings, seed: int) -> 
     held-out predictions."""
     if settings.decision_threshold == "tuned":
         cut = TunedThresholdClassifierCV(clone(model), scoring="balanced_accuracy",
-                                         cv=_inner_folds(settings, seed)).fit(part.rows, part.y).best_threshold_
+                                         cv=_inner_folds(part.rows, part.y, settings, seed)).fit(
+            part.rows, part.y).best_threshold_
         # A plain wrapper around the refitted candidate: it saves with skops' default trusted types.
         model = FixedThresholdClassifier(model, threshold=float(cut))
     model.fit(part.rows, part.y)
@@ -274,7 +291,7 @@ def _inner_scores(parallel: Parallel, tunable: TunableClassifier, parts: list[_P
         scores = np.array([score for score, _ in found]).reshape(len(parts), len(candidates))
         scored = [[rows for _, rows in found[i:i + len(candidates)]] for i in range(0, len(found), len(candidates))]
         return scores, scored
-    splits = [list(_inner_folds(settings, seed).split(part.rows, part.y)) for part in parts]
+    splits = [_inner_folds(part.rows, part.y, settings, seed) for part in parts]
     found = parallel(delayed(_fold_score)(clone(m), part, train, test, settings.scoring)
                      for part, split in zip(parts, splits) for m in model for train, test in split)
     # GridSearchCV's mean_test_score: the plain mean over the folds.
