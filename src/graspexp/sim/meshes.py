@@ -1,5 +1,6 @@
 """Mesh import: read a mesh file, check that it bounds a solid, split it into convex parts for collision, and
-compute its mass properties; and the surface of a URDF's visual geometry.
+compute its mass properties; the surface of a URDF's visual geometry, and the convex hulls of its collision geometry
+(what the physics touches: points on their outer surface, rays that leave their union).
 
 PyBullet makes one convex hull of each `o` (or `g`) group of an OBJ collision mesh, so a decomposition is
 written as one group per convex part. Decompositions take seconds to minutes, so they are cached under the
@@ -203,25 +204,47 @@ def mesh_urdf(name: str, visual: Path, collision: Path, mass: float, inertial: M
 def visual_surface(urdf: Path) -> trimesh.Trimesh:
     """The surface of a URDF's root link from its visual geometry (meshes with their scale, boxes, spheres,
     cylinders, each at its origin), in that link's frame at scale 1; welded, so closed where the source is."""
-    robot = ET.fromstring(urdf.read_bytes().strip(b" \t\r\n\0"))
-    children = {joint.find("child").get("link") for joint in robot.iter("joint") if joint.find("child") is not None}
-    root = next(link for link in robot.iter("link") if link.get("name") not in children)
     pieces = []
-    for visual in root.iter("visual"):
-        geometry = visual.find("geometry")
-        if geometry is None or len(geometry) == 0:
-            continue
-        piece = _geometry(geometry[0], urdf)
-        origin = visual.find("origin")
-        xyz = _floats(origin.get("xyz") if origin is not None else None, 3, 0.0)
-        rpy = _floats(origin.get("rpy") if origin is not None else None, 3, 0.0)
-        transform = trimesh.transformations.euler_matrix(*rpy, axes="sxyz")
-        transform[:3, 3] = xyz
+    for shape, transform in _root_shapes(urdf, "visual"):
+        piece = _geometry(shape, urdf)
         piece.apply_transform(transform)
         pieces.append(piece)
     surface = trimesh.util.concatenate(pieces)
     surface.merge_vertices(merge_tex=True, merge_norm=True)
     return surface
+
+
+def collision_parts(urdf: Path) -> list[np.ndarray]:
+    """The points of each convex hull PyBullet makes of a URDF's root link's collision geometry, in that link's
+    frame at scale 1: one per group of an OBJ mesh (a decomposition's hulls), one per other mesh file, box,
+    sphere or cylinder, each with its scale and at its origin."""
+    parts = []
+    for shape, transform in _root_shapes(urdf, "collision"):
+        if shape.tag == "mesh" and Path(shape.get("filename", "")).suffix.lower() == ".obj":
+            scale = _floats(shape.get("scale"), 3, 1.0)
+            groups = [vertices * scale for vertices, _ in obj_groups(find_mesh(shape.get("filename", ""), urdf))]
+        else:
+            groups = [np.asarray(_geometry(shape, urdf).vertices)]
+        parts += [trimesh.transform_points(vertices, transform) for vertices in groups]
+    return parts
+
+
+def _root_shapes(urdf: Path, kind: str) -> Iterator[tuple[ET.Element, np.ndarray]]:
+    """The shapes (box, sphere, cylinder, mesh elements) of the `kind` (visual or collision) elements of a URDF's
+    root link, each with its origin as a 4 x 4 transform in the link's frame."""
+    robot = ET.fromstring(urdf.read_bytes().strip(b" \t\r\n\0"))
+    children = {joint.find("child").get("link") for joint in robot.iter("joint") if joint.find("child") is not None}
+    root = next(link for link in robot.iter("link") if link.get("name") not in children)
+    for element in root.iter(kind):
+        geometry = element.find("geometry")
+        if geometry is None or len(geometry) == 0:
+            continue
+        origin = element.find("origin")
+        xyz = _floats(origin.get("xyz") if origin is not None else None, 3, 0.0)
+        rpy = _floats(origin.get("rpy") if origin is not None else None, 3, 0.0)
+        transform = trimesh.transformations.euler_matrix(*rpy, axes="sxyz")
+        transform[:3, 3] = xyz
+        yield geometry[0], transform
 
 
 def _geometry(shape: ET.Element, urdf: Path) -> trimesh.Trimesh:
@@ -266,3 +289,110 @@ def first_hits(triangles: np.ndarray, origins: np.ndarray, directions: np.ndarra
     face = np.argmin(t, axis=1)
     distance = t[np.arange(len(t)), face]
     return distance, np.where(np.isfinite(distance), face, -1)
+
+
+BRIDGE = 0.002  # m: PyBullet pads every hull by its collision margin (1 mm), so hulls this close touch in the physics
+
+
+@dataclass(frozen=True, eq=False)
+class ConvexHulls:
+    """A collision shape as PyBullet makes it: convex hulls, the solid their union. Their boundary `triangles`
+    (f, 3, 3, m) with unit outward `normals` (f, 3), the hull of each triangle (`hull_of`, f) and each hull's face
+    planes (`planes`, (h, p, 4): unit outward normal n and offset d, a point x inside where n.x < d; padded with
+    planes every point satisfies)."""
+
+    triangles: np.ndarray
+    normals: np.ndarray
+    hull_of: np.ndarray
+    planes: np.ndarray
+
+    @classmethod
+    def of(cls, parts: list[np.ndarray]) -> ConvexHulls:
+        """The hulls of these point sets (m); a set that spans no volume (a flat or degenerate OBJ group) makes
+        none, as it adds no solid."""
+        hulls = [hull for hull in map(_hull, parts) if hull is not None]
+        triangles = [np.asarray(hull.triangles) for hull in hulls]
+        normals = [np.asarray(hull.face_normals) for hull in hulls]
+        size = max((len(n) for n in normals), default=1)
+        planes = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), (len(hulls), size, 1))
+        for k, (corners, n) in enumerate(zip(triangles, normals)):
+            planes[k, :len(n), :3] = n
+            planes[k, :len(n), 3] = np.einsum("ij,ij->i", n, corners[:, 0])
+        return cls(np.concatenate(triangles or [np.zeros((0, 3, 3))]), np.concatenate(normals or [np.zeros((0, 3))]),
+                   np.repeat(np.arange(len(hulls)), [len(n) for n in normals]).astype(int), planes)
+
+    def transformed(self, transform: np.ndarray) -> ConvexHulls:
+        """The same hulls moved by a rigid 4 x 4 `transform`."""
+        rotation, shift = transform[:3, :3], transform[:3, 3]
+        normals = self.planes[:, :, :3] @ rotation.T
+        offsets = self.planes[:, :, 3] + normals @ shift
+        return ConvexHulls(self.triangles @ rotation.T + shift, self.normals @ rotation.T, self.hull_of,
+                           np.concatenate([normals, offsets[:, :, None]], axis=2))
+
+    @property
+    def shares(self) -> np.ndarray:
+        """Each triangle's share of the hulls' total boundary area."""
+        areas = np.linalg.norm(np.cross(self.triangles[:, 1] - self.triangles[:, 0],
+                                        self.triangles[:, 2] - self.triangles[:, 0]), axis=1)
+        return areas / areas.sum()
+
+    def inside(self, points: np.ndarray, depth: float = 0.0) -> np.ndarray:
+        """Per point (n, 3): whether it lies inside a hull, deeper than `depth` (m) under its boundary."""
+        distances = np.einsum("hpk,nk->nhp", self.planes[:, :, :3], points) - self.planes[None, :, :, 3]
+        return (distances.max(axis=2) < -depth).any(axis=1)
+
+    def draw(self, rng: np.random.Generator, count: int, shares: np.ndarray | None = None) \
+            -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`count` points uniform by area over the hulls' boundaries, their outward normals and whether each is on
+        the outer surface: inside no other hull, and the point `BRIDGE` out along its normal in none either (so
+        not on a face two hulls share or across a gap the physics closes)."""
+        faces = rng.choice(len(self.triangles), size=count, p=self.shares if shares is None else shares)
+        r1, r2 = np.sqrt(rng.uniform(size=(count, 1))), rng.uniform(size=(count, 1))
+        corners = self.triangles[faces]
+        points = (1.0 - r1) * corners[:, 0] + r1 * (1.0 - r2) * corners[:, 1] + r1 * r2 * corners[:, 2]
+        normals = self.normals[faces]
+        return points, normals, ~self.inside(points, depth=1e-9) & ~self.inside(points + BRIDGE * normals)
+
+    def surface_points(self, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """`count` points uniform by area on the outer surface and their outward normals: points drawn on the
+        hulls' boundaries, those another hull covers dropped and drawn again, the same for the same seed."""
+        rng, shares = np.random.default_rng(seed), self.shares
+        points, normals = np.zeros((0, 3)), np.zeros((0, 3))
+        while len(points) < count:
+            drawn, facing, outer = self.draw(rng, count, shares)
+            points, normals = np.concatenate([points, drawn[outer]]), np.concatenate([normals, facing[outer]])
+        return points[:count], normals[:count]
+
+    def exits(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per ray from a boundary point into the solid (origins and unit directions, (n, 3)): the distance (m) to
+        where it leaves the union of the hulls, across gaps narrower than `BRIDGE`, and the outward normal there;
+        0 and a zero normal for a ray that enters no hull."""
+        normals, offsets = self.planes[:, :, :3], self.planes[:, :, 3]
+        start = np.einsum("hpk,nk->nhp", normals, origins) - offsets[None]  # n.x - d: <= 0 inside
+        along = np.einsum("hpk,nk->nhp", normals, directions)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            crossing = -start / along  # where the ray crosses each plane
+        enter = np.where(along < 0.0, crossing, -np.inf).max(axis=2)
+        leave = np.where(along > 0.0, crossing, np.inf).min(axis=2)
+        parallel_outside = ((along == 0.0) & (start > 0.0)).any(axis=2)
+        leave = np.where(parallel_outside | (leave <= enter), -np.inf, leave)  # rays that miss the hull
+        reach = np.zeros(len(origins))
+        while True:  # the reach grows through every hull the ray is in before it
+            joined = (enter <= reach[:, None] + BRIDGE) & (leave > reach[:, None])
+            further = np.where(joined, leave, -np.inf).max(axis=1)
+            if not (further > reach).any():
+                break
+            reach = np.maximum(reach, further)
+        last = np.argmax(np.where(np.isclose(leave, reach[:, None], rtol=0.0, atol=1e-12), leave, -np.inf), axis=1)
+        rows = np.arange(len(origins))
+        plane = np.argmin(np.where(along[rows, last] > 0.0, crossing[rows, last], np.inf), axis=1)
+        normal = np.where((reach > 0.0)[:, None], normals[last, plane], 0.0)
+        return reach, normal
+
+
+def _hull(points: np.ndarray) -> trimesh.Trimesh | None:
+    """The convex hull of `points`, or None where they span no volume (qhull refuses flat sets)."""
+    if len(points) < 4 or np.linalg.matrix_rank(points - points.mean(axis=0), tol=1e-12) < 3:
+        return None
+    hull = trimesh.convex.convex_hull(points)
+    return hull if hull.volume > 1e-15 else None

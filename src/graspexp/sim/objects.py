@@ -14,7 +14,16 @@ from pybullet_utils.bullet_client import BulletClient
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
 from graspexp.sim.assets import DEFAULT_CACHE, cached_file, check_urdf, resolve_asset
-from graspexp.sim.meshes import DECOMPOSITIONS, decompose, mass_properties, mesh_urdf, read_mesh, visual_surface
+from graspexp.sim.meshes import (
+    DECOMPOSITIONS,
+    ConvexHulls,
+    collision_parts,
+    decompose,
+    mass_properties,
+    mesh_urdf,
+    read_mesh,
+    visual_surface,
+)
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import OBJECTS
 
@@ -99,6 +108,7 @@ class GraspObject:
         if inertia is not None:  # in the same call: a mass alone makes PyBullet recompute the bounding-box inertia
             self._dynamics["localInertiaDiagonal"] = list(inertia)
         self._surface: trimesh.Trimesh | None = None
+        self._hulls: ConvexHulls | None = None
         self.body = -1
         self._com_in_frame = self._frame_in_com = Pose((0.0, 0.0, 0.0))
 
@@ -125,6 +135,22 @@ class GraspObject:
 
     def _unscaled_surface(self) -> trimesh.Trimesh:
         return visual_surface(self.urdf)
+
+    def collision_hulls(self) -> ConvexHulls:
+        """The convex hulls PyBullet collides (the URDF's collision geometry: a decomposition's hulls, primitives)
+        in its URDF base frame at its scale (m), the frame of `surface_mesh()`: what the fingers touch."""
+        if self._hulls is None:
+            self._hulls = ConvexHulls.of([points * self.scale for points in collision_parts(self.urdf)])
+            if len(self._hulls.triangles) == 0:
+                raise ConfigError("object.name", self.name, "an object with collision geometry",
+                                  f"{self.urdf} has no collision shape that encloses a volume")
+        return self._hulls
+
+    def surface_points(self, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """`count` points (m, (count, 3), the frame of `surface_mesh()`) uniform by area on the outer surface of
+        the collision hulls, with their unit outward normals (count, 3): the surface the physics has, not the
+        visual one, the same for the same seed."""
+        return self.collision_hulls().surface_points(count, seed)
 
     def load(self, client: BulletClient, frame: Pose) -> int:
         """Load with its URDF frame at `frame`; returns the body id."""
