@@ -53,6 +53,7 @@ nav:
       - Pictures, replays and the MLflow UI: how-to/pictures.md
       - A shared tracking server: how-to/tracking-server.md
       - Cluster sweeps (SLURM): how-to/slurm.md
+      - One collection across machines (Ray): how-to/ray-cluster.md
       - Adding a component: how-to/extend.md
       - Troubleshooting: how-to/troubleshooting.md
   - Reference:

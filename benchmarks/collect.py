@@ -59,12 +59,13 @@ TARGET_SCALING = 90.0  # % of the CPU-bound loop's speed-up
 def framework_run(spec: SceneSpec, ids: list[int], folder: Path, workers: int) -> tuple[Timed, list[str]]:
     """Time (CPU: this process and its workers) and outcomes of `simulate_grasps`, the path collect and
     evaluate take, chunk files included."""
-    from graspexp.sim.collection import ChunkStore, Pool, fingerprint, simulate_grasps
+    from graspexp.sim.collection import ChunkStore, fingerprint, simulate_grasps
+    from graspexp.sim.executors import ProcessExecutor
     from graspexp.sim.simulator import COLLECT_STREAM
 
     store = ChunkStore(folder, fingerprint(spec, f"collect:{COLLECT_STREAM}"))
     wall, cpu = time.perf_counter(), own_cpu_seconds()
-    frame = simulate_grasps(spec, ids, COLLECT_STREAM, store, Pool(workers, False))
+    frame = simulate_grasps(spec, ids, COLLECT_STREAM, store, ProcessExecutor(workers=workers))
     return Timed(time.perf_counter() - wall, own_cpu_seconds() - cpu), list(frame["outcome"])
 
 

@@ -9,6 +9,7 @@ defaults:
   - sampler: hemisphere
   - features: pose
   - classifier: random_forest
+  - executor: processes
   - protocol: default
   - sim: default
   - report: default

@@ -104,7 +104,7 @@ def log_time(text: str) -> datetime:
 def many_jobs(args: argparse.Namespace) -> None:
     tmp = Path(tempfile.mkdtemp(prefix="reliability-many-"))
     sweep = [f"seed=range(0,{args.jobs})", "stage=collect", "debug=small", f"collect.num_grasps={args.grasps}",
-             f"collect.workers={args.workers}", "hydra/launcher=joblib",
+             f"executor.workers={args.workers}", "hydra/launcher=joblib",
              *([f"hydra.launcher.n_jobs={args.parallel}"] if args.parallel else [])]
     print(f"command: python run.py -m {' '.join(sweep)} (tracking.uri=sqlite:///<fresh dir>/mlflow.db)")
     started = time.perf_counter()
@@ -168,7 +168,7 @@ def kill_in(job: Job, log: Path, stage: str, delay: float, timeout: float = 900)
 def kills(args: argparse.Namespace) -> None:
     tmp = Path(tempfile.mkdtemp(prefix="reliability-kills-"))
     config = ["stage=all", "debug=small", "gripper=two", "object=cube", f"collect.num_grasps={args.grasps}",
-              f"evaluate.num_grasps={args.fresh}", f"collect.workers={args.workers}", "train.repeats=1",
+              f"evaluate.num_grasps={args.fresh}", f"executor.workers={args.workers}", "train.repeats=1",
               "classifier.grid=[{n_estimators:[20]}]", "evaluate.importance_repeats=2", *tracking(tmp)]
     print(f"run: python run.py {' '.join(config[:-2])} (one SQLite store for every run); killed with SIGKILL to "
           "its process group, then resumed with the same command plus collect.resume=true")
@@ -326,14 +326,14 @@ def main() -> None:
     many.add_argument("--jobs", type=int, default=16)
     many.add_argument("--grasps", type=int, default=10, help="collect.num_grasps per job")
     many.add_argument("--workers", type=int, default=2,
-                      help="collect.workers: each job's own pool, started inside a joblib worker")
+                      help="executor.workers: each job's own pool, started inside a joblib worker")
     many.add_argument("--parallel", type=int, default=None,
                       help="hydra.launcher.n_jobs (default: the launcher's, one job per core)")
     kill = commands.add_parser("kills", help="SIGKILL at random points of collect, train and evaluate, then resume")
     kill.add_argument("--kills", type=int, default=10, help="kills (taking turns: collect, train, evaluate)")
     kill.add_argument("--grasps", type=int, default=30, help="collect.num_grasps")
     kill.add_argument("--fresh", type=int, default=10, help="evaluate.num_grasps")
-    kill.add_argument("--workers", type=int, default=1, help="collect.workers")
+    kill.add_argument("--workers", type=int, default=1, help="executor.workers")
     kill.add_argument("--seed", type=int, default=0, help="seeds the kill points")
     serve = commands.add_parser("server", help="the tracking server stopped mid-sweep, then restarted")
     serve.add_argument("--jobs", type=int, default=3)

@@ -2,7 +2,7 @@
 "Measured".
 
 Each cell is a real `python run.py stage=all gripper=G object=O sampler=S` (250 grasps, seed 0, 400 fresh
-candidates of the same sampler, `collect.workers=1 train.n_jobs=1`, tracked to `--out`/mlflow.db), one at a
+candidates of the same sampler, `executor.workers=1 train.n_jobs=1`, tracked to `--out`/mlflow.db), one at a
 time: every cell's collection first (`stage=collect`: success rate and coverage), then its model (`stage=all`,
 the collection resumed from its chunks). The table reads the evaluation of the final model, which is the same
 whatever the held-out scheme, so each cell takes one held-out split (`train.scheme=splits train.splits=1`, 26
@@ -43,7 +43,7 @@ def run_cell(out: Path, stage: str, sampler: str, gripper: str, obj: str) -> Non
         return
     start = time.perf_counter()
     done = run_job([f"stage={stage}", f"gripper={gripper}", f"object={obj}", f"sampler={sampler}", "seed=0",
-                    "collect.num_grasps=250", "evaluate.num_grasps=400", "collect.workers=1", "train.n_jobs=1",
+                    "collect.num_grasps=250", "evaluate.num_grasps=400", "executor.workers=1", "train.n_jobs=1",
                     "train.scheme=splits", "train.splits=1", "collect.progress=false",
                     f"paths.outputs={out / 'outputs'}",
                     *([f"collect.resume={run_dir}"] if (run_dir / "chunks").is_dir() else []),

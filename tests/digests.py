@@ -25,7 +25,7 @@ CONFIGS = {
                          "protocol=shake"],
 }
 # The protocol's shortcuts explicitly off: the digests are of the full protocol, whatever the defaults become.
-COMMON = ["stage=collect", "tracking.enabled=false", "collect.workers=1", "collect.progress=false",
+COMMON = ["stage=collect", "tracking.enabled=false", "executor.workers=1", "collect.progress=false",
           "protocol.quiescent_hold=false", "protocol.free_space_approach=false"]
 
 

@@ -65,8 +65,8 @@ def test_expected_poses_are_where_unobstructed_trials_measure_the_grasp(small_cf
 
 
 def test_an_active_dataset_is_the_same_for_any_worker_count_and_after_a_resume(small_cfg, tmp_path: Path) -> None:
-    run(small_cfg(*ACTIVE, "collect.workers=2"), tmp_path / "two")
-    run(small_cfg(*ACTIVE, "collect.workers=1"), tmp_path / "one")
+    run(small_cfg(*ACTIVE, "executor.workers=2"), tmp_path / "two")
+    run(small_cfg(*ACTIVE, "executor.workers=1"), tmp_path / "one")
     pd.testing.assert_frame_equal(dataset(tmp_path / "two"), dataset(tmp_path / "one"), check_exact=True)
 
     # Lose round 1's chunk: the rerun makes the same choices, simulates that chunk again and nothing else.
@@ -75,7 +75,7 @@ def test_an_active_dataset_is_the_same_for_any_worker_count_and_after_a_resume(s
     lost = next(path for path in chunks if set(pd.read_parquet(path)["grasp_id"]) == first_round)
     lost.unlink()
     (tmp_path / "one" / "dataset.parquet").unlink()
-    run(small_cfg(*ACTIVE, "collect.workers=1"), tmp_path / "one")
+    run(small_cfg(*ACTIVE, "executor.workers=1"), tmp_path / "one")
     assert {path: path.stat().st_mtime_ns for path in chunks if path != lost} == \
         {path: mtime for path, mtime in chunks.items() if path != lost} and lost.exists()
     pd.testing.assert_frame_equal(dataset(tmp_path / "one"), dataset(tmp_path / "two"), check_exact=True)

@@ -50,7 +50,7 @@ def test_a_tracking_uri_mlflow_cannot_open_is_one_line_without_traceback(tmp_pat
 def test_a_job_shows_none_of_pybullet_s_console_lines(tmp_path: Path) -> None:
     # PyBullet's C code prints its build time on import and argv[0]= on each connect, in the job's process and in
     # every worker's; graspexp.sim.engine keeps them out, and the job's own lines stay.
-    done = run_cli(*SMALL, "collect.workers=2", "tracking.enabled=false", f"hydra.run.dir={tmp_path}")
+    done = run_cli(*SMALL, "executor.workers=2", "tracking.enabled=false", f"hydra.run.dir={tmp_path}")
     assert done.returncode == 0, done.stderr
     for noise in ("pybullet build time", "argv[0]="):
         assert noise not in done.stdout and noise not in done.stderr, noise

@@ -17,7 +17,8 @@ import pytest
 from conftest import ROOT, answers_ctrl_c, compose_config, spec_of, tracking_overrides
 from dying_worker import die
 from graspexp.core.errors import ConfigError, WorkerFault
-from graspexp.sim.collection import ChunkStore, Pool, run_chunked, simulate_grasps
+from graspexp.sim.collection import ChunkStore, run_chunked, simulate_grasps
+from graspexp.sim.executors import ProcessExecutor
 from graspexp.sim.simulator import COLLECT_STREAM
 from graspexp.stages import run
 
@@ -44,7 +45,7 @@ def dataset(run_dir: Path) -> pd.DataFrame:
 
 def uninterrupted(tmp_path: Path) -> pd.DataFrame:
     """The dataset of the processes' own config, collected in one go by this process."""
-    run(compose_config([*COLLECT, "tracking.enabled=false", "collect.workers=1"]), tmp_path / "whole")
+    run(compose_config([*COLLECT, "tracking.enabled=false", "executor.workers=1"]), tmp_path / "whole")
     return dataset(tmp_path / "whole")
 
 
@@ -69,9 +70,9 @@ def is_pool_worker(pid: int) -> bool:
 
 
 def test_two_workers_give_the_same_dataset_as_one(small_cfg, tmp_path: Path) -> None:
-    run(small_cfg("stage=collect", "tracking.enabled=false", "collect.num_grasps=24", "collect.workers=2"),
+    run(small_cfg("stage=collect", "tracking.enabled=false", "collect.num_grasps=24", "executor.workers=2"),
         tmp_path / "two")
-    run(small_cfg("stage=collect", "tracking.enabled=false", "collect.num_grasps=24", "collect.workers=1"),
+    run(small_cfg("stage=collect", "tracking.enabled=false", "collect.num_grasps=24", "executor.workers=1"),
         tmp_path / "one")
     pd.testing.assert_frame_equal(dataset(tmp_path / "two"), dataset(tmp_path / "one"), check_exact=True)
 
@@ -115,7 +116,7 @@ def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(tmp_path: 
 
 def test_a_worker_killed_mid_run_is_replaced_and_its_grasps_retried(tmp_path: Path) -> None:
     run_dir = tmp_path / "workers"
-    process = start(run_dir, "tracking.enabled=false", "collect.workers=2")
+    process = start(run_dir, "tracking.enabled=false", "executor.workers=2")
     wait_for_chunks(run_dir, 1)
     workers = [pid for pid in children(process.pid) if is_pool_worker(pid)]
     assert workers, "no pool worker found"
@@ -152,8 +153,8 @@ def test_a_pool_started_inside_a_joblib_worker_runs_every_grasp(small_cfg, tmp_p
     """A joblib (loky) worker's start method is `loky`, which the fresh interpreters of its own pool do not know."""
     spec, ids = spec_of(small_cfg()), list(range(12))
     (inside,) = joblib.Parallel(n_jobs=2)(joblib.delayed(simulate_grasps)(
-        spec, ids, COLLECT_STREAM, ChunkStore(tmp_path / "inside", "f"), Pool(2)) for _ in range(1))
-    alone = simulate_grasps(spec, ids, COLLECT_STREAM, ChunkStore(tmp_path / "alone", "f"), Pool(1))
+        spec, ids, COLLECT_STREAM, ChunkStore(tmp_path / "inside", "f"), ProcessExecutor(workers=2)) for _ in range(1))
+    alone = simulate_grasps(spec, ids, COLLECT_STREAM, ChunkStore(tmp_path / "alone", "f"))
     assert "failed" not in set(inside["outcome"])
     pd.testing.assert_frame_equal(inside, alone, check_exact=True)
 
@@ -162,25 +163,25 @@ def test_workers_that_cannot_start_are_a_worker_fault_not_failed_grasps(small_cf
     spec = spec_of(small_cfg())
     broken = dataclasses.replace(spec, gripper={**spec.gripper, "urdf": str(tmp_path / "gone.urdf")})
     store = ChunkStore(tmp_path / "chunks", "f")
-    with pytest.raises(WorkerFault, match="could not start.*collect.workers=1"):
-        simulate_grasps(broken, list(range(30)), COLLECT_STREAM, store, Pool(2))
+    with pytest.raises(WorkerFault, match="could not start.*executor.workers=1"):
+        simulate_grasps(broken, list(range(30)), COLLECT_STREAM, store, ProcessExecutor(workers=2))
     assert store.files() == []  # no grasp is recorded `failed` for a pool that never ran one
 
 
 def test_workers_that_keep_dying_are_a_worker_fault_and_a_resume_runs_their_grasps(small_cfg, tmp_path: Path) -> None:
     spec, ids, store = spec_of(small_cfg()), list(range(20)), ChunkStore(tmp_path / "chunks", "f")
     with pytest.raises(WorkerFault, match="20 of 20 grasps could not be run"):
-        run_chunked(spec, die, ids, store, Pool(2))
+        run_chunked(spec, die, ids, store, ProcessExecutor(workers=2))
     assert len(store.files()) == 2  # recorded `failed`, for the record
-    resumed = simulate_grasps(spec, ids, COLLECT_STREAM, store, Pool(1))
-    alone = simulate_grasps(spec, ids, COLLECT_STREAM, ChunkStore(tmp_path / "alone", "f"), Pool(1))
+    resumed = simulate_grasps(spec, ids, COLLECT_STREAM, store)
+    alone = simulate_grasps(spec, ids, COLLECT_STREAM, ChunkStore(tmp_path / "alone", "f"))
     pd.testing.assert_frame_equal(resumed, alone, check_exact=True)
 
 
 def test_a_collection_whose_workers_keep_being_killed_is_a_failed_job(tmp_path: Path) -> None:
     """Not a FINISHED run of `failed` rows: exit status 71, one line saying how to resume, the MLflow run FAILED."""
     run_dir = tmp_path / "run"
-    process = start(run_dir, "collect.workers=2", "collect.num_grasps=20", *tracking_overrides(tmp_path))
+    process = start(run_dir, "executor.workers=2", "collect.num_grasps=20", *tracking_overrides(tmp_path))
     while process.poll() is None:
         for pid in children(process.pid):
             if is_pool_worker(pid):

@@ -26,6 +26,7 @@ PAGES = ("README.md", "docs/getting-started.md")
 NOT_RUN = {
     ("pip", "install"): "installs into the environment the suite itself runs in",
     ("python", "-m", "pytest"): "the suite itself",
+    ("python", "tests/netns.py"): "the suite itself, in a network namespace of its own",
 }
 # Servers run until stopped: with --help they still find the executable and check the command's own options.
 SERVERS = {("mlflow", "ui"), ("mkdocs", "serve")}

@@ -19,14 +19,14 @@ from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
 
 TINY = ["debug=small", "gripper=two", "stage=collect", "collect.num_grasps=6", "tracking.enabled=false",
-        "collect.workers=2"]
+        "executor.workers=2"]
 
 
 def test_a_members_rows_are_those_of_a_run_of_that_object_alone(tmp_path: Path) -> None:
     run(compose_config([*TINY, "object=random_set", "object.split=test", "object.limit=2"]), tmp_path / "set")
     rows = pd.read_parquet(tmp_path / "set" / "dataset.parquet")
     assert rows["object"].tolist() == ["random_0"] * 6 + ["random_10"] * 6  # collect.num_grasps per object
-    run(compose_config([*TINY, "object=random", "object.index=10", "collect.workers=1"]), tmp_path / "alone")
+    run(compose_config([*TINY, "object=random", "object.index=10", "executor.workers=1"]), tmp_path / "alone")
     alone = pd.read_parquet(tmp_path / "alone" / "dataset.parquet")
     member = rows[rows["object"] == "random_10"].reset_index(drop=True)
     pd.testing.assert_frame_equal(member, alone)  # every column, every float bit for bit
@@ -90,7 +90,7 @@ def test_an_object_set_runs_only_what_is_built_for_it(tmp_path: Path) -> None:
 
 
 def test_a_model_of_training_objects_is_evaluated_on_objects_it_has_not_seen(tmp_path: Path) -> None:
-    small = ["debug=small", "gripper=two", "tracking.enabled=false", "collect.workers=2", "evaluate.num_grasps=5",
+    small = ["debug=small", "gripper=two", "tracking.enabled=false", "executor.workers=2", "evaluate.num_grasps=5",
              "classifier.grid=[{n_estimators:[10]}]", "train.outer_folds=2", "collect.num_grasps=12"]
     train_objects = ["object=random_set", "object.split=train", "object.indices=[4,5]"]
     run(compose_config([*small, *train_objects, "stage=collect"]), tmp_path / "train")

@@ -22,7 +22,7 @@ from hydra import compose, initialize_config_dir
 
 from conftest import CONF, ROOT, tracking_overrides
 from graspexp.core.errors import ConfigError, TrackingFault
-from graspexp.sim.collection import CHUNK_SIZE
+from graspexp.sim.executors import ExecutorParameters
 from graspexp.stages import run
 from graspexp.tracking.sweep import PARENT_FILE, MlflowSweep
 
@@ -197,7 +197,7 @@ def test_a_run_that_loses_its_server_keeps_every_finished_grasp(tmp_path: Path) 
     assert not list(chunk_dir.glob(".*partial*"))
     chunks = [pd.read_parquet(path) for path in sorted(chunk_dir.glob("chunk_*.parquet"))]
     ids = [int(i) for chunk in chunks for i in chunk["grasp_id"]]
-    assert len(chunks) >= 2 and all(len(chunk) == CHUNK_SIZE for chunk in chunks)
+    assert len(chunks) >= 2 and all(len(chunk) == ExecutorParameters().chunk_size for chunk in chunks)
     assert ids == list(range(len(ids)))
 
     if not (run_dir / "dataset.parquet").exists():  # the server went away before the dataset was written

@@ -122,7 +122,7 @@ def test_seed_report_preset_runs_the_four_jobs_and_logs_the_report_to_the_parent
 def test_joblib_sweep_runs_four_jobs_in_parallel_workers_and_the_report_stage_reads_them(tmp_path: Path) -> None:
     # The default process counts: each job, itself in a joblib (loky) worker, starts its own collection pool.
     done = run_py(tmp_path, "-m", "gripper=two,three", "object=cube,duck", "hydra/launcher=joblib",
-                  "hydra.launcher.n_jobs=2", *SWEEP_SMALL, "collect.workers=auto", "train.n_jobs=auto")
+                  "hydra.launcher.n_jobs=2", *SWEEP_SMALL, "executor.workers=auto", "train.n_jobs=auto")
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr
     parent, children = sweep_runs(tmp_path)

@@ -10,8 +10,9 @@ defaults:
   - override /sampler: hemisphere_wide
 collect:
   num_grasps: 40
-  workers: 1
   progress: false
+executor:
+  workers: 1            # in this process
 evaluate:
   num_grasps: 10
 protocol:

@@ -1,6 +1,6 @@
 # @package _global_
 # The best settings found for issue 5, on the four seed combinations, then the report, in one command:
-#   python run.py experiment=best            (add hydra/launcher=joblib collect.workers=1 train.n_jobs=1 for parallel jobs)
+#   python run.py experiment=best            (add hydra/launcher=joblib executor.workers=1 train.n_jobs=1 for parallel jobs)
 # Measured (README, "Measured results"): 2000 grasps per combination, 400 fresh ones; the symmetric
 # features (the cube's quarter-turn symmetry folded out) with boosted trees sized for 2000 rows, both labels
 # weighed equally (most grasps succeed: down-sampling the successes would throw data away), tuned by log

@@ -15,7 +15,8 @@ import pandas as pd
 
 from graspexp.core.settings import Spec
 from graspexp.dataset import FINAL_POSE_COLUMNS, GraspOutcome
-from graspexp.sim.collection import ChunkStore, Pool, fingerprint, run_chunked
+from graspexp.sim.collection import ChunkStore, fingerprint, run_chunked
+from graspexp.sim.executors import Executor
 from graspexp.sim.simulator import AUDIT_KEY, COLLECT_STREAM, Perturbations, SceneSpec, Simulator, result_row
 
 
@@ -65,7 +66,7 @@ class AuditSettings:
 
 
 def audit_grasps(spec: SceneSpec, dataset: pd.DataFrame, settings: AuditSettings, folder: Path,
-                 pool: Pool) -> pd.DataFrame:
+                 executor: Executor) -> pd.DataFrame:
     """Re-execute a seeded sample of the rows of `dataset` (its usable rows: the stage passes those), each
     nudged `perturbations` times per level; returns one row per grasp: its label, the label again, whether
     the final pose is identical, and per level the nudged runs, how many were judged and how many flipped."""
@@ -75,4 +76,4 @@ def audit_grasps(spec: SceneSpec, dataset: pd.DataFrame, settings: AuditSettings
     levels, count = list(settings.levels), settings.perturbations
     task = partial(audit_task, reference=reference, levels=tuple(levels), count=count)
     store = ChunkStore(folder, fingerprint(spec, f"audit:{sorted(reference)}:{levels}:{count}"))
-    return run_chunked(spec, task, sorted(reference), store, pool, fresh_processes=True)
+    return run_chunked(spec, task, sorted(reference), store, executor, fresh_processes=True)

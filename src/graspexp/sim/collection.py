@@ -1,11 +1,12 @@
-"""Running grasp trials at scale: worker processes, chunked crash-safe results, resume, retries.
+"""Running a collection's grasp trials: the driver above every executor (graspexp.sim.executors), and the chunked,
+crash-safe store it writes, resumes and retries from.
 
-Grasp ids are cut into chunks; each finished chunk is written at once (a temp file, then a rename),
-so an interrupted collection loses at most the chunks in flight, and a re-run in the same folder
-only simulates the ids that are missing (and those recorded `failed`). A worker process that dies has
-its chunks retried once in a fresh pool; a chunk that fails twice is recorded as `failed` rows and the
-run goes on, unless most grasps end that way: then the collection is a WorkerFault, as it is when two
-pools in a row never get a worker ready (no grasp is recorded `failed` for a pool that never ran one).
+Grasp ids are cut into chunks of `executor.chunk_size`; each finished chunk is written at once (a temp file, then a
+rename) and recorded in its folder's index, so an interrupted collection loses at most the chunks in flight, and a
+re-run in the same folder only simulates the ids that are missing (and those recorded `failed`), reading the index
+rather than every chunk file. A chunk whose worker dies is run once more; one that fails twice is recorded as
+`failed` rows and the run goes on, unless most grasps end that way: then the collection is a WorkerFault, as it is
+when the workers never get ready (no grasp is recorded `failed` for workers that never ran one).
 """
 
 from __future__ import annotations
@@ -14,13 +15,10 @@ import dataclasses
 import hashlib
 import json
 import logging
-import multiprocessing as mp
-from collections.abc import Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
+import time
+from contextlib import closing
 from dataclasses import dataclass
 from functools import partial
-from multiprocessing.context import SpawnContext, SpawnProcess
 from pathlib import Path
 from typing import Any
 
@@ -30,20 +28,14 @@ from tqdm import tqdm
 from graspexp.core.errors import ConfigError, DiskFault, WorkerFault
 from graspexp.core.files import atomic_write
 from graspexp.dataset import GraspOutcome
-from graspexp.sim.simulator import SceneSpec, Simulator
-from graspexp.sim.worker import Task, collect_task, init_worker, run_chunk
+from graspexp.sim.executors import Chunk, Executor, LocalExecutor
+from graspexp.sim.simulator import SceneSpec
+from graspexp.sim.worker import Task, collect_task
 
 log = logging.getLogger("graspexp")
 
-CHUNK_SIZE = 10
+INDEX = "index.jsonl"  # one line per chunk file: its grasp ids and whether they are `failed` rows
 
-
-@dataclass(frozen=True)
-class Pool:
-    """How a collection runs its trials: `workers` processes (1: in this process) and a progress bar or not."""
-
-    workers: int = 1
-    progress: bool = False
 
 def fingerprint(spec: SceneSpec, task: str) -> str:
     """Identifies what a chunk folder holds: the scene, the seed and the task; any change makes a new one."""
@@ -57,8 +49,49 @@ def _manifest_fingerprint(folder: Path) -> str | None:
     return json.loads(manifest.read_text()).get("fingerprint") if manifest.exists() else None
 
 
+@dataclass(frozen=True)
+class _Entry:
+    """What a chunk file holds, as its folder's index records it."""
+
+    ids: frozenset[int]
+    failed: bool
+
+    @classmethod
+    def of(cls, frame: pd.DataFrame) -> _Entry:
+        """A chunk's entry from its rows: `failed` when every one is (such a chunk holds nothing else)."""
+        failed = "outcome" in frame and bool((frame["outcome"] == GraspOutcome.FAILED.value).all())
+        return cls(frozenset(frame["grasp_id"].astype(int)), failed)
+
+    def line(self, name: str) -> str:
+        return json.dumps({"file": name, "ids": sorted(self.ids), "failed": self.failed}) + "\n"
+
+
+def _entries(folder: Path) -> tuple[dict[str, _Entry], bool]:
+    """Each chunk file's entry, from the index, and whether the index must be rewritten: a file it does not list
+    (written by a run that died between the file and its line, or by a version without an index) is read once, a
+    torn or stale line dropped."""
+    entries: dict[str, _Entry] = {}
+    stale = False
+    index = folder / INDEX
+    for text in index.read_text().splitlines() if index.exists() else []:
+        try:
+            record = json.loads(text)
+            entries[record["file"]] = _Entry(frozenset(record["ids"]), bool(record["failed"]))
+        except (ValueError, KeyError, TypeError):
+            stale = True
+    present = {path.name for path in folder.glob("chunk_*.parquet")}
+    for name in set(entries) - present:
+        del entries[name]
+        stale = True
+    for name in sorted(present - set(entries)):
+        entries[name] = _Entry.of(pd.read_parquet(folder / name))
+        stale = True
+    return entries, stale
+
+
 class ChunkStore:
-    """Finished chunks of one collection: `chunk_<first id>.parquet` files beside a manifest."""
+    """Finished chunks of one collection: `chunk_<first id>.parquet` files, the index of their ids and a manifest
+    naming the config they came from."""
 
     def __init__(self, folder: Path, fingerprint: str) -> None:
         self.folder = folder
@@ -75,6 +108,9 @@ class ChunkStore:
                                   "these chunks were collected with another config; choose another directory")
         except OSError as error:
             raise DiskFault(f"cannot write chunks into {folder} ({error.strerror})") from error
+        self._index, stale = _entries(folder)
+        if stale:
+            self._rewrite()
 
     def files(self) -> list[Path]:
         return sorted(self.folder.glob("chunk_*.parquet"))
@@ -82,21 +118,22 @@ class ChunkStore:
     def forget_failed(self) -> int:
         """Remove the chunks recorded `failed` (a worker died on them twice: nothing was measured), so they
         are run again; returns how many grasps they held. Such a chunk holds nothing else."""
-        forgotten = 0
-        for path in self.files():
-            outcome = pd.read_parquet(path)
-            if "outcome" in outcome and (outcome["outcome"] == GraspOutcome.FAILED.value).all():
-                forgotten += len(outcome)
-                path.unlink()
-        return forgotten
+        failed = {name: entry for name, entry in self._index.items() if entry.failed}
+        for name in failed:
+            (self.folder / name).unlink()
+            del self._index[name]
+        if failed:
+            self._rewrite()
+        return sum(len(entry.ids) for entry in failed.values())
 
     def done_ids(self) -> set[int]:
-        return {int(i) for path in self.files() for i in pd.read_parquet(path, columns=["grasp_id"])["grasp_id"]}
+        return {i for entry in self._index.values() for i in entry.ids}
 
     def write(self, rows: list[dict[str, Any]]) -> None:
         frame = pd.DataFrame(rows)
-        atomic_write(self.folder / f"chunk_{int(frame['grasp_id'].min()):07d}.parquet",
-                     lambda tmp: frame.to_parquet(tmp, index=False))
+        name = f"chunk_{int(frame['grasp_id'].min()):07d}.parquet"
+        atomic_write(self.folder / name, lambda tmp: frame.to_parquet(tmp, index=False))
+        self._record(name, _Entry.of(frame))
 
     def frame(self) -> pd.DataFrame:
         return pd.concat([pd.read_parquet(path) for path in self.files()], ignore_index=True).sort_values(
@@ -108,13 +145,26 @@ class ChunkStore:
             raise ConfigError("collect.resume", str(other.parent.parent), "the run directory of an earlier "
                               "collection with this config", "its chunks were collected with another config")
         copied, done = 0, self.done_ids()
-        for path in sorted(other.glob("chunk_*.parquet")):
-            ids = set(pd.read_parquet(path, columns=["grasp_id"])["grasp_id"].astype(int))
-            if ids & done:  # chunks of active rounds hold scattered ids: never hold an id twice
+        for name, entry in sorted(_entries(other)[0].items()):
+            if entry.ids & done:  # chunks of active rounds hold scattered ids: never hold an id twice
                 continue
-            atomic_write(self.folder / path.name, lambda tmp, source=path: tmp.write_bytes(source.read_bytes()))
-            copied, done = copied + 1, done | ids
+            atomic_write(self.folder / name, lambda tmp, source=other / name: tmp.write_bytes(source.read_bytes()))
+            self._record(name, entry)
+            copied, done = copied + 1, done | entry.ids
         return copied
+
+    def _record(self, name: str, entry: _Entry) -> None:
+        """One index line after its file is in place: a crash between the two leaves a file the next load reads."""
+        self._index[name] = entry
+        try:
+            with (self.folder / INDEX).open("a") as index:
+                index.write(entry.line(name))
+        except OSError as error:
+            raise DiskFault(f"cannot write the chunk index of {self.folder} ({error.strerror})") from error
+
+    def _rewrite(self) -> None:
+        text = "".join(entry.line(name) for name, entry in sorted(self._index.items()))
+        atomic_write(self.folder / INDEX, lambda tmp: tmp.write_text(text))
 
 
 def find_resumable(roots: list[Path], store: ChunkStore) -> Path | None:
@@ -138,22 +188,21 @@ class Part:
     store: ChunkStore
 
 
-def run_chunked(
-    spec: SceneSpec,
-    task: Task,
-    grasp_ids: list[int],
-    store: ChunkStore,
-    pool: Pool,
-    fresh_processes: bool = False,
-) -> pd.DataFrame:
+
+
+def run_chunked(spec: SceneSpec, task: Task, grasp_ids: list[int], store: ChunkStore, executor: Executor | None = None,
+                progress: bool = False, fresh_processes: bool = False) -> pd.DataFrame:
     """Every id's rows, reusing finished chunks in `store` and writing each new chunk as it finishes."""
-    return run_parts([Part(spec, grasp_ids, store)], task, pool, fresh_processes)[0]
+    return run_parts([Part(spec, grasp_ids, store)], task, executor, progress, fresh_processes)[0]
 
 
-def run_parts(parts: list[Part], task: Task, pool: Pool, fresh_processes: bool = False) -> list[pd.DataFrame]:
-    """Each part's rows, its finished chunks reused and each new chunk written to its store as it finishes. One
-    pool runs every part's chunks: a worker keeps the worlds of the last few scenes it simulated."""
-    chunks: list[tuple[int, list[int]]] = []
+def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, progress: bool = False,
+              fresh_processes: bool = False) -> list[pd.DataFrame]:
+    """Each part's rows, its finished chunks reused and each new chunk written to its store as it arrives, whichever
+    `executor` runs them (this process when None). `fresh_processes`: never in this process (the label audit)."""
+    executor = executor or LocalExecutor()
+    size = executor.chunk_size
+    chunks: list[Chunk] = []
     for index, part in enumerate(parts):
         forgotten = part.store.forget_failed()
         if forgotten:
@@ -163,22 +212,32 @@ def run_parts(parts: list[Part], task: Task, pool: Pool, fresh_processes: bool =
         if len(todo) < len(part.grasp_ids):
             log.info("resuming: %d of %d grasps already done in %s", len(part.grasp_ids) - len(todo),
                      len(part.grasp_ids), part.store.folder)
-        chunks += [(index, todo[i : i + CHUNK_SIZE]) for i in range(0, len(todo), CHUNK_SIZE)]
+        chunks += [(index, todo[i : i + size]) for i in range(0, len(todo), size)]
     total = sum(len(part.grasp_ids) for part in parts)
     left = {index: sum(1 for owner, _ in chunks if owner == index) for index in range(len(parts))}
     bar = tqdm(total=total, initial=total - sum(len(chunk) for _, chunk in chunks), unit="grasp", leave=False,
                desc="grasps" if len(parts) == 1 else f"{len(parts) - sum(map(bool, left.values()))}/{len(parts)} "
-                                                      "objects, grasps", disable=not pool.progress)
+                                                      "objects, grasps", disable=not progress)
     specs = [part.spec for part in parts]
-    with bar:
-        results = _in_process(specs, task, chunks) if pool.workers <= 1 and not fresh_processes else \
-            _in_pool(specs, task, chunks, pool.workers)
-        for index, rows in results:
-            parts[index].store.write(rows)
-            bar.update(len(rows))
-            left[index] -= 1
-            if len(parts) > 1:
-                bar.set_description(f"{len(parts) - sum(map(bool, left.values()))}/{len(parts)} objects, grasps")
+    started, before = time.perf_counter(), executor.tally.grasps
+    runner = executor.fresh() if fresh_processes else executor
+    try:
+        with bar, closing(runner.run(specs, task, chunks)) as results:
+            for finished in results:
+                rows = finished.rows if finished.rows is not None else \
+                    [_failed_row(specs[finished.index], i) for i in finished.ids]
+                parts[finished.index].store.write(rows)
+                executor.tally.add(finished)
+                bar.update(len(rows))
+                left[finished.index] -= 1
+                if len(parts) > 1:
+                    bar.set_description(f"{len(parts) - sum(map(bool, left.values()))}/{len(parts)} objects, grasps")
+    finally:
+        executor.tally.seconds += time.perf_counter() - started
+    if chunks:
+        took = time.perf_counter() - started
+        log.info("%d grasps in %.1f s (%.1f grasps/s), executor %s, %d workers", executor.tally.grasps - before,
+                 took, (executor.tally.grasps - before) / took, executor.name, runner.workers)
     frames = []
     for part in parts:
         frame = part.store.frame()
@@ -187,107 +246,8 @@ def run_parts(parts: list[Part], task: Task, pool: Pool, fresh_processes: bool =
     if 2 * failed > sum(map(len, frames)):
         raise WorkerFault(f"{failed} of {sum(map(len, frames))} grasps could not be run: the worker processes running "
                           "them died twice each (the log names them; the kernel's log says whether it ran out of "
-                          "memory, then fewer collect.workers help)")
+                          "memory, then fewer executor.workers or executor.worlds help)")
     return frames
-
-
-def _in_process(specs: list[SceneSpec], task: Task,
-                chunks: list[tuple[int, list[int]]]) -> Iterator[tuple[int, list[dict[str, Any]]]]:
-    """The chunks in order, in this process: one scene's world at a time (the chunks come part by part)."""
-    current: tuple[int, Simulator] | None = None
-    try:
-        for index, chunk in chunks:
-            if current is None or current[0] != index:
-                if current is not None:
-                    current[1].close()
-                current = (index, Simulator(specs[index]))
-            yield index, task(current[1], chunk)
-    finally:
-        if current is not None:
-            current[1].close()
-
-
-class _SpawnProcess(SpawnProcess):
-    """A spawned process told to use `spawn` itself. A child is told its parent's start method, and a joblib
-    (loky) worker's is `loky`, which a fresh interpreter does not know: its children died before their first
-    line. The global start method is swapped only while the child is launched, and only when it is foreign."""
-
-    @staticmethod
-    def _Popen(process_obj: Any) -> Any:
-        parent_method = mp.get_start_method(allow_none=True)
-        if parent_method in (None, *mp.get_all_start_methods()):
-            return SpawnProcess._Popen(process_obj)
-        mp.set_start_method("spawn", force=True)
-        try:
-            return SpawnProcess._Popen(process_obj)
-        finally:
-            mp.set_start_method(parent_method, force=True)
-
-
-class _SpawnContext(SpawnContext):
-    Process = _SpawnProcess
-
-
-SPAWN = _SpawnContext()  # every pool's processes, in any parent: run.py, a joblib worker, a notebook
-
-
-def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[tuple[int, list[int]]],
-             workers: int) -> Iterator[tuple[int, list[dict[str, Any]]]]:
-    """Chunks through a process pool, at most `workers` in flight so a dying worker takes few with it.
-    A pool that breaks before any worker is ready never ran a chunk: its chunks are not struck, and the
-    second such pool in a row is a WorkerFault."""
-    pending = list(reversed(chunks))
-    strikes: dict[tuple[int, int], int] = {}
-    unstarted = 0  # pools in a row that broke before a worker was ready
-    while pending:
-        ready = SPAWN.Event()
-        pool = ProcessPoolExecutor(workers, mp_context=SPAWN, initializer=init_worker, initargs=(specs, ready))
-        running: dict[Future, tuple[int, list[int]]] = {}
-        try:
-            while pending or running:
-                while pending and len(running) < workers:
-                    index, chunk = pending.pop()
-                    running[pool.submit(run_chunk, task, index, chunk)] = (index, chunk)
-                finished, _ = wait(running, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    owned = running.pop(future)
-                    try:
-                        rows = future.result()
-                    except BrokenProcessPool:
-                        running[future] = owned  # struck below, with the others in flight
-                        raise
-                    yield owned[0], rows
-        except BrokenProcessPool:
-            if not ready.is_set():
-                unstarted += 1
-                if unstarted == 2:
-                    raise WorkerFault("the collection's worker processes could not start: two pools in a row "
-                                      "exited before a worker was ready (killed, or their own output above says "
-                                      "why); collect.workers=1 runs the grasps in this process") from None
-                log.warning("the collection's worker processes exited before starting; trying a fresh pool once")
-                pending.extend(running.values())
-                continue
-            unstarted = 0
-            for index, chunk in running.values():
-                key = (index, chunk[0])
-                strikes[key] = strikes.get(key, 0) + 1
-                if strikes[key] >= 2:
-                    log.error("grasps %d-%d failed twice (worker died); recorded as failed", chunk[0], chunk[-1])
-                    yield index, [_failed_row(specs[index], i) for i in chunk]
-                else:
-                    log.warning("a worker died; retrying grasps %d-%d once", chunk[0], chunk[-1])
-                    pending.append((index, chunk))
-        finally:
-            _stop(pool)
-
-
-def _stop(pool: ProcessPoolExecutor) -> None:
-    """Shut the pool down now. The executor has no public way to end busy workers before Python 3.14,
-    so on an interrupt they are terminated through its process table."""
-    for process in list(getattr(pool, "_processes", {}).values()):
-        if process.is_alive():
-            process.terminate()
-    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _failed_row(spec: SceneSpec, grasp_id: int) -> dict[str, Any]:
@@ -296,6 +256,6 @@ def _failed_row(spec: SceneSpec, grasp_id: int) -> dict[str, Any]:
 
 
 def simulate_grasps(spec: SceneSpec, grasp_ids: list[int], stream: int, store: ChunkStore,
-                    pool: Pool = Pool()) -> pd.DataFrame:
-    """Dataset rows for `grasp_ids` from `stream`, identical for any number of workers."""
-    return run_chunked(spec, partial(collect_task, stream=stream), grasp_ids, store, pool)
+                    executor: Executor | None = None, progress: bool = False) -> pd.DataFrame:
+    """Dataset rows for `grasp_ids` from `stream`, identical for any executor and number of workers."""
+    return run_chunked(spec, partial(collect_task, stream=stream), grasp_ids, store, executor, progress)

@@ -34,7 +34,7 @@ def audit(job: Job) -> None:
     if names != {own}:
         raise ConfigError("audit.dataset", str(s.audit.dataset), f"a dataset of gripper={own[0]} object={own[1]} "
                           f"(it holds {sorted(names)})", "audit with the same config the dataset was collected with")
-    table = audit_grasps(job.spec, usable_rows(dataset), s.audit, job.run_dir / "chunks" / "audit", s.collect.pool)
+    table = audit_grasps(job.spec, usable_rows(dataset), s.audit, job.run_dir / "chunks" / "audit", job.executor)
     found = audit_figures(table, s.audit.levels)
     path = write_dataset(table, job.run_dir, "audit", scene=job.scene.record)
     job.log_metrics("audit", found)

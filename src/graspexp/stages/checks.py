@@ -37,6 +37,7 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     # the sampler checks the hand and the surface it needs; the object's own frame will do, nothing settles here
     build_sampler(settings.sampler, gripper.geometry, lambda: RestingSurface.of(obj, settings.sampler["type"]))
     FEATURES.build(settings.features)
+    scene.executor  # noqa: B018 - built now: executor=ray without Ray installed fails before anything runs
     check_classifier(settings.classifier, settings.seed)
     out_of_bag(CLASSIFIERS.build(settings.classifier, features=list(POSE_COLUMNS), seed=settings.seed),
                settings.train)  # train.tuning=oob needs a classifier that bags

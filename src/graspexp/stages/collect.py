@@ -28,12 +28,12 @@ def collect(job: Job) -> None:
     if settings.sampling == "active":
         store = job.resumed_store("collect", COLLECT_STREAM)
         df = _collect_actively(job, partial(simulate_grasps, job.spec, stream=COLLECT_STREAM, store=store,
-                                            pool=settings.pool))
+                                            executor=job.executor, progress=settings.progress))
     else:  # collect.num_grasps per object: a set's members are simulated as runs of each alone would be
         ids = list(range(settings.num_grasps))
         parts = [Part(scene.spec, ids, store) for scene, store in job.member_stores("collect", COLLECT_STREAM)]
-        df = pd.concat(run_parts(parts, partial(collect_task, stream=COLLECT_STREAM), settings.pool),
-                       ignore_index=True)
+        df = pd.concat(run_parts(parts, partial(collect_task, stream=COLLECT_STREAM), job.executor,
+                                 settings.progress), ignore_index=True)
     path = write_dataset(df, job.run_dir, scene=job.scene.record)
     found = {"grasps": len(df), "success_rate": float(df["success"].mean())}
     found.update({f"outcome_{o.value}": float((df["outcome"] == o.value).mean()) for o in GraspOutcome})
@@ -43,6 +43,7 @@ def collect(job: Job) -> None:
     if settings.coverage_reference is not None:
         reference = reference_grasps(settings.coverage_reference, str(df["gripper"].iloc[0]), str(df["object"].iloc[0]))
         found["coverage"] = coverage(df, reference)
+    found.update(job.executor.metrics())  # its workers and nodes, grasps per second, peak memory per worker
     job.log_metrics("collect", found)
     job.log_artifacts(path, path.with_suffix(".csv"), folder="dataset")
     generated = job.scene.gripper.generated  # a hand made from dimensions: keep its URDF

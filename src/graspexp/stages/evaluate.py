@@ -42,7 +42,7 @@ def evaluate(job: Job) -> None:
         return
     ids = list(range(s.evaluate.num_grasps))
     store = job.resumed_store("evaluate", EVALUATE_STREAM)
-    fresh = simulate_grasps(job.spec, ids, EVALUATE_STREAM, store, s.collect.pool)
+    fresh = simulate_grasps(job.spec, ids, EVALUATE_STREAM, store, job.executor, s.collect.progress)
     # Finished chunks are reused (from collect.resume or this run directory): a NaN in one would be scored silently.
     check_finite(fresh, "collect.resume" if s.collect.resume else "hydra.run.dir", str(store.folder))
     fresh = usable_rows(fresh)
@@ -78,7 +78,7 @@ def evaluate_set(job: Job, model: Any) -> None:
     ids = list(range(s.evaluate.num_grasps))
     members = job.member_stores("evaluate", EVALUATE_STREAM)
     frames = run_parts([Part(member.spec, ids, store) for member, store in members],
-                       partial(collect_task, stream=EVALUATE_STREAM), s.collect.pool)
+                       partial(collect_task, stream=EVALUATE_STREAM), job.executor, s.collect.progress)
     fresh, expected = [], []
     for (member, store), rows in zip(members, frames):
         check_finite(rows, "collect.resume" if s.collect.resume else "hydra.run.dir", str(store.folder))

@@ -17,6 +17,7 @@ import pandas as pd
 from graspexp.core.files import atomic_write
 from graspexp.dataset import MODEL_INPUT_COLUMNS, load_dataset
 from graspexp.sim.collection import ChunkStore, find_resumable, fingerprint
+from graspexp.sim.executors import Executor
 from graspexp.sim.simulator import SceneSpec, Simulator
 from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
@@ -49,6 +50,10 @@ class Job:
     @property
     def spec(self) -> SceneSpec:
         return self.scene.spec
+
+    @property
+    def executor(self) -> Executor:
+        return self.scene.executor
 
     @property
     def rest_rpy(self) -> tuple[float, float, float]:

@@ -22,7 +22,7 @@ from graspexp.core.errors import ConfigError, GraspexpError
 from graspexp.dataset import dataset_scene
 from graspexp.learn.models import is_model_uri, load_model, model_scene
 from graspexp.sim.object_sets import ObjectSet
-from graspexp.sim.registries import GRIPPERS, OBJECTS
+from graspexp.sim.registries import EXECUTORS, GRIPPERS, OBJECTS
 from graspexp.sim.simulator import SceneSpec
 from graspexp.sim.world import rest_orientation
 from graspexp.stages.settings import Settings
@@ -56,6 +56,12 @@ class Scene:
     @cached_property
     def object(self) -> Any:
         return OBJECTS.build(self.settings.object)
+
+    @cached_property
+    def executor(self) -> Any:
+        """What runs the job's trials, every simulating stage's (graspexp.sim.executors): built once, so it tallies
+        what it ran and a Ray cluster is joined once."""
+        return EXECUTORS.build(self.settings.executor)
 
     @property
     def is_set(self) -> bool:

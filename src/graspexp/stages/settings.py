@@ -10,23 +10,21 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, is_dataclass
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.registry import Registry
-from graspexp.core.settings import PROCESSES, Spec, check_value, cores, declared_fields, plain, process_count, \
-    settings_from
+from graspexp.core.settings import Spec, check_value, declared_fields, plain, settings_from
 from graspexp.learn.active import SAMPLINGS, ActiveSampling
 from graspexp.learn.evaluation import EvaluateSettings
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import TrainSettings
 from graspexp.sim.audit import AuditSettings
-from graspexp.sim.collection import Pool
 from graspexp.sim.pictures import FILM_FORMATS
-from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
+from graspexp.sim.registries import EXECUTORS, GRIPPERS, OBJECTS, SAMPLERS
 from graspexp.sim.render import RenderSettings
 from graspexp.sim.simulator import Perturbations
 from graspexp.sim.trial import GraspProtocol
@@ -35,7 +33,7 @@ from graspexp.tracking.report import ReportSettings
 from graspexp.tracking.tracker import TrackingSettings
 
 COMPONENTS: dict[str, Registry] = {"gripper": GRIPPERS, "object": OBJECTS, "sampler": SAMPLERS, "features": FEATURES,
-                                   "classifier": CLASSIFIERS}
+                                   "classifier": CLASSIFIERS, "executor": EXECUTORS}
 
 
 @dataclass(frozen=True)
@@ -49,12 +47,9 @@ class PathSettings:
 
 @dataclass(frozen=True)
 class CollectSettings:
-    """How the dataset is collected: its size, the worker processes, resuming, robustness nudges, sampling."""
+    """How the dataset is collected: its size, resuming, robustness nudges, sampling (the executor runs its trials)."""
 
     num_grasps: Annotated[int, Spec("grasps to simulate (the report's 250)", ge=1)] = 250
-    workers: Annotated[int | Literal["auto"], Spec("worker processes, or auto (one per core); the dataset is the "
-                                                   "same for any count", ge=1, le=cores,
-                                                   allowed=PROCESSES)] = "auto"
     progress: Annotated[bool, Spec("show a progress bar")] = True
     resume: Annotated[bool | str, Spec("true: take the finished chunks of the latest run of this scene under "
                                        "outputs/; or a run directory",
@@ -70,16 +65,9 @@ class CollectSettings:
         "object are the reference the collect/coverage metric measures against; null: no coverage",
         allowed="a dataset file or folder, or null")] = None
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "workers", process_count(self.workers))  # `auto` read once, here
-
     @property
     def robustness(self) -> Perturbations:
         return Perturbations(self.perturbations, self.perturb_position_std, self.perturb_rotation_std)
-
-    @property
-    def pool(self) -> Pool:
-        return Pool(self.workers, self.progress)
 
 
 @dataclass(frozen=True)
@@ -140,6 +128,8 @@ class Settings:
     sampler: Annotated[dict[str, Any], Spec("a registered sampler type and its parameters")]
     features: Annotated[dict[str, Any], Spec("a registered feature set and its parameters")]
     classifier: Annotated[dict[str, Any], Spec("a registered classifier, its params and grid")]
+    executor: Annotated[dict[str, Any], Spec("how every stage that simulates runs its trials: here, in a process "
+                                             "pool, on a Ray cluster; and how many workers")]
     sim: PhysicsSettings
     protocol: GraspProtocol
     collect: CollectSettings

@@ -1,0 +1,277 @@
+"""How a collection's chunks run: in this process (`executor=local`), in a local process pool (`processes`, the
+default) or on a Ray cluster (`ray`, graspexp.sim.ray_executor). An executor only runs chunks, as they come, and
+says which were lost with their worker twice; the driver above every one (graspexp.sim.collection) keeps the chunk
+store, resume, the `failed` rows, the fault when most grasps fail, the progress bar and Ctrl-C. Each grasp is
+drawn from (seed, stream, grasp id) and each trial restores its world, so the dataset is bit-identical whichever
+executor runs it, with any number of workers and any chunk size.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import multiprocessing as mp
+import resource
+from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from multiprocessing.context import SpawnContext, SpawnProcess
+from typing import Annotated, Any, ClassVar, Literal
+
+from graspexp.core.errors import WorkerFault
+from graspexp.core.settings import PROCESSES, Spec, cores, process_count
+from graspexp.sim.registries import EXECUTORS
+from graspexp.sim.simulator import SceneSpec, Simulator
+from graspexp.sim.worker import Task, init_worker, run_chunk
+
+log = logging.getLogger("graspexp")
+
+Chunk = tuple[int, list[int]]  # (the part it belongs to, its grasp ids)
+Worlds = Annotated[int, Spec("the scenes' simulators a worker keeps built: a set's chunks come object by object, so a "
+                             "few suffice; each costs memory", ge=1)]
+
+
+@dataclass(frozen=True)
+class Finished:
+    """A chunk done: its rows (None: its worker died on it twice, so nothing was measured), the peak resident memory
+    of the worker that ran it (KiB) and the node it ran on."""
+
+    index: int
+    ids: list[int]
+    rows: list[dict[str, Any]] | None
+    peak_kb: int = 0
+    node: str = "local"
+
+
+class Strikes:
+    """A chunk lost with its worker runs once more; lost again, it is given up (the driver records its grasps
+    `failed`). The one retry policy every executor follows."""
+
+    def __init__(self) -> None:
+        self._count: dict[tuple[int, int], int] = {}
+
+    def retry(self, chunk: Chunk) -> bool:
+        index, ids = chunk
+        key = (index, ids[0])
+        self._count[key] = self._count.get(key, 0) + 1
+        if self._count[key] >= 2:
+            log.error("grasps %d-%d failed twice (worker died); recorded as failed", ids[0], ids[-1])
+            return False
+        log.warning("a worker died; retrying grasps %d-%d once", ids[0], ids[-1])
+        return True
+
+
+@dataclass
+class Tally:
+    """What an executor ran for a job, for its log and MLflow: grasps simulated, the seconds they took, the most
+    memory one worker held and the nodes the workers ran on."""
+
+    grasps: int = 0
+    seconds: float = 0.0
+    peak_kb: int = 0
+    nodes: set[str] = field(default_factory=set)
+
+    def add(self, finished: Finished) -> None:
+        self.grasps += len(finished.ids) if finished.rows is not None else 0
+        self.peak_kb = max(self.peak_kb, finished.peak_kb)
+        self.nodes.add(finished.node)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExecutorParameters:
+    """What every executor takes."""
+
+    chunk_size: Annotated[int, Spec("grasps per chunk: the unit of work handed to a worker and written as one file "
+                                    "(a crash loses at most the chunks in flight); the dataset is the same for any",
+                                    ge=1)] = 10
+
+
+@dataclass(frozen=True, kw_only=True)
+class LocalParameters(ExecutorParameters):
+    workers: Annotated[int, Spec("always 1: every trial in this process", choices=(1,),
+                                 allowed="1 (executor=processes or executor=ray run more)")] = 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProcessParameters(ExecutorParameters):
+    workers: Annotated[int | Literal["auto"], Spec("worker processes, or auto (one per core); 1 runs the trials in "
+                                                   "this process; the dataset is the same for any count", ge=1,
+                                                   le=cores, allowed=PROCESSES)] = "auto"
+    worlds: Worlds = 3
+
+
+class Executor:
+    """Runs chunks of grasp ids through a task and yields each as it finishes, in any order."""
+
+    Parameters: ClassVar[type[ExecutorParameters]] = ExecutorParameters
+
+    def __init__(self, **parameters: Any) -> None:
+        self.parameters = self.Parameters(**parameters)
+        self.tally = Tally()
+
+    @property
+    def name(self) -> str:
+        return next(name for name in EXECUTORS.names() if EXECUTORS.get(name) is type(self))
+
+    @property
+    def chunk_size(self) -> int:
+        return self.parameters.chunk_size
+
+    @property
+    def workers(self) -> int:
+        return 1
+
+    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk]) -> Iterator[Finished]:
+        raise NotImplementedError
+
+    def fresh(self) -> Executor:
+        """What runs trials that must not share a process with the job's own simulators (the label audit's
+        re-executions): this executor, unless it runs in this process."""
+        return self
+
+    def metrics(self) -> dict[str, float]:
+        """The tally as MLflow metrics: workers, nodes, grasps per second, peak MB per worker."""
+        found = {"executor_workers": float(self.workers), "executor_nodes": float(len(self.tally.nodes) or 1)}
+        if self.tally.grasps and self.tally.seconds > 0:
+            found["grasps_per_s"] = self.tally.grasps / self.tally.seconds
+        if self.tally.peak_kb:
+            found["worker_peak_mb"] = self.tally.peak_kb / 1024
+        return found
+
+
+@EXECUTORS.register("local")
+class LocalExecutor(Executor):
+    """Every trial in this process, one scene's world at a time: no start-up, nothing to lose to a dying worker."""
+
+    Parameters = LocalParameters
+
+    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk]) -> Iterator[Finished]:
+        return in_process(specs, task, chunks)
+
+    def fresh(self) -> Executor:
+        return ProcessExecutor(workers=1, chunk_size=self.chunk_size).spawning()
+
+
+def in_process(specs: list[SceneSpec], task: Task, chunks: list[Chunk]) -> Iterator[Finished]:
+    """The chunks in order, in this process: one scene's world at a time (the chunks come part by part)."""
+    current: tuple[int, Simulator] | None = None
+    try:
+        for index, chunk in chunks:
+            if current is None or current[0] != index:
+                if current is not None:
+                    current[1].close()
+                current = (index, Simulator(specs[index]))
+            rows = task(current[1], chunk)
+            yield Finished(index, chunk, rows, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+    finally:
+        if current is not None:
+            current[1].close()
+
+
+@EXECUTORS.register("processes")
+class ProcessExecutor(Executor):
+    """A pool of spawned processes on this machine, at most `workers` chunks in flight so a dying worker takes few
+    with it; with one worker the trials run in this process (a pool of one only costs its start-up)."""
+
+    Parameters = ProcessParameters
+
+    def __init__(self, **parameters: Any) -> None:
+        super().__init__(**parameters)
+        self._spawn_one = False
+
+    @property
+    def workers(self) -> int:
+        return process_count(self.parameters.workers)
+
+    def spawning(self) -> ProcessExecutor:
+        """This pool, spawned even for one worker."""
+        spawned = copy.copy(self)
+        spawned._spawn_one, spawned.tally = True, Tally()
+        return spawned
+
+    def fresh(self) -> Executor:
+        return self if self.workers > 1 else self.spawning()
+
+    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk]) -> Iterator[Finished]:
+        if self.workers <= 1 and not self._spawn_one:
+            return in_process(specs, task, chunks)
+        return _in_pool(specs, task, chunks, self.workers, self.parameters.worlds)
+
+
+class _SpawnProcess(SpawnProcess):
+    """A spawned process told to use `spawn` itself. A child is told its parent's start method, and a joblib
+    (loky) worker's is `loky`, which a fresh interpreter does not know: its children died before their first
+    line. The global start method is swapped only while the child is launched, and only when it is foreign."""
+
+    @staticmethod
+    def _Popen(process_obj: Any) -> Any:
+        parent_method = mp.get_start_method(allow_none=True)
+        if parent_method in (None, *mp.get_all_start_methods()):
+            return SpawnProcess._Popen(process_obj)
+        mp.set_start_method("spawn", force=True)
+        try:
+            return SpawnProcess._Popen(process_obj)
+        finally:
+            mp.set_start_method(parent_method, force=True)
+
+
+class _SpawnContext(SpawnContext):
+    Process = _SpawnProcess
+
+
+SPAWN = _SpawnContext()  # every pool's processes, in any parent: run.py, a joblib worker, a notebook
+
+
+def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[Chunk], workers: int,
+             worlds: int) -> Iterator[Finished]:
+    """Chunks through a process pool. A pool that breaks before any worker is ready never ran a chunk: its chunks
+    are not struck, and the second such pool in a row is a WorkerFault."""
+    pending = list(reversed(chunks))
+    strikes = Strikes()
+    unstarted = 0  # pools in a row that broke before a worker was ready
+    while pending:
+        ready = SPAWN.Event()
+        pool = ProcessPoolExecutor(workers, mp_context=SPAWN, initializer=init_worker, initargs=(specs, worlds, ready))
+        running: dict[Future, Chunk] = {}
+        try:
+            while pending or running:
+                while pending and len(running) < workers:
+                    index, chunk = pending.pop()
+                    running[pool.submit(run_chunk, task, index, chunk)] = (index, chunk)
+                finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    owned = running.pop(future)
+                    try:
+                        rows, peak_kb = future.result()
+                    except BrokenProcessPool:
+                        running[future] = owned  # struck below, with the others in flight
+                        raise
+                    yield Finished(*owned, rows, peak_kb)
+        except BrokenProcessPool:
+            if not ready.is_set():
+                unstarted += 1
+                if unstarted == 2:
+                    raise WorkerFault("the collection's worker processes could not start: two pools in a row "
+                                      "exited before a worker was ready (killed, or their own output above says "
+                                      "why); executor.workers=1 runs the grasps in this process") from None
+                log.warning("the collection's worker processes exited before starting; trying a fresh pool once")
+                pending.extend(running.values())
+                continue
+            unstarted = 0
+            for chunk in running.values():
+                if strikes.retry(chunk):
+                    pending.append(chunk)
+                else:
+                    yield Finished(*chunk, None)
+        finally:
+            _stop(pool)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Shut the pool down now. The executor has no public way to end busy workers before Python 3.14,
+    so on an interrupt they are terminated through its process table."""
+    for process in list(getattr(pool, "_processes", {}).values()):
+        if process.is_alive():
+            process.terminate()
+    pool.shutdown(wait=True, cancel_futures=True)
