@@ -46,6 +46,7 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     if any(count < 1 for count in settings.evaluate.learning_curve):
         raise ConfigError("evaluate.learning_curve", list(settings.evaluate.learning_curve),
                           "a list of training object counts, each at least 1")
+    scene.executor  # noqa: B018 - built now: executor=ray without Ray installed fails before anything runs
     check_classifier(settings.classifier, settings.seed)
     out_of_bag(CLASSIFIERS.build(settings.classifier, features=list(POSE_COLUMNS), seed=settings.seed),
                settings.train)  # train.tuning=oob needs a classifier that bags
