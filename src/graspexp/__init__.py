@@ -10,6 +10,9 @@ For notebooks and scripts beyond the command line:
     from graspexp import compose, run      # a job as run.py runs it
     metrics = run(compose(["gripper=two", "object=cube"]), Path("outputs/runs/mine"))
 
+    from graspexp import score_grasps      # a geometry model on a point cloud: grasps (n, 7), points (m, 3)
+    p = score_grasps(load_model("outputs/runs/<run>/model.skops"), grasps, points)
+
     from graspexp import scene             # a scene's checked settings and components, built once
     hand = scene(["gripper=panda", "object=mug"]).gripper
 
@@ -29,6 +32,7 @@ _API = {
     "GraspOutcome": "graspexp.dataset",
     "load_model": "graspexp.learn.models",
     "success_probability": "graspexp.learn.evaluation",
+    "score_grasps": "graspexp.learn.geometry",
     "compose": "graspexp.config",
     "scene": "graspexp.config",
     "run": "graspexp.stages",

@@ -22,7 +22,7 @@ from graspexp.sim.worker import collect_task
 from graspexp.stages.job import Job, Stage, expected_poses
 from graspexp.stages.pictures import save_first_ranked, save_grasp_snapshots, save_grasp_views_of
 from graspexp.stages.scene import Scene, check_model_scene, evaluation_scene
-from graspexp.stages.surfaces import described, write_surfaces
+from graspexp.stages.surfaces import described, without_surface_columns, write_surfaces
 from graspexp.stages.train import BASELINE_FILE
 
 log = logging.getLogger("graspexp")
@@ -68,7 +68,7 @@ def evaluate(job: Job) -> None:
             object=fresh["object"].to_numpy())
         evaluation = evaluate_model(model, described(fresh, model, surfaces, KEY), truth,
                                     described(expected, model, surfaces, KEY), s.evaluate, s.seed)
-        path = write_dataset(evaluation.scored, job.run_dir, "evaluation", scene=job.scene.record)
+        path = write_dataset(without_surface_columns(evaluation.scored), job.run_dir, "evaluation", scene=job.scene.record)
         job.log_metrics("eval", evaluation.metrics)
         title = f"{job.name}: fresh grasps"
         files = save_evaluation(evaluation, job.rest_rpy, title, job.run_dir)
@@ -128,7 +128,7 @@ def evaluate_set(job: Job, scene: Scene, model: Any) -> None:
     evaluation = evaluate_model(model, fresh_rows, truth, expected_rows, s.evaluate, s.seed)
     found, table = per_object(evaluation.scored, s.evaluate.top_k)
     evaluation.metrics.update(found)
-    path = write_dataset(evaluation.scored, job.run_dir, "evaluation", scene=scene.record)
+    path = write_dataset(without_surface_columns(evaluation.scored), job.run_dir, "evaluation", scene=scene.record)
     objects = atomic_write(job.run_dir / "objects.csv", lambda tmp: table.to_csv(tmp, index=False))
     job.log_metrics("eval", evaluation.metrics)
     title = f"{job.name}: fresh grasps"

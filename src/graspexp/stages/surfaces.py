@@ -13,6 +13,7 @@ from typing import Any
 
 import pandas as pd
 
+from graspexp.dataset import SURFACE_PREFIX
 from graspexp.learn.geometry import Surface, load_surfaces, surface_path, surface_step, with_surface_columns
 from graspexp.stages.scene import Scene
 
@@ -44,3 +45,8 @@ def described(rows: pd.DataFrame, model_or_features: Any, surfaces: dict[str, Su
     if isinstance(surfaces, Path):
         surfaces = load_surfaces(surfaces, [str(obj) for obj in rows["object"].unique()], key)
     return with_surface_columns(rows, step, surfaces)
+
+
+def without_surface_columns(rows: pd.DataFrame) -> pd.DataFrame:
+    """`rows` as files keep them: the `surface_*` columns are made again from the surfaces beside them."""
+    return rows.drop(columns=[column for column in rows.columns if column.startswith(SURFACE_PREFIX)])
