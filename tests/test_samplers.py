@@ -1,5 +1,6 @@
-"""The surface samplers (antipodal, surface_normal) and coverage: contacts on the mesh, pairs that fit the hand,
-candidates that depend on the grasp id alone, collections that run with either, and coverage's definition."""
+"""The surface samplers (antipodal, surface_normal) and coverage: contacts on the collision hulls, pairs that fit
+the hand, candidates that depend on the grasp id alone, collections that run with either, and coverage's
+definition."""
 
 from __future__ import annotations
 
@@ -15,6 +16,8 @@ import trimesh
 from conftest import compose_config
 from graspexp.core.geometry import rotation_matrices
 from graspexp.learn.coverage import coverage
+from graspexp.sim.meshes import ConvexHulls
+from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import AntipodalSampler, RestingSurface, build_sampler
 from graspexp.stages import run
@@ -32,40 +35,63 @@ def sampler_for(gripper: str, obj: str, sampler: str, *overrides: str) -> tuple[
     return build_sampler(settings.sampler, hand.geometry, lambda: surface), surface, hand.geometry
 
 
+def hull_normals(hulls: ConvexHulls, points: np.ndarray) -> np.ndarray:
+    """Per point on the hulls' boundary (n, 3): the outward normal of a hull face it lies on."""
+    distances = np.einsum("hpk,nk->nhp", hulls.planes[:, :, :3], points) - hulls.planes[None, :, :, 3]
+    on_hull = np.abs(distances.max(axis=2)) < 1e-9  # (n, h): on that hull's boundary
+    score = np.where(on_hull[:, :, None], np.abs(distances), np.inf).reshape(len(points), -1)
+    return hulls.planes[:, :, :3].reshape(-1, 3)[np.argmin(score, axis=1)]
+
+
 @pytest.mark.parametrize("gripper, obj", [("two", "duck"), ("panda", "mug"), ("panda", "bunny")])
-def test_antipodal_contacts_lie_on_the_surface_and_fit_the_hand(gripper: str, obj: str) -> None:
+def test_antipodal_contacts_lie_on_the_collision_surface_level_and_fit_the_hand(gripper: str, obj: str) -> None:
+    """Both contacts are on the outer surface of the hulls (on one's boundary, inside none), the axis within
+    axis_tilt_max_deg (30) of horizontal: the surface the fingers meet, not the visual mesh."""
     sampler, surface, hand = sampler_for(gripper, obj, "antipodal")
-    pairs = [sampler.pairs(np.random.default_rng([7, k])) for k in range(20)]
-    first = np.concatenate([p[0][p[3]] for p in pairs])
-    second = np.concatenate([p[1][p[3]] for p in pairs])
+    pairs = [sampler.pairs(np.random.default_rng([7, k])) for k in range(40)]
+    first, second, axes = (np.concatenate([p[i][p[3]] for p in pairs]) for i in range(3))
     assert len(first) >= 10
     for contacts in (first, second):
-        _, distance, _ = trimesh.proximity.closest_point(surface.mesh, contacts)
-        assert distance.max() < 1e-3
+        distances = np.einsum("hpk,nk->nhp", surface.hulls.planes[:, :, :3], contacts) - \
+            surface.hulls.planes[None, :, :, 3]
+        assert np.abs(distances.max(axis=2)).min(axis=1).max() < 1e-9 and distances.max(axis=2).min() > -1e-9
     widths = np.linalg.norm(second - first, axis=1)
     assert (widths > 0).all() and widths.max() <= hand.max_opening
+    assert np.abs(axes[:, 2]).max() <= math.sin(math.radians(30.0)) + 1e-12
     rejected = np.concatenate([p[3] for p in pairs])
     assert not rejected.all(), "a cone and an opening that reject nothing test nothing"
 
 
 def test_a_narrower_cone_keeps_pairs_closer_to_antipodal() -> None:
-    """Each kept pair's axis lies inside the cone about both inward normals: half-angle atan(mu)."""
+    """Each kept pair's axis lies inside the cone about both inward normals of the hulls: half-angle atan(mu)."""
     for mu in (0.4, 1.0):
         sampler, surface, _ = sampler_for("two", "duck", "antipodal", f"sampler.friction_coefficient={mu}")
-        draws = [sampler.pairs(np.random.default_rng([3, k])) for k in range(20)]
+        draws = [sampler.pairs(np.random.default_rng([3, k])) for k in range(40)]
         first, second, axes, kept = (np.concatenate(part) for part in zip(*draws))
         assert kept.sum() >= 3
-        _, _, faces = trimesh.proximity.closest_point(surface.mesh, np.concatenate([first[kept], second[kept]]))
-        normals = surface.mesh.face_normals[faces].reshape(2, -1, 3)
-        inward = np.einsum("ij,ij->i", -normals[0], axes[kept])
-        outward = np.einsum("ij,ij->i", normals[1], axes[kept])
-        assert min(inward.min(), outward.min()) >= math.cos(math.atan(mu)) - 1e-3
+        inward = np.einsum("ij,ij->i", -hull_normals(surface.hulls, first[kept]), axes[kept])
+        outward = np.einsum("ij,ij->i", hull_normals(surface.hulls, second[kept]), axes[kept])
+        assert min(inward.min(), outward.min()) >= math.cos(math.atan(mu)) - 1e-9
+
+
+def test_the_tilt_bound_keeps_steep_pairs_out() -> None:
+    """On a cube 10 cm above the ground, whose top and bottom faces make vertical pairs."""
+    rises = []
+    for tilt in (10, 90):
+        settings = Settings.from_config(compose_config(["object=cube", "sampler=antipodal",
+                                                        f"sampler.axis_tilt_max_deg={tilt}"]))
+        raised = RestingSurface.of(OBJECTS.build(settings.object), "antipodal", Pose((0.0, 0.0, 0.1)))
+        sampler = build_sampler(settings.sampler, GRIPPERS.build(settings.gripper).geometry,
+                                lambda raised=raised: raised)
+        draws = [sampler.pairs(np.random.default_rng([5, k])) for k in range(30)]
+        rises.append(np.concatenate([np.abs(axes[kept, 2]) for _, _, axes, kept in draws]))
+    assert rises[0].max() <= math.sin(math.radians(10.0)) + 1e-12 and rises[1].max() > 0.9
 
 
 def test_the_antipodal_hand_closes_along_the_contact_axis_at_their_midpoint() -> None:
     sampler, surface, hand = sampler_for("two", "duck", "antipodal")
     checked = 0
-    for k in range(20):
+    for k in range(40):
         first, second, axes, kept = sampler.pairs(np.random.default_rng([k]))
         if not kept.any():  # the candidate comes from a later draw
             continue
@@ -115,8 +141,8 @@ def dataset(run_dir: Path) -> pd.DataFrame:
 def test_a_collection_is_the_same_for_one_worker_or_two(sampler: str, small_cfg, tmp_path: Path) -> None:
     grasps = ["stage=collect", "tracking.enabled=false", f"sampler={sampler}", "collect.num_grasps=12",
               "object=duck"]
-    run(small_cfg(*grasps, "executor.workers=2"), tmp_path / "two")
-    run(small_cfg(*grasps, "executor.workers=1"), tmp_path / "one")
+    run(small_cfg(*grasps, "collect.workers=2"), tmp_path / "two")
+    run(small_cfg(*grasps, "collect.workers=1"), tmp_path / "one")
     rows = dataset(tmp_path / "one")
     pd.testing.assert_frame_equal(dataset(tmp_path / "two"), rows, check_exact=True)
     assert len(rows) == 12 and rows["outcome"].ne("unstable").sum() >= 10

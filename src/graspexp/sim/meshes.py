@@ -17,6 +17,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -265,30 +266,14 @@ def _floats(text: str | None, count: int, default: float) -> list[float]:
     return [float(v) for v in text.split()] if text else [default] * count
 
 
-
-def first_hits(triangles: np.ndarray, origins: np.ndarray, directions: np.ndarray,
-               min_distance: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
-    """Per ray (origins and unit directions, (n, 3), m): the distance to the first of `triangles` (a mesh's (f, 3, 3)
-    corners) it crosses farther than `min_distance` (so a ray leaving a surface point misses its own triangle), and
-    that triangle's index; inf and -1 for a ray that crosses none. Moller-Trumbore over every triangle at once,
-    component by component: trimesh's own caster looks up candidate triangles per ray in an r-tree and takes
-    2 ms a ray on the duck's 4212 triangles."""
-    v0 = triangles[:, 0].T[:, None, :]  # (3, 1, f): x, y, z rows broadcast over the rays
-    e1, e2 = (triangles[:, 1].T - triangles[:, 0].T)[:, None, :], (triangles[:, 2].T - triangles[:, 0].T)[:, None, :]
-    d, o = directions.T[:, :, None], origins.T[:, :, None]  # (3, n, 1)
-    p = (d[1] * e2[2] - d[2] * e2[1], d[2] * e2[0] - d[0] * e2[2], d[0] * e2[1] - d[1] * e2[0])
-    det = e1[0] * p[0] + e1[1] * p[1] + e1[2] * p[2]
-    crossing = np.abs(det) > 1e-15  # a ray in the triangle's plane crosses nothing
-    inverse = np.where(crossing, 1.0 / np.where(crossing, det, 1.0), 0.0)
-    s = (o[0] - v0[0], o[1] - v0[1], o[2] - v0[2])
-    u = (s[0] * p[0] + s[1] * p[1] + s[2] * p[2]) * inverse
-    q = (s[1] * e1[2] - s[2] * e1[1], s[2] * e1[0] - s[0] * e1[2], s[0] * e1[1] - s[1] * e1[0])
-    v = (d[0] * q[0] + d[1] * q[1] + d[2] * q[2]) * inverse
-    t = (e2[0] * q[0] + e2[1] * q[1] + e2[2] * q[2]) * inverse
-    t = np.where(crossing & (u >= 0.0) & (v >= 0.0) & (u + v <= 1.0) & (t > min_distance), t, np.inf)
-    face = np.argmin(t, axis=1)
-    distance = t[np.arange(len(t)), face]
-    return distance, np.where(np.isfinite(distance), face, -1)
+def area_points(triangles: np.ndarray, shares: np.ndarray, rng: np.random.Generator, count: int) \
+        -> tuple[np.ndarray, np.ndarray]:
+    """`count` points uniform by area over `triangles` ((f, 3, 3), each its share of the area in `shares`), and
+    the index of each point's triangle."""
+    faces = rng.choice(len(triangles), size=count, p=shares)
+    r1, r2 = np.sqrt(rng.uniform(size=(count, 1))), rng.uniform(size=(count, 1))
+    corners = triangles[faces]
+    return (1.0 - r1) * corners[:, 0] + r1 * (1.0 - r2) * corners[:, 1] + r1 * r2 * corners[:, 2], faces
 
 
 BRIDGE = 0.002  # m: PyBullet pads every hull by its collision margin (1 mm), so hulls this close touch in the physics
@@ -329,7 +314,7 @@ class ConvexHulls:
         return ConvexHulls(self.triangles @ rotation.T + shift, self.normals @ rotation.T, self.hull_of,
                            np.concatenate([normals, offsets[:, :, None]], axis=2))
 
-    @property
+    @cached_property
     def shares(self) -> np.ndarray:
         """Each triangle's share of the hulls' total boundary area."""
         areas = np.linalg.norm(np.cross(self.triangles[:, 1] - self.triangles[:, 0],
@@ -341,25 +326,21 @@ class ConvexHulls:
         distances = np.einsum("hpk,nk->nhp", self.planes[:, :, :3], points) - self.planes[None, :, :, 3]
         return (distances.max(axis=2) < -depth).any(axis=1)
 
-    def draw(self, rng: np.random.Generator, count: int, shares: np.ndarray | None = None) \
-            -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def draw(self, rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """`count` points uniform by area over the hulls' boundaries, their outward normals and whether each is on
         the outer surface: inside no other hull, and the point `BRIDGE` out along its normal in none either (so
         not on a face two hulls share or across a gap the physics closes)."""
-        faces = rng.choice(len(self.triangles), size=count, p=self.shares if shares is None else shares)
-        r1, r2 = np.sqrt(rng.uniform(size=(count, 1))), rng.uniform(size=(count, 1))
-        corners = self.triangles[faces]
-        points = (1.0 - r1) * corners[:, 0] + r1 * (1.0 - r2) * corners[:, 1] + r1 * r2 * corners[:, 2]
+        points, faces = area_points(self.triangles, self.shares, rng, count)
         normals = self.normals[faces]
         return points, normals, ~self.inside(points, depth=1e-9) & ~self.inside(points + BRIDGE * normals)
 
     def surface_points(self, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
         """`count` points uniform by area on the outer surface and their outward normals: points drawn on the
         hulls' boundaries, those another hull covers dropped and drawn again, the same for the same seed."""
-        rng, shares = np.random.default_rng(seed), self.shares
+        rng = np.random.default_rng(seed)
         points, normals = np.zeros((0, 3)), np.zeros((0, 3))
         while len(points) < count:
-            drawn, facing, outer = self.draw(rng, count, shares)
+            drawn, facing, outer = self.draw(rng, count)
             points, normals = np.concatenate([points, drawn[outer]]), np.concatenate([normals, facing[outer]])
         return points[:count], normals[:count]
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Annotated, Any
 
 import numpy as np
@@ -22,7 +23,7 @@ from graspexp.core.errors import ConfigError
 from graspexp.core.geometry import matrix_to_quaternion, quaternion_facing, quaternion_product, rotation_matrices
 from graspexp.core.settings import Spec, declared_fields
 from graspexp.sim.grippers import HandGeometry
-from graspexp.sim.meshes import first_hits
+from graspexp.sim.meshes import ConvexHulls, area_points
 from graspexp.sim.objects import GraspObject
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import SAMPLERS
@@ -88,13 +89,21 @@ class HemisphereSampler:
 ORIGIN = Pose((0.0, 0.0, 0.0))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RestingSurface:
-    """The object's surface mesh where a trial finds it (m, world frame: the ground is z = 0, the object at rest)
-    and the `centre` candidates' offsets are measured from (the world's object centre)."""
+    """The object where a trial finds it (m, world frame: the ground is z = 0, the object at rest, its frame at
+    `transform`): its surface `mesh`, its collision `hulls` (made when a sampler first reads them), and the
+    `centre` candidates' offsets are measured from (the world's object centre)."""
 
     mesh: trimesh.Trimesh
     centre: tuple[float, float, float]
+    obj: GraspObject
+    transform: np.ndarray
+
+    @cached_property
+    def hulls(self) -> ConvexHulls:
+        """The convex hulls the physics collides, at rest: the surface the fingers touch."""
+        return self.obj.collision_hulls().transformed(self.transform)
 
     @classmethod
     def of(cls, obj: GraspObject, sampler: str, rest: Pose = ORIGIN,
@@ -109,7 +118,8 @@ class RestingSurface:
         transform[:3, :3] = rotation_matrices(np.array([rest.orientation]))[0]
         transform[:3, 3] = rest.position
         mesh.apply_transform(transform)
-        return cls(mesh, tuple(mesh.bounds.mean(axis=0).tolist()) if centre is None else tuple(centre))
+        return cls(mesh, tuple(mesh.bounds.mean(axis=0).tolist()) if centre is None else tuple(centre), obj,
+                   transform)
 
 
 def build_sampler(cfg: Mapping[str, Any], hand: HandGeometry, surface: Callable[[], RestingSurface]) -> Any:
@@ -138,10 +148,7 @@ class _Faces:
 
     def points(self, rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
         """`count` points uniform over the surface (by area) and the outward normals of their triangles."""
-        faces = rng.choice(len(self.triangles), size=count, p=self.shares)
-        r1, r2 = np.sqrt(rng.uniform(size=(count, 1))), rng.uniform(size=(count, 1))
-        corners = self.triangles[faces]
-        points = (1.0 - r1) * corners[:, 0] + r1 * (1.0 - r2) * corners[:, 1] + r1 * r2 * corners[:, 2]
+        points, faces = area_points(self.triangles, self.shares, rng, count)
         return points, self.normals[faces]
 
 
@@ -188,9 +195,12 @@ def _checked_hand(hand: HandGeometry, sampler: str) -> tuple[float, float, float
 
 @SAMPLERS.register("antipodal")
 class AntipodalSampler:
-    """Antipodal pairs: a surface point uniform by area, a ray from it into the object inside the friction cone
-    (half-angle atan(mu) about the inward normal) to where it leaves, kept when the normal there also lies in the
-    cone about the ray, the pair fits the open hand (narrower than max_opening) and both contacts are at least
+    """Antipodal pairs on the collision hulls, the surface the fingers meet (the visual mesh can stand centimetres
+    off them, and a hollow visual cup is solid in the physics): a point uniform by area on the hulls' outer
+    surface, a ray from it into the object inside the friction cone (half-angle atan(mu) about the inward normal)
+    to where it leaves the union of the hulls, kept when the normal there also lies in the cone about the ray,
+    the contact axis is within `axis_tilt_max_deg` of horizontal (a steeper pinch puts one finger under the
+    object), the pair fits the open hand (narrower than max_opening) and both contacts are at least
     `min_contact_height` above the ground. The hand closes along the contact axis with its TCP at the contacts'
     midpoint, approaching at an angle about that axis measured from the steepest downward approach (0 = as
     steep as the axis allows), never from more than `polar_max_deg` off straight down; a hand without a closing
@@ -200,6 +210,8 @@ class AntipodalSampler:
     def __init__(
         self,
         friction_coefficient: Annotated[float, Spec("mu of the friction cone: half-angle atan(mu)", gt=0, le=2)],
+        axis_tilt_max_deg: Annotated[float, Spec("largest angle of the contact axis from horizontal (90: any)",
+                                                 "deg", ge=0, le=90)],
         approach_min_deg: Annotated[float, Spec("smallest approach angle about the contact axis, 0 = the steepest "
                                                 "downward one", "deg", ge=-180, le="sampler.approach_max_deg")],
         approach_max_deg: Annotated[float, Spec("largest approach angle about the contact axis", "deg", ge=-180,
@@ -216,24 +228,26 @@ class AntipodalSampler:
         self.closing_axis = _checked_hand(hand, "antipodal")
         self.half_angle = math.atan(friction_coefficient)
         self.cos_cone = math.cos(self.half_angle)
+        self.max_rise = math.sin(math.radians(axis_tilt_max_deg))  # an axis's |z| at most this
         self.approach_range = (math.radians(approach_min_deg), math.radians(approach_max_deg))
         self.min_down = math.cos(math.radians(polar_max_deg))  # an approach's -z component at least this
         self.distance = float(distance)
         self.min_height = float(min_contact_height)
         self.tries = int(tries)
-        self.surface, self.faces = surface, _Faces(surface.mesh)
+        self.surface, self.hulls = surface, surface.hulls
         self.max_opening = hand.max_opening
 
     def pairs(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """One draw of `tries` pairs: first contacts, second contacts (the first again where the ray left through
+        """One draw of `tries` pairs: first contacts, second contacts (the first again where the ray entered
         nothing), the contact axes (unit, first to second: the rays) and whether each pair is kept."""
-        points, normals = self.faces.points(rng, self.tries)
+        points, normals, outer = self.hulls.draw(rng, self.tries)
         rays = _in_cone(-normals, self.half_angle, rng)
-        width, face = first_hits(self.faces.triangles, points, rays)
-        hit = face >= 0
-        exits = points + np.where(hit, width, 0.0)[:, None] * rays
-        leaving = np.einsum("ij,ij->i", self.faces.normals[np.maximum(face, 0)], rays) >= self.cos_cone
-        kept = hit & leaving & (width < self.max_opening) & (np.minimum(points[:, 2], exits[:, 2]) >= self.min_height)
+        width, exit_normals = self.hulls.exits(points, rays)
+        exits = points + width[:, None] * rays
+        leaving = np.einsum("ij,ij->i", exit_normals, rays) >= self.cos_cone
+        level = np.abs(rays[:, 2]) <= self.max_rise + 1e-12
+        kept = outer & leaving & level & (width > 0.0) & (width < self.max_opening) & \
+            (np.minimum(points[:, 2], exits[:, 2]) >= self.min_height)
         return points, exits, rays, kept
 
     def sample(self, rng: np.random.Generator) -> GraspCandidate:
