@@ -23,9 +23,9 @@ object:
   split: train
   limit: 300
 collect:
-  num_grasps: 30
+  num_grasps: 20
 evaluate:
-  num_grasps: 50
+  num_grasps: 40
   objects: {split: test, limit: null}
   learning_curve: [10, 30, 100, 300]
 report:
