@@ -119,6 +119,13 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["object=random_set", "object.split=validation"], ["object.split", "'validation'", "'train'"]),
     (["object=mesh_folder", "object.folder={empty_folder}"], ["object.folder", "no OBJ, STL or PLY"]),
     (["object=mesh_folder", "object.folder=/no/such/folder"], ["object.folder", "not found"]),
+    # Novel objects: evaluation objects among the training ones, a curve of no objects, geometry in active rounds.
+    (["object=random_set", "object.indices=[4,5]", "evaluate.objects={indices: [5, 7]}"],
+     ["evaluate.objects", "random_5", "not trained on", "evaluate.other_scene=true"]),
+    (["evaluate.objects={split: test}"], ["evaluate.objects", "split", "null for a single object"]),
+    (["evaluate.learning_curve=[0,10]"], ["evaluate.learning_curve", "[0, 10]", "at least 1"]),
+    (["features=geometry", "collect.sampling=active"], ["collect.sampling", "'active'", "features=geometry"]),
+    (["features=geometry", "features.resolution=1"], ["features.resolution", "=1", ">= 2"]),
     # A mesh in another unit than metres (a 6 cm box in mm, one in 0.1 mm): the size before anything is simulated.
     (["object=mesh", "object.mesh={box_mesh}", "object.scale=1000"], ["object.scale", "1000", "60 m",
                                                                       "object.any_size=true"]),
