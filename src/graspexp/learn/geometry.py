@@ -211,7 +211,8 @@ class SurfaceFeatures(TransformerMixin, BaseEstimator):
         if not self.images:
             return scalars
         box = (half * 1.5, depth, depth)  # half-extents along closing, across and approach
-        images = [_occupancy(local[..., a], local[..., b], box[a], box[b], local, box, self.resolution)
+        inside = (np.abs(local) <= np.asarray(box)).all(axis=2)
+        images = [_occupancy(local[..., a], local[..., b], box[a], box[b], inside, self.resolution)
                   for a, b in ((0, 2), (0, 1), (1, 2))]
         return np.hstack([scalars, *images])
 
@@ -222,14 +223,14 @@ def _mean_where(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return np.where(counts > 0, np.where(mask, values, 0.0).sum(axis=1) / np.maximum(counts, 1), 0.0)
 
 
-def _occupancy(first: np.ndarray, second: np.ndarray, first_half: float, second_half: float, local: np.ndarray,
-               box: tuple[float, float, float], resolution: int) -> np.ndarray:
-    """(n, resolution^2) 0/1 cells of the box's projection on two of its axes that hold a point inside the box."""
-    inside = (np.abs(local) <= np.asarray(box)).all(axis=2)
+def _occupancy(first: np.ndarray, second: np.ndarray, first_half: float, second_half: float, inside: np.ndarray,
+               resolution: int) -> np.ndarray:
+    """(n, resolution^2) 0/1 cells of the box's projection on two of its axes (coordinates `first` and `second`,
+    half-extents `first_half`, `second_half`) that hold a point `inside` the box."""
     i, j = (np.clip(((np.clip(values, -half, half) + half) / (2 * half) * resolution).astype(int), 0, resolution - 1)
             for values, half in ((first, first_half), (second, second_half)))
-    cells = np.zeros((len(local), resolution * resolution))
-    rows = np.broadcast_to(np.arange(len(local))[:, None], inside.shape)
+    cells = np.zeros((len(inside), resolution * resolution))
+    rows = np.broadcast_to(np.arange(len(inside))[:, None], inside.shape)
     cells[rows[inside], (i * resolution + j)[inside]] = 1.0
     return cells
 
