@@ -226,6 +226,7 @@ class AntipodalSampler:
         hand: HandGeometry,
     ) -> None:
         self.closing_axis = _checked_hand(hand, "antipodal")
+        self.friction_coefficient = float(friction_coefficient)
         self.half_angle = math.atan(friction_coefficient)
         self.cos_cone = math.cos(self.half_angle)
         self.max_rise = math.sin(math.radians(axis_tilt_max_deg))  # an axis's |z| at most this
@@ -265,7 +266,7 @@ class AntipodalSampler:
                 midpoint = (first[k] + second[k]) / 2.0
                 return GraspCandidate(tuple(directions[k].tolist()), orientation, self.distance,
                                       tuple((midpoint - np.asarray(self.surface.centre)).tolist()), 0.0)
-        raise ConfigError("sampler.friction_coefficient", math.tan(self.half_angle), "a sampler that finds an "
+        raise ConfigError("sampler.friction_coefficient", self.friction_coefficient, "a sampler that finds an "
                           f"antipodal pair on this object ({MAX_DRAWS * self.tries} tried)",
                           "raise it, or use a gripper that opens wider")
 

@@ -16,13 +16,16 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from omegaconf import OmegaConf
 
 from graspexp.core.errors import ConfigError, GraspexpError
 from graspexp.dataset import dataset_scene
 from graspexp.learn.models import is_model_uri, load_model, model_scene
 from graspexp.sim.object_sets import ObjectSet
+from graspexp.sim.pose import Pose
 from graspexp.sim.registries import EXECUTORS, GRIPPERS, OBJECTS
+from graspexp.sim.samplers import RestingSurface, build_sampler
 from graspexp.sim.simulator import SceneSpec
 from graspexp.sim.world import rest_orientation
 from graspexp.stages.settings import Settings
@@ -71,7 +74,7 @@ class Scene:
     @cached_property
     def members(self) -> tuple[Scene, ...]:
         """One scene per object: a set's members that can be prepared (built, their decomposition made and
-        cached, their rest found), each exactly the scene of a run of that object alone; a single object's own.
+        cached, their rest found, a candidate drawn), each exactly the scene of a run of that object alone; a single object's own.
         A member that cannot be is named in a warning and left out, unless more than half cannot."""
         if not self.is_set:
             return (self,)
@@ -80,16 +83,31 @@ class Scene:
             scene = Scene(replace(self.settings, object=member))
             try:
                 scene.rest_rpy
+                scene.check_candidates()
             except GraspexpError as error:
-                failed.append(f"{member.get('name')} ({error})")
+                failed.append((str(member.get("name")), str(error)))
                 continue
             prepared.append(scene)
-        for problem in failed:
-            log.warning("object %s left out of the set: %s", *problem.split(" ", 1))
+        for name, problem in failed:
+            log.warning("object %s left out of the set: %s", name, problem)
         if 2 * len(failed) > len(self.object.members):
             raise ConfigError("object", self.object.name, "a set most of whose objects can be prepared",
-                              f"{len(failed)} of {len(self.object.members)} cannot, first {failed[0]}")
+                              f"{len(failed)} of {len(self.object.members)} cannot, first {failed[0][0]} "
+                              f"({failed[0][1]})")
         return tuple(prepared)
+
+    def check_candidates(self) -> None:
+        """A ConfigError unless the sampler draws a candidate on the object resting on the ground (its lowest point
+        at z = 0; the trial's world settles it there): a set's member it cannot sample is left out, not failed
+        grasp by grasp in the workers. The draw is a throwaway one: no trial's candidates change."""
+        hand, obj, cfg = self.gripper.geometry, self.object, self.settings.sampler
+
+        def resting() -> RestingSurface:
+            rotated = RestingSurface.of(obj, cfg["type"], Pose.from_xyz_rpy((0.0, 0.0, 0.0), self.rest_rpy))
+            lift = Pose.from_xyz_rpy((0.0, 0.0, -float(rotated.mesh.bounds[0, 2])), self.rest_rpy)
+            return RestingSurface.of(obj, cfg["type"], lift)
+
+        build_sampler(cfg, hand, resting).sample(np.random.default_rng(0))
 
     @cached_property
     def rest_rpy(self) -> tuple[float, float, float]:
