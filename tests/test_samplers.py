@@ -141,8 +141,8 @@ def dataset(run_dir: Path) -> pd.DataFrame:
 def test_a_collection_is_the_same_for_one_worker_or_two(sampler: str, small_cfg, tmp_path: Path) -> None:
     grasps = ["stage=collect", "tracking.enabled=false", f"sampler={sampler}", "collect.num_grasps=12",
               "object=duck"]
-    run(small_cfg(*grasps, "collect.workers=2"), tmp_path / "two")
-    run(small_cfg(*grasps, "collect.workers=1"), tmp_path / "one")
+    run(small_cfg(*grasps, "executor.workers=2"), tmp_path / "two")
+    run(small_cfg(*grasps, "executor.workers=1"), tmp_path / "one")
     rows = dataset(tmp_path / "one")
     pd.testing.assert_frame_equal(dataset(tmp_path / "two"), rows, check_exact=True)
     assert len(rows) == 12 and rows["outcome"].ne("unstable").sum() >= 10
