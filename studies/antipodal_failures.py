@@ -1,6 +1,9 @@
 """Where an antipodal collection fails: per grasp id, its pair's width, contact-axis tilt and approach angle, and
-how far the collision shape stands off the visual contacts, against the outcome. Feeds docs/samplers.md, "Why
-antipodal does not raise the parallel jaws' success on the duck and the mug".
+where the collision shape is first met along the contact axis from outside (`hull_off`, m short of each contact),
+against the outcome. Feeds docs/samplers.md, "The antipodal on the collision hulls" (and, run on the sampler of
+the visual mesh before issue #26, "Why the antipodal on the visual mesh did not raise ..."). The contacts are on
+the hulls now, so `hull_off` is PyBullet's 1 mm margin unless another part of the object lies on the axis outside
+a contact, in its finger's way; on the visual mesh it was how far the hulls stood off the contacts.
 
     python -m studies.antipodal_failures --run /work/scratch/samplers/runs/antipodal-two-duck two duck \\
         paths.outputs=/work/scratch/samplers/outputs

@@ -12,6 +12,7 @@ reference of a gripper and object is the union of the successful grasps every sa
 (graspexp.learn.coverage, epsilon 15).
 
     nice -n 10 python -m studies.samplers --out /work/scratch/samplers
+    nice -n 10 python -m studies.samplers --out DIR --models antipodal   # every collection, one column's models
 
 It prints the machine line first and a markdown table at the end.
 """
@@ -69,6 +70,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=True, help="folder of the runs and the MLflow store")
     parser.add_argument("--samplers", nargs="*", default=SAMPLERS)
+    parser.add_argument("--models", nargs="*", default=None, metavar="SAMPLER",
+                        help="the samplers whose cells also get their model (default: all of --samplers); the "
+                             "others' collections still feed coverage")
     parser.add_argument("--pairs", nargs="*", default=[f"{g}:{o}" for g, o in PAIRS], metavar="GRIPPER:OBJECT")
     parser.add_argument("--table", action="store_true", help="run nothing: the table of the finished cells")
     args = parser.parse_args()
@@ -78,11 +82,13 @@ def main() -> None:
     if not args.table:  # every collection first (success and coverage), then the models, each in the order of
         # PAIRS with the hemisphere and antipodal before surface_normal: what the issue asks first comes first
         first = [s for s in args.samplers if s != "surface_normal"]
+        models = args.samplers if args.models is None else args.models
         for stage in ("collect", "all"):
             for samplers in (first, [s for s in args.samplers if s not in first]):
                 for gripper, obj in pairs:
                     for sampler in samplers:
-                        run_cell(args.out, stage, sampler, gripper, obj)
+                        if stage == "collect" or sampler in models:
+                            run_cell(args.out, stage, sampler, gripper, obj)
     print("\n| gripper | object | sampler | success (250) | coverage | fresh success (400) | balanced accuracy | "
           "ROC AUC |")
     print("|---|---|---|---|---|---|---|---|")

@@ -9,6 +9,7 @@ import pytest
 import trimesh
 
 from conftest import compose_config
+from graspexp.core.errors import ConfigError
 from graspexp.sim.engine import connect
 from graspexp.sim.meshes import BRIDGE, ConvexHulls
 from graspexp.sim.object_sets import RandomSet
@@ -107,3 +108,13 @@ def test_a_ray_leaves_the_union_of_the_hulls_not_the_hull_it_starts_in() -> None
     across = np.abs(normals[:, 0]) > 0.5
     assert set(np.round(points[outer & across, 0], 9)) == {-0.01, 0.046}, \
         "the faces inside the overlap and across the narrow gap are not surface"
+
+
+def test_an_object_without_collision_geometry_is_a_one_line_error(tmp_path) -> None:
+    urdf = tmp_path / "ghost.urdf"
+    urdf.write_text('<robot name="ghost"><link name="base"><inertial><mass value="0.1"/><inertia ixx="1e-4" ixy="0" '
+                    'ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial><visual><geometry><box size="0.05 0.05 0.05"/>'
+                    '</geometry></visual></link></robot>')
+    with pytest.raises(ConfigError) as error:
+        built("object=cube", f"object.urdf={urdf}").surface_points(10, seed=0)
+    assert error.value.key == "object.urdf" and error.value.value == str(urdf) and "collision" in error.value.allowed

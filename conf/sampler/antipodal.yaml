@@ -13,4 +13,4 @@ approach_max_deg: 60.0
 polar_max_deg: 90.0         # no approach from under the ground
 distance: 0.15              # m, TCP start distance from the contacts' midpoint
 min_contact_height: 0.005   # m: contacts lower than this are under a finger's reach above the ground
-tries: 8                    # pairs per draw (about a third are kept on the duck); a draw that keeps none draws again
+tries: 8                    # pairs per draw (a sixth kept on the duck, half on the mug); a draw that keeps none draws again

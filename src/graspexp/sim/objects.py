@@ -142,8 +142,8 @@ class GraspObject:
         if self._hulls is None:
             self._hulls = ConvexHulls.of([points * self.scale for points in collision_parts(self.urdf)])
             if len(self._hulls.triangles) == 0:
-                raise ConfigError("object.name", self.name, "an object with collision geometry",
-                                  f"{self.urdf} has no collision shape that encloses a volume")
+                raise ConfigError("object.urdf", str(self.urdf), "a URDF with collision geometry (what the fingers "
+                                  "touch)", "its root link has no collision shape that encloses a volume")
         return self._hulls
 
     def surface_points(self, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
