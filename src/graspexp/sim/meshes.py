@@ -372,7 +372,9 @@ class ConvexHulls:
 
 
 def _hull(points: np.ndarray) -> trimesh.Trimesh | None:
-    """The convex hull of `points`, or None where they span no volume (qhull refuses flat sets)."""
+    """The convex hull of `points`, or None where they span no volume (qhull refuses flat sets); vertices that are
+    not finite numbers (some of pybullet_data's random objects have them) are no part of it."""
+    points = points[np.isfinite(points).all(axis=1)]
     if len(points) < 4 or np.linalg.matrix_rank(points - points.mean(axis=0), tol=1e-12) < 3:
         return None
     hull = trimesh.convex.convex_hull(points)

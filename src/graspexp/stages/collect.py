@@ -26,6 +26,7 @@ log = logging.getLogger("graspexp")
 
 def collect(job: Job) -> None:
     settings = job.settings.collect
+    write_surfaces(job.scene.members, job.run_dir)  # what a geometry model reads of each object
     if settings.sampling == "active":
         store = job.resumed_store("collect", COLLECT_STREAM)
         df = _collect_actively(job, partial(simulate_grasps, job.spec, stream=COLLECT_STREAM, store=store,
@@ -36,7 +37,6 @@ def collect(job: Job) -> None:
         df = pd.concat(run_parts(parts, partial(collect_task, stream=COLLECT_STREAM), job.executor,
                                  settings.progress), ignore_index=True)
     path = write_dataset(df, job.run_dir, scene=job.scene.record)
-    write_surfaces(job.scene.members, job.run_dir)  # what a geometry model reads of each object
     found = {"grasps": len(df), "success_rate": float(df["success"].mean())}
     found.update({f"outcome_{o.value}": float((df["outcome"] == o.value).mean()) for o in GraspOutcome})
     found["unstable_rate"] = found["outcome_unstable"]

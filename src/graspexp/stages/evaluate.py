@@ -110,6 +110,7 @@ def evaluate_set(job: Job, scene: Scene, model: Any) -> None:
     a geometry model's pose-only baseline."""
     s = job.settings
     ids = list(range(s.evaluate.num_grasps))
+    surfaces = write_surfaces(scene.members, job.run_dir)
     members = job.member_stores("evaluate", EVALUATE_STREAM, scene)
     frames = run_parts([Part(member.spec, ids, store) for member, store in members],
                        partial(collect_task, stream=EVALUATE_STREAM), job.executor, s.collect.progress)
@@ -123,7 +124,6 @@ def evaluate_set(job: Job, scene: Scene, model: Any) -> None:
         fresh.append(rows)
     fresh_rows, expected_rows = pd.concat(fresh, ignore_index=True), pd.concat(expected, ignore_index=True)
     truth = labels_for(fresh_rows, s.train)
-    surfaces = write_surfaces(scene.members, job.run_dir)
     fresh_rows, expected_rows = (described(rows, model, surfaces, KEY) for rows in (fresh_rows, expected_rows))
     evaluation = evaluate_model(model, fresh_rows, truth, expected_rows, s.evaluate, s.seed)
     found, table = per_object(evaluation.scored, s.evaluate.top_k)

@@ -83,6 +83,7 @@ class Scene:
             scene = Scene(replace(self.settings, object=member))
             try:
                 scene.rest_rpy
+                scene.object.collision_hulls()  # what its surface file and the antipodal sampler read
                 scene.check_candidates()
             except GraspexpError as error:
                 failed.append((str(member.get("name")), str(error)))
