@@ -33,6 +33,9 @@ from graspexp.learn.plots import (
 # slower on a busy 2-core machine) and parallel sweep jobs would oversubscribe the cores. train.n_jobs
 # (processes) is the parallelism knob instead.
 single_threaded = threadpool_limits.wrap(limits=1)
+# Shuffled copies of the features scored in one prediction, at most this many numbers (256 MB): every copy at once
+# for a single object's few hundred grasps, a block of features at a time for a novel-object study's thousands.
+IMPORTANCE_CELLS = 32_000_000
 
 
 @dataclass(frozen=True)
@@ -77,7 +80,8 @@ def feature_importance(model: Any, rows: pd.DataFrame, label: Any, repeats: int,
     seeded shuffles (the same `repeats` orders for every feature); NaN when `rows` hold one label only (no
     ranking to spoil). The features are the feature set's outputs, not the raw columns, so a derived feature
     is judged as the classifier uses it. Every shuffled copy is scored in one prediction: a forest pays its
-    per-tree cost once, not once per feature and shuffle (scikit-learn's permutation_importance)."""
+    per-tree cost once, not once per feature and shuffle (scikit-learn's permutation_importance), up to
+    IMPORTANCE_CELLS numbers at a time."""
     pipeline = model_pipeline(model)  # the cut a tuned threshold adds does not move the ROC AUC
     features, classifier = pipeline[0], pipeline[1:]
     names = [str(name) for name in features.get_feature_names_out()]
@@ -89,14 +93,19 @@ def feature_importance(model: Any, rows: pd.DataFrame, label: Any, repeats: int,
     n, width = table.shape
     rng = np.random.default_rng(seed)
     orders = [rng.permutation(n) for _ in range(repeats)]
-    shuffled = np.repeat(table[None], width * repeats, axis=0)  # copy j * repeats + r: feature j in order r
-    for j in range(width):
-        for r, order in enumerate(orders):
-            shuffled[j * repeats + r, :, j] = table[order, j]
-    stacked = shuffled.reshape(-1, width)
-    if isinstance(inputs, pd.DataFrame):  # a classifier fitted on named columns is given named columns
-        stacked = pd.DataFrame(stacked, columns=inputs.columns)
-    probabilities = success_probability(classifier, stacked).reshape(width, repeats, n)
+    block = max(1, IMPORTANCE_CELLS // (repeats * n * width))  # features whose shuffled copies are scored at once
+    probabilities = np.empty((width, repeats, n))
+    for first in range(0, width, block):
+        features_here = range(first, min(first + block, width))
+        shuffled = np.repeat(table[None], len(features_here) * repeats, axis=0)  # copy k * repeats + r: k-th, order r
+        for k, j in enumerate(features_here):
+            for r, order in enumerate(orders):
+                shuffled[k * repeats + r, :, j] = table[order, j]
+        stacked = shuffled.reshape(-1, width)
+        if isinstance(inputs, pd.DataFrame):  # a classifier fitted on named columns is given named columns
+            stacked = pd.DataFrame(stacked, columns=inputs.columns)
+        probabilities[features_here.start:features_here.stop] = success_probability(classifier, stacked).reshape(
+            len(features_here), repeats, n)
     drops = roc_auc(label, success_probability(classifier, inputs)) - np.array(
         [[roc_auc(label, p) for p in per_feature] for per_feature in probabilities])
     found = pd.DataFrame({"feature": names, "importance_mean": drops.mean(axis=1), "importance_std": drops.std(axis=1)})
