@@ -147,6 +147,51 @@ class PeakMemory:
         return [kb / 1024 for kb in self.workers.values() if kb]
 
 
+class SampledCpu:
+    """CPU seconds that processes which are not this one's children used while it ran (Ray's actors and daemons),
+    found by a marker in their command line and sampled from /proc: one that ends keeps its last sample, so up to
+    `interval` of its time is missed."""
+
+    def __init__(self, markers: tuple[bytes, ...], interval: float = 0.2) -> None:
+        self.markers, self.interval = markers, interval
+        self.start: dict[int, int] = {}
+        self.last: dict[int, int] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._poll, daemon=True)
+
+    def _sample(self) -> dict[int, int]:
+        found = {}
+        for entry in Path("/proc").iterdir():
+            if entry.name.isdigit() and int(entry.name) != os.getpid():
+                try:
+                    if any(marker in (entry / "cmdline").read_bytes() for marker in self.markers):
+                        utime, stime = (entry / "stat").read_text().rsplit(")", 1)[1].split()[11:13]
+                        found[int(entry.name)] = int(utime) + int(stime)
+                except (OSError, IndexError, ValueError):  # the process ended while being read
+                    pass
+        return found
+
+    def _poll(self) -> None:
+        while not self._stop.is_set():
+            self.last.update(self._sample())
+            self._stop.wait(self.interval)
+
+    def __enter__(self) -> Self:
+        self.start = self._sample()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.last.update(self._sample())
+
+    @property
+    def seconds(self) -> float:
+        ticks = sum(last - self.start.get(pid, 0) for pid, last in self.last.items())
+        return ticks / os.sysconf("SC_CLK_TCK")
+
+
 # -- the CPU-bound reference -------------------------------------------------------------------------
 def cpu_loop(iterations: int) -> int:
     """Pure-Python integer work: no memory traffic, no I/O, so two copies scale as far as the cores let them."""

@@ -11,6 +11,8 @@ import logging
 import os
 import signal
 import socket
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -19,13 +21,13 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from conftest import compose_config
+from conftest import ROOT, answers_ctrl_c, compose_config
 from graspexp.core.errors import ConfigError
 from graspexp.stages import run
 from netns import loopback_only
 
 ray = pytest.importorskip("ray", reason='the Ray tests need the extra: pip install -e ".[ray]"')
-from ray.cluster_utils import Cluster  # noqa: E402 - only once Ray is known to be there
+from ray.cluster_utils import Cluster  # only once Ray is known to be there
 
 pytestmark = pytest.mark.skipif(not loopback_only(), reason="Ray runs only on loopback here: "
                                 "python tests/netns.py python -m pytest tests/test_ray.py")
@@ -58,7 +60,8 @@ def collected(run_dir: Path) -> pd.DataFrame:
 
 
 def test_a_two_node_cluster_collects_the_process_pools_dataset(cluster: Cluster, tmp_path: Path) -> None:
-    found = run(compose_config([*SET, *on(cluster)]), tmp_path / "ray")
+    # Each actor recycled after two chunks: fresh actors take over the objects midway.
+    found = run(compose_config([*SET, *on(cluster), "executor.recycle_after=2"]), tmp_path / "ray")
     run(compose_config([*SET, "executor.workers=2"]), tmp_path / "pool")
     pd.testing.assert_frame_equal(collected(tmp_path / "ray"), collected(tmp_path / "pool"), check_exact=True)
     assert found["collect/executor_workers"] == 2 and found["collect/executor_nodes"] == 2
@@ -97,6 +100,25 @@ def test_a_ray_worker_killed_mid_collection_changes_nothing(cluster: Cluster, tm
     assert killed and "a Ray worker died" in caplog.text
     run(compose_config([*ONE, "executor.workers=1"]), tmp_path / "alone")
     pd.testing.assert_frame_equal(collected(tmp_path / "ray"), collected(tmp_path / "alone"), check_exact=True)
+
+
+def test_ctrl_c_keeps_the_finished_chunks_and_leaves_no_actor(cluster: Cluster, tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    job = subprocess.Popen([sys.executable, "run.py", *ONE, "collect.num_grasps=400", *on(cluster),
+                            f"hydra.run.dir={run_dir}"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True, start_new_session=True, preexec_fn=answers_ctrl_c)
+    deadline = time.monotonic() + 120
+    while not list((run_dir / "chunks" / "collect").glob("chunk_*.parquet")):
+        assert time.monotonic() < deadline and job.poll() is None, "no chunk was written"
+        time.sleep(0.05)
+    os.killpg(job.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the job's whole process group
+    _, err = job.communicate(timeout=60)
+    assert job.returncode == 130 and "collect.resume=true" in err and "Traceback" not in err
+    assert list((run_dir / "chunks" / "collect").glob("chunk_*.parquet"))
+    deadline = time.monotonic() + 30
+    while _actors():  # the driver killed them; Ray ends their processes
+        assert time.monotonic() < deadline, "actors outlived the job"
+        time.sleep(0.1)
 
 
 def test_an_address_nothing_answers_at_is_one_line_naming_the_key_and_loses_nothing(tmp_path: Path) -> None:

@@ -165,7 +165,7 @@ class RayExecutor(Executor):
                 ray.kill(actor.handle)
             raise WorkerFault(f"the Ray workers could not start within {START_TIMEOUT:.0f} s "
                               f"({type(error).__name__}); executor=processes runs the grasps on this machine") from None
-        log.info("Ray: %d workers on %d nodes", len(actors), len(set(nodes)))
+        log.info("Ray: %d workers, nodes: %d", len(actors), len(set(nodes)))
         pending, strikes = list(chunks), Strikes()
         running: dict[Any, tuple[_Actor, Chunk]] = {}
         try:
@@ -186,13 +186,19 @@ class RayExecutor(Executor):
                     lost = [chunk]
                     for key in [key for key, (owner, _) in running.items() if owner is actor]:
                         lost.append(running.pop(key)[1])
-                    log.warning("a Ray worker died with %d chunks in flight; a fresh one replaces it", len(lost))
                     for lost_chunk in lost:
                         if strikes.retry(lost_chunk):
                             pending.insert(0, lost_chunk)
                         else:
                             yield Finished(*lost_chunk, None)
-                    actors[actors.index(actor)] = started()
+                    actors.remove(actor)
+                    if len(actors) < int(ray.cluster_resources().get("CPU", 0)):  # its node may be gone too
+                        actors.append(started())
+                    log.warning("a Ray worker died with %d chunks in flight; %d workers go on", len(lost),
+                                len(actors))
+                    if not actors and pending:
+                        raise WorkerFault("every Ray worker was lost and the cluster has no CPU left for another; "
+                                          "the finished grasps are kept") from None
                     continue
                 except ray.exceptions.RayTaskError as error:  # the task's own exception, raised as itself
                     raise error.cause from None
