@@ -1,6 +1,7 @@
-"""executor=ray on a real Ray cluster of two nodes on this machine (Ray's own cluster utilities, one CPU each): its
-dataset is the process pool's, bit for bit, a Ray worker killed mid-collection changes nothing, and an address
-nothing answers at is one line naming the key. Loopback only: Ray advertises the machine's interface address, so
+"""executor=ray on a real Ray cluster of two nodes on this machine (Ray's own cluster utilities, one CPU each), joined
+by its address or through Ray Client (ray://): its dataset is the process pool's, bit for bit, a Ray worker killed
+mid-collection or Ctrl-C changes nothing that finished, and an address nothing answers at is one line naming the
+key. Loopback only: Ray advertises the machine's interface address, so
 these run only inside a network namespace with nothing but `lo` (python tests/netns.py python -m pytest ...,
 which .ci/run does); outside one they skip.
 """
@@ -38,11 +39,22 @@ ONE = ["debug=small", "gripper=two", "object=cube", "stage=collect", "tracking.e
        "collect.num_grasps=40", "executor.chunk_size=4"]
 
 
+def unused_port() -> int:
+    """A loopback port nothing listens on (now)."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+CLIENT_PORT = unused_port()  # the cluster's Ray Client server: executor.address=ray://127.0.0.1:<port>
+
+
 @pytest.fixture(scope="module")
 def cluster() -> Iterator[Cluster]:
     """A head and one more node, one CPU each; the collections below join it by its address."""
     os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
-    nodes = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False})
+    nodes = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False,
+                                                          "ray_client_server_port": CLIENT_PORT})
     nodes.add_node(num_cpus=1)
     nodes.wait_for_nodes()
     yield nodes
@@ -66,6 +78,15 @@ def test_a_two_node_cluster_collects_the_process_pools_dataset(cluster: Cluster,
     pd.testing.assert_frame_equal(collected(tmp_path / "ray"), collected(tmp_path / "pool"), check_exact=True)
     assert found["collect/executor_workers"] == 2 and found["collect/executor_nodes"] == 2
     assert found["collect/grasps_per_s"] > 0 and found["collect/worker_peak_mb"] > 0
+
+
+def test_ray_client_joins_by_a_ray_address(cluster: Cluster, tmp_path: Path) -> None:
+    small = [*ONE, "collect.num_grasps=12"]
+    found = run(compose_config([*small, "executor=ray", f"executor.address=ray://127.0.0.1:{CLIENT_PORT}",
+                                "executor.workers=auto"]), tmp_path / "client")
+    run(compose_config([*small, "executor.workers=1"]), tmp_path / "alone")
+    pd.testing.assert_frame_equal(collected(tmp_path / "client"), collected(tmp_path / "alone"), check_exact=True)
+    assert found["collect/executor_nodes"] == 2
 
 
 def _actors() -> list[int]:
@@ -122,9 +143,7 @@ def test_ctrl_c_keeps_the_finished_chunks_and_leaves_no_actor(cluster: Cluster, 
 
 
 def test_an_address_nothing_answers_at_is_one_line_naming_the_key_and_loses_nothing(tmp_path: Path) -> None:
-    with socket.socket() as unused:  # a port nothing listens on
-        unused.bind(("127.0.0.1", 0))
-        address = f"127.0.0.1:{unused.getsockname()[1]}"
+    address = f"127.0.0.1:{unused_port()}"
     small = [*ONE, "collect.num_grasps=8"]
     run(compose_config([*small, "executor.workers=1"]), tmp_path / "run")
     files = sorted((tmp_path / "run" / "chunks" / "collect").iterdir())
