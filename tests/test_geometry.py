@@ -161,7 +161,7 @@ def test_one_command_trains_on_some_objects_and_evaluates_on_others_beside_a_pos
     assert "train_baseline/roc_auc_mean" in metrics and (folder / "baseline.skops").is_file()
     curve = pd.read_csv(folder / "learning_curve.csv")
     assert set(curve["training_objects"]) <= {1, 3} and set(curve["model"]) == \
-        {"features=geometry", "pose-only baseline, features=rotation"}
+        {"features=geometry", "pose-only baseline (features=rotation)"}
     assert (folder / "learning_curve.png").is_file()
     with pytest.raises(ConfigError, match="random_5"):  # evaluation objects among the training ones
         run(compose_config([*SET_RUN, "evaluate.objects={split: train, indices: [5, 7]}"]), tmp_path / "overlap")

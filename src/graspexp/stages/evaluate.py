@@ -157,7 +157,7 @@ def _learning_curve(job: Job, model: Any, fresh: pd.DataFrame, expected: pd.Data
     rows = described(rows, model, Path(source).parent, "train.dataset")
     baseline = _baseline(job)
     models = {f"features={s.features['type']}": model,
-              **({f"pose-only baseline, features={s.train.baseline}": baseline} if baseline is not None else {})}
+              **({f"pose-only baseline (features={s.train.baseline})": baseline} if baseline is not None else {})}
     curve = learning_curve(models, rows, labels_for(rows, s.train), fresh, expected, truth, s.evaluate.learning_curve,
                            s.evaluate.top_k, s.seed)
     table = atomic_write(job.run_dir / "learning_curve.csv", lambda tmp: curve.to_csv(tmp, index=False))
