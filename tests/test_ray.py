@@ -8,12 +8,14 @@ which .ci/run does); outside one they skip.
 
 from __future__ import annotations
 
+import fcntl
 import logging
 import os
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
@@ -50,7 +52,20 @@ CLIENT_PORT = unused_port()  # the cluster's Ray Client server: executor.address
 
 
 @pytest.fixture(scope="module")
-def cluster() -> Iterator[Cluster]:
+def one_cluster_at_a_time() -> Iterator[None]:
+    """Held while this test process has a cluster up: the suite's other processes (pytest-xdist hands this module's
+    tests to any of them) wait for it, since two clusters on one machine share Ray's session files and its Ray
+    Client servers' ports (measured: a fresh clone's CI failed two of these tests when both processes had one)."""
+    with open(Path(tempfile.gettempdir()) / "graspexp-ray-tests.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+@pytest.fixture(scope="module")
+def cluster(one_cluster_at_a_time: None) -> Iterator[Cluster]:
     """A head and one more node, one CPU each; the collections below join it by its address."""
     os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
     nodes = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False,
