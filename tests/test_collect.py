@@ -77,14 +77,40 @@ def test_two_workers_give_the_same_dataset_as_one(small_cfg, tmp_path: Path) -> 
     pd.testing.assert_frame_equal(dataset(tmp_path / "two"), dataset(tmp_path / "one"), check_exact=True)
 
 
+def children(pid: int) -> list[int]:
+    """The processes whose parent is `pid` (a job's pool workers), from /proc."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # gone meanwhile
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def alive(pid: int) -> bool:
+    """The process runs (a zombie, ended but not yet reaped, does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
 def test_sigkill_then_rerun_completes_with_the_same_rows(tmp_path: Path) -> None:
     run_dir = tmp_path / "killed"
     process = start(run_dir, "tracking.enabled=false")
     wait_for_chunks(run_dir, 2)
+    workers = children(process.pid)
     process.send_signal(signal.SIGKILL)
     process.wait(timeout=30)
     kept = len(list((run_dir / "chunks" / "collect").glob("chunk_*.parquet")))
     assert 2 <= kept < 6 and not (run_dir / "dataset.parquet").exists()
+    deadline = time.monotonic() + 15
+    while any(map(alive, workers)) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert workers and not any(map(alive, workers))  # orphaned workers end themselves
 
     again = start(run_dir, "tracking.enabled=false")
     out, err = again.communicate(timeout=300)

@@ -4,8 +4,11 @@ Hydra or MLflow."""
 
 from __future__ import annotations
 
+import os
 import resource
 import signal
+import threading
+import time
 from collections import OrderedDict
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -21,6 +24,7 @@ Task = Callable[[Simulator, list[int]], list[dict[str, Any]]]  # a chunk of gras
 
 _specs: list[SceneSpec] = []
 _simulators: OrderedDict[int, Simulator] = OrderedDict()
+PARENT_CHECK_S = 1.0  # how often a pool worker looks whether the job that started it is still there
 _worlds = 3  # the scenes' worlds this worker keeps (executor.worlds): a set's chunks come object by object
 
 
@@ -39,11 +43,20 @@ def prepare(specs: list[SceneSpec], worlds: int) -> None:
 def init_worker(specs: list[SceneSpec], worlds: int, ready: Event) -> None:
     """A pool worker: prepared, its first scene built now and `ready` set, so the parent tells a pool that never
     started from one whose trials kill workers. It leaves Ctrl-C to the parent, which stops the pool and keeps what
-    has finished."""
+    has finished, and ends itself when the parent is gone (killed, say, by the OOM killer): an orphaned worker
+    would otherwise wait on its queue for ever, holding its worlds' memory."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_end_with, args=(os.getppid(),), daemon=True).start()
     prepare(specs, worlds)
     _simulator(0)
     ready.set()
+
+
+def _end_with(parent: int) -> None:
+    """Exit this process once `parent` is no longer its parent (it died and the process was handed to init)."""
+    while os.getppid() == parent:
+        time.sleep(PARENT_CHECK_S)
+    os._exit(1)
 
 
 def _simulator(index: int) -> Simulator:
