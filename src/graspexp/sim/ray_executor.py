@@ -16,6 +16,7 @@ import logging
 import os
 import signal
 import socket
+import time
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -35,6 +36,8 @@ EXTRA = 'Ray installed: it is an optional extra, pip install -e ".[ray]"'
 ADDRESSES = ("null (Ray on this machine: a cluster started here, or a new one), auto (the cluster `ray start` runs "
              "here), host:port of a Ray head, or ray://host:port (Ray Client)")
 CONNECT_TIMEOUT = 10.0  # s a head's port may take to answer before the address counts as unreachable
+CLIENT_ATTEMPTS = 3  # a Ray Client server that answers but fails to start this client's server: tries in all
+CLIENT_RETRY_S = 2.0  # s between them
 START_TIMEOUT = 120.0  # s the first actors may take to start (a node importing the simulator for the first time)
 IN_FLIGHT = 2  # chunks queued per actor: the next one is there when a chunk ends, and a death costs two at most
 
@@ -73,11 +76,19 @@ def connect(address: str | None) -> Any:
         ray.shutdown()
     _probe(address)
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # a collection reports nothing to Ray's servers
-    try:
-        local = {"include_dashboard": False} if address is None else {}  # Ray Client refuses node options
-        ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING, **local)
-    except (ConnectionError, TimeoutError) as error:
-        raise ConfigError("executor.address", address, f"{ADDRESSES} ({one_line(error)})") from None
+    local = {"include_dashboard": False} if address is None else {}  # Ray Client refuses node options
+    for attempt in range(CLIENT_ATTEMPTS):
+        try:
+            ray.init(address=address, log_to_driver=False, logging_level=logging.WARNING, **local)
+            break
+        except (ConnectionError, TimeoutError) as error:
+            ray.shutdown()  # a half-made connection would break the next ray.init of this process
+            # A Ray Client server that answers but fails to start this client's server (seen on a freshly started
+            # cluster of a busy machine) is tried again; anything else is the address's fault.
+            if "Initialization failure from server" not in str(error) or attempt == CLIENT_ATTEMPTS - 1:
+                raise ConfigError("executor.address", address, f"{ADDRESSES} ({one_line(error)})") from None
+            log.warning("executor.address=%s: the Ray Client server failed to start ours; trying again", address)
+            time.sleep(CLIENT_RETRY_S)
     _joined[:] = [address]
     return ray
 
