@@ -24,7 +24,7 @@ from graspexp.learn.training import check_trainable, out_of_bag
 from graspexp.sim.samplers import RestingSurface, build_sampler
 from graspexp.stages.collect import reference_grasps
 from graspexp.stages.replay import stored_grasp
-from graspexp.stages.scene import Scene, evaluation_scene
+from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
 
 
@@ -117,7 +117,7 @@ def _check_evaluated_objects(scene: Scene) -> None:
     if not scene.is_set:
         raise ConfigError("evaluate.objects", scene.settings.evaluate.objects, "null for a single object; with an "
                           "object set, the keys evaluation changes, e.g. {split: test}")
-    evaluation_scene(scene).members  # built, checked and prepared now: a bad key fails before anything is simulated
+    scene.evaluated.members  # built, checked and prepared now: a bad key fails before anything is simulated
 
 
 def _check_set(scene: Scene, stages: Sequence[str]) -> None:

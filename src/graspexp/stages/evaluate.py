@@ -21,7 +21,7 @@ from graspexp.sim.simulator import EVALUATE_STREAM, Simulator
 from graspexp.sim.worker import collect_task
 from graspexp.stages.job import Job, Stage, expected_poses
 from graspexp.stages.pictures import save_first_ranked, save_grasp_snapshots, save_grasp_views_of
-from graspexp.stages.scene import Scene, check_model_scene, evaluation_scene
+from graspexp.stages.scene import Scene, check_model_scene
 from graspexp.stages.surfaces import described, without_surface_columns, write_surfaces
 from graspexp.stages.train import BASELINE_FILE
 
@@ -51,7 +51,7 @@ def _baseline(job: Job) -> Any:
 def evaluate(job: Job) -> None:
     s = job.settings
     model = _model(job)
-    scene = evaluation_scene(job.scene)
+    scene = job.scene.evaluated
     if scene.is_set:
         evaluate_set(job, scene, model)
         return

@@ -97,6 +97,12 @@ class Scene:
                               f"({failed[0][1]})")
         return tuple(prepared)
 
+    @cached_property
+    def evaluated(self) -> Scene:
+        """The scene evaluation simulates (`evaluation_scene`), built once: the checks prepare its members (settled,
+        sampled) and the evaluate stage simulates them."""
+        return evaluation_scene(self)
+
     def check_candidates(self) -> None:
         """A ConfigError unless the sampler draws a candidate on the object resting on the ground (its lowest point
         at z = 0; the trial's world settles it there): a set's member it cannot sample is left out, not failed
