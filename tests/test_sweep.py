@@ -20,7 +20,10 @@ from hydra import compose, initialize_config_dir
 from mlflow.entities import Run
 
 from conftest import CONF, ROOT, SMALL, answers_ctrl_c, compose_config, tracking_overrides
+from graspexp.cli import jobs_at_once
+from graspexp.config import register_schemas
 from graspexp.core.errors import ConfigError
+from graspexp.core.settings import cores, process_count, share_cores
 from graspexp.learn.models import load_model
 from graspexp.stages import run
 from graspexp.tracking.sweep import PARENT_FILE, MlflowSweep
@@ -29,6 +32,7 @@ from graspexp.tracking.sweep import PARENT_FILE, MlflowSweep
 SWEEP_SMALL = [o for o in SMALL if not o.startswith(("gripper=", "object=", "collect.num_grasps="))]
 SWEEP_SMALL.append("collect.num_grasps=24")
 FOUR = [("two", "cube"), ("two", "duck"), ("three", "cube"), ("three", "duck")]  # Hydra's job order
+SEED_REPORT_ORDER = FOUR[::-1]  # the preset's: the longest job first
 
 
 def run_py(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
@@ -50,10 +54,10 @@ def sweep_runs(tmp_path: Path) -> tuple[Run, list[Run]]:
     return parent, sorted(children, key=lambda r: int(r.data.tags["sweep.job"]))
 
 
-def check_four_jobs(parent: Run, children: list[Run]) -> None:
+def check_four_jobs(parent: Run, children: list[Run], order: list[tuple[str, str]] = FOUR) -> None:
     assert parent.info.status == "FINISHED"
-    assert [(c.data.tags["gripper"], c.data.tags["object"]) for c in children] == FOUR
-    for number, (child, (gripper, obj)) in enumerate(zip(children, FOUR)):
+    assert [(c.data.tags["gripper"], c.data.tags["object"]) for c in children] == order
+    for number, (child, (gripper, obj)) in enumerate(zip(children, order)):
         assert child.info.status == "FINISHED"
         assert child.data.tags["sweep.job"] == str(number)
         assert {f"gripper={gripper}", f"object={obj}"} <= set(child.data.tags["sweep.overrides"].split())
@@ -110,19 +114,41 @@ def parent_report(tmp_path: Path, parent: Run) -> str:
 
 
 def test_seed_report_preset_runs_the_four_jobs_and_logs_the_report_to_the_parent(tmp_path: Path) -> None:
-    done = run_py(tmp_path, "experiment=seed_report", *SWEEP_SMALL)  # a multirun without -m
+    done = run_py(tmp_path, "experiment=seed_report", *SWEEP_SMALL, "executor.workers=auto")  # a multirun without -m
     assert done.returncode == 0, done.stderr
     parent, children = sweep_runs(tmp_path)
-    check_four_jobs(parent, children)
+    check_four_jobs(parent, children, SEED_REPORT_ORDER)
     assert (tmp_path / "sweep" / "report" / "report.png").stat().st_size > 0
     check_report(parent_report(tmp_path, parent), children)
     assert parent.data.metrics["time/report_wall_s"] > 0  # the sweep's report timed like a stage
+    # Two jobs side by side: each job's `auto` workers are its half of the cores (1 on 2 cores: no pool).
+    share = max(1, cores() // min(2, cores()))
+    assert [child.data.metrics["collect/executor_workers"] for child in children] == [share] * 4
+
+
+def test_joblib_jobs_share_the_cores_and_other_launchers_give_each_job_all_of_them() -> None:
+    register_schemas()
+
+    def at_once(*overrides: str) -> int:
+        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+            return jobs_at_once(compose("config", overrides=list(overrides), return_hydra_config=True).hydra)
+
+    assert at_once("experiment=seed_report") == 2
+    assert at_once("experiment=seed_report", "hydra.launcher.n_jobs=-1") == cores()  # joblib's one per core
+    assert at_once("experiment=seed_report", "hydra/launcher=basic") == 1
+    assert at_once("hydra/launcher=joblib") == 1  # a single run, whatever launcher a sweep would use
+    try:
+        share_cores(2)
+        assert process_count("auto") == max(1, cores() // min(2, cores())) and process_count(3) == 3
+    finally:
+        share_cores(1)
+    assert process_count("auto") == cores()
 
 
 def test_joblib_sweep_runs_four_jobs_in_parallel_workers_and_the_report_stage_reads_them(tmp_path: Path) -> None:
-    # The default process counts: each job, itself in a joblib (loky) worker, starts its own collection pool.
+    # Each job, itself in a joblib (loky) worker, starts its own collection pool and training processes.
     done = run_py(tmp_path, "-m", "gripper=two,three", "object=cube,duck", "hydra/launcher=joblib",
-                  "hydra.launcher.n_jobs=2", *SWEEP_SMALL, "executor.workers=auto", "train.n_jobs=auto")
+                  "hydra.launcher.n_jobs=2", *SWEEP_SMALL, "executor.workers=2", "train.n_jobs=2")
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr
     parent, children = sweep_runs(tmp_path)

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from graspexp.core.errors import ConfigError, GraspexpError, RunFault
+from graspexp.core.settings import cores, share_cores
 
 if TYPE_CHECKING:
     from omegaconf import DictConfig
@@ -64,6 +65,7 @@ def main(cfg: DictConfig) -> float | None:
         return f"finished grasps are kept in {folder['run']}/chunks; resume with the same command plus " \
                "collect.resume=true"
 
+    share_cores(jobs_at_once(hydra_cfg))
     chosen = set_sections(hydra_cfg.overrides.task)  # which a file's scene does not replace (graspexp.stages.scene)
     try:
         return run(cfg, run_dir, job, chosen, lambda path: folder.update(run=path)).get("eval/balanced_accuracy")
@@ -87,6 +89,19 @@ def main(cfg: DictConfig) -> float | None:
         log.exception("sweep job %d failed", job.number)
         record_failure(cfg, job, error)
     return None
+
+
+def jobs_at_once(hydra_cfg: DictConfig) -> int:
+    """How many jobs of this sweep run side by side on this machine: the joblib launcher's `n_jobs` (negative
+    counts back from the cores, as joblib's do: -1 is one per core); 1 for a single run and launchers that run
+    one job at a time here (basic) or each on its own allocation (submitit's)."""
+    from hydra.types import RunMode
+
+    launcher = hydra_cfg.launcher
+    if hydra_cfg.mode != RunMode.MULTIRUN or not str(launcher.get("_target_", "")).endswith("JoblibLauncher"):
+        return 1
+    n_jobs = int(launcher.get("n_jobs") or 1)
+    return n_jobs if n_jobs > 0 else max(1, cores() + 1 + n_jobs)
 
 
 def _log_to_file(message: str) -> None:

@@ -70,9 +70,20 @@ def cores() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
+_jobs_at_once = 1  # the jobs of a sweep that run side by side on this machine, this process's among them
+
+
+def share_cores(jobs: int) -> None:
+    """This process runs one of `jobs` sweep jobs side by side on this machine's cores (a parallel launcher's):
+    `auto` process counts take their share from now on, so the jobs together use each core once."""
+    global _jobs_at_once
+    _jobs_at_once = max(1, min(jobs, cores()))
+
+
 def process_count(value: int | str) -> int:
-    """A number of processes from config: a count, or `auto` for one per core."""
-    return cores() if value == "auto" else int(value)
+    """A number of processes from config: a count, or `auto` for one per core (a job's share of them when
+    sweep jobs run side by side)."""
+    return max(1, cores() // _jobs_at_once) if value == "auto" else int(value)
 
 
 # Worker processes each run flat out: more of them than cores only time-slice the same cores.

@@ -95,7 +95,8 @@ class LocalParameters(ExecutorParameters):
 
 @dataclass(frozen=True, kw_only=True)
 class ProcessParameters(ExecutorParameters):
-    workers: Annotated[int | Literal["auto"], Spec("worker processes, or auto (one per core); 1 runs the trials in "
+    workers: Annotated[int | Literal["auto"], Spec("worker processes, or auto (one per core, or the job's share of "
+                                                   "them when sweep jobs run side by side); 1 runs the trials in "
                                                    "this process; the dataset is the same for any count", ge=1,
                                                    le=cores, allowed=PROCESSES)] = "auto"
     worlds: Worlds = 3
