@@ -1,6 +1,6 @@
 # The seed report's four random-forest settings exactly (its table 1), forest sizes included: 100, 500, 500 and
-# 300 trees. On the four seed datasets their held-out figures match random_forest's (the same tree shapes, 100
-# trees each) within their own spread, at 3.5 times the trees (docs/benchmarks.md, "Training").
+# 300 trees. On the four seed datasets their held-out figures match random_forest's (the same tree shapes, 50
+# trees each) within their own spread, at 7 times the trees (docs/benchmarks.md, "Training").
 #   python run.py experiment=seed_report classifier=random_forest_report
 defaults:
   - /schema/classifier/random_forest@_here_

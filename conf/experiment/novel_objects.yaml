@@ -22,6 +22,9 @@ hydra:
 object:
   split: train
   limit: 300
+classifier:
+  params:
+    n_estimators: 100   # a geometry model reads 119 columns of thousands of grasps: its figures are at 100 trees
 collect:
   num_grasps: 20
 evaluate:
