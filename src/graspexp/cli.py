@@ -9,6 +9,7 @@ that runs the job: collection workers are spawned processes that re-import run.p
 
 from __future__ import annotations
 
+import gc
 import logging
 import shutil
 import signal
@@ -43,7 +44,10 @@ def entry(config_dir: Path) -> None:
     except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(error.exit_status)
-    hydra.main(version_base="1.3", config_path=str(config_dir), config_name="config")(main)()
+    try:
+        hydra.main(version_base="1.3", config_path=str(config_dir), config_name="config")(main)()
+    finally:
+        _freeze_heap()  # a multirun's parent too
 
 
 def main(cfg: DictConfig) -> float | None:
@@ -88,7 +92,18 @@ def main(cfg: DictConfig) -> float | None:
             raise  # a bug: its traceback is what is needed
         log.exception("sweep job %d failed", job.number)
         record_failure(cfg, job, error)
+    finally:
+        _freeze_heap()
     return None
+
+
+def _freeze_heap() -> None:
+    """Collect what the job left and freeze the rest (modules, caches) out of the garbage collector's reach: the
+    interpreter's exit then skips the collections it runs over all of it while tearing the modules down, 2-3 s
+    after a job on 2 cores, in run.py and in each joblib worker a sweep waits for. The next job's garbage is
+    still collected."""
+    gc.collect()
+    gc.freeze()
 
 
 def jobs_at_once(hydra_cfg: DictConfig) -> int:
