@@ -25,7 +25,8 @@ from benchmarks.lab import Load, Timed, combination, own_cpu_seconds, print_mach
 from benchmarks.physics import instrumented_run, replay
 
 STAGES = ("collect", "train", "evaluate")
-TARGETS = {"seed_report": 60.0, "quickstart": 25.0}  # s of wall time on a 2-core machine (issue 15)
+TARGETS = {"seed_report": 75.0, "quickstart": 30.0}  # s of wall time on a 2-core machine (issue 27)
+CPU_TARGETS = {"seed_report": 140.0}  # CPU s, the same
 
 
 def run_study(study: str, overrides: list[str], work: Path) -> tuple[Timed, dict[str, dict[str, float]], Timed | None]:
@@ -84,7 +85,8 @@ def main() -> None:
     timed, jobs, report = min(runs, key=lambda found: found[0].wall)
     command = "python run.py" + (" experiment=seed_report" if study == "seed_report" else "")
     print(f"\n{command} {' '.join(args.overrides)}: best of {args.repeat}, {timed.wall:.1f} s wall "
-          f"(target {TARGETS[study]:.0f} s), {timed.cpu:.1f} s CPU")
+          f"(target {TARGETS[study]:.0f} s), {timed.cpu:.1f} s CPU"
+          + (f" (target {CPU_TARGETS[study]:.0f} s)" if study in CPU_TARGETS else ""))
     print(f"{'job':<12}" + "".join(f"{stage + ' wall/CPU s':>22}" for stage in STAGES) +
           ("   physics-only wall/CPU s" if args.physics else ""))
     for combo, metrics in jobs.items():
