@@ -87,8 +87,13 @@ def test_every_classifier_has_a_tiny_grid() -> None:
     assert sorted(FEATURE_COUNTS) == options("features") == FEATURES.names()
 
 
-@pytest.mark.parametrize("features", options("features"))
-@pytest.mark.parametrize("classifier", options("classifier"))
+# Every classifier on the default features, and every feature set with the default classifier: a feature set is
+# the pipeline's first step and a classifier its last, so each is checked once rather than in every pairing.
+PAIRINGS = sorted({(name, "pose") for name in options("classifier")} |
+                  {("random_forest", name) for name in options("features")})
+
+
+@pytest.mark.parametrize("classifier, features", PAIRINGS)
 def test_every_classifier_and_feature_set_trains_saves_and_evaluates(classifier: str, features: str, grasps,
                                                                      tmp_path: Path) -> None:
     dataset, fresh = grasps
