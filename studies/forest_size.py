@@ -16,21 +16,23 @@ import argparse
 import time
 from pathlib import Path
 
-from benchmarks.lab import print_machine
+from benchmarks.lab import combination, print_machine
+
+
+def combo(sweep_job: Path) -> str:
+    """A sweep job folder's `gripper-object` (`<number>_<gripper>-<object>`)."""
+    return sweep_job.name.split("_", 1)[1]
 
 
 def figures(sweep_job: Path, trees: int, seed: int) -> dict[str, float]:
     import pandas as pd
     from sklearn.metrics import balanced_accuracy_score, roc_auc_score
 
-    from graspexp.config import scene
     from graspexp.learn.evaluation import success_probability
     from graspexp.learn.registries import CLASSIFIERS, FEATURES
     from graspexp.learn.training import train_classifier
 
-    gripper, obj = sweep_job.name.split("_", 1)[1].split("-")
-    built = scene([f"gripper={gripper}", f"object={obj}", f"seed={seed}", "train.n_jobs=1",
-                   f"classifier.params.n_estimators={trees}"])
+    built = combination(combo(sweep_job), [f"seed={seed}", "train.n_jobs=1", f"classifier.params.n_estimators={trees}"])
     s = built.settings
     features = FEATURES.build(s.features, hand=built.gripper.geometry, rest_rpy=built.rest_rpy)
     dataset, fresh = (pd.read_parquet(sweep_job / f"{name}.parquet") for name in ("dataset", "evaluation"))
@@ -45,6 +47,8 @@ def figures(sweep_job: Path, trees: int, seed: int) -> dict[str, float]:
 
 
 def main() -> None:
+    import pandas as pd
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("sweep", type=Path, help="an experiment=seed_report sweep directory")
     parser.add_argument("--sizes", type=int, nargs="+", default=[100, 50, 30], help="trees per forest")
@@ -55,17 +59,12 @@ def main() -> None:
           "(min-max over seeds) | fresh ROC AUC (min-max) |\n|---|---|---|---|---|---|---|")
     for job in sorted(path for path in args.sweep.iterdir() if (path / "evaluation.parquet").is_file()):
         for trees in args.sizes:
-            runs = [figures(job, trees, seed) for seed in range(args.seeds)]
-
-            def mean(key: str) -> float:
-                return sum(run[key] for run in runs) / len(runs)
-
-            def spread(key: str) -> str:
-                return f"{min(run[key] for run in runs):.3f}-{max(run[key] for run in runs):.3f}"
-
-            print(f"| {job.name.split('_', 1)[1]} | {trees} | {mean('cpu'):.1f} | {mean('cv_balanced'):.3f} "
-                  f"({mean('cv_balanced_std'):.3f}) | {mean('cv_roc_auc'):.3f} | {spread('fresh_balanced')} | "
-                  f"{spread('fresh_roc_auc')} |", flush=True)
+            runs = pd.DataFrame([figures(job, trees, seed) for seed in range(args.seeds)])
+            mean, low, high = runs.mean(), runs.min(), runs.max()
+            print(f"| {combo(job)} | {trees} | {mean['cpu']:.1f} | {mean['cv_balanced']:.3f} "
+                  f"({mean['cv_balanced_std']:.3f}) | {mean['cv_roc_auc']:.3f} | "
+                  f"{low['fresh_balanced']:.3f}-{high['fresh_balanced']:.3f} | "
+                  f"{low['fresh_roc_auc']:.3f}-{high['fresh_roc_auc']:.3f} |", flush=True)
 
 
 if __name__ == "__main__":
