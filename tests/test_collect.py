@@ -14,7 +14,7 @@ import mlflow
 import pandas as pd
 import pytest
 
-from conftest import ROOT, answers_ctrl_c, compose_config, spec_of, tracking_overrides
+from conftest import ROOT, alive, answers_ctrl_c, children, compose_config, spec_of, tracking_overrides
 from dying_worker import die
 from graspexp.core.errors import ConfigError, WorkerFault
 from graspexp.sim.collection import ChunkStore, run_chunked, simulate_grasps
@@ -49,18 +49,6 @@ def uninterrupted(tmp_path: Path) -> pd.DataFrame:
     return dataset(tmp_path / "whole")
 
 
-def children(pid: int) -> list[int]:
-    found = []
-    for status in Path("/proc").glob("[0-9]*/status"):
-        try:
-            fields = dict(line.split(":\t", 1) for line in status.read_text().splitlines() if ":\t" in line)
-        except OSError:
-            continue
-        if fields.get("PPid", "").strip() == str(pid):
-            found.append(int(status.parent.name))
-    return found
-
-
 def is_pool_worker(pid: int) -> bool:
     try:
         cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
@@ -75,27 +63,6 @@ def test_two_workers_give_the_same_dataset_as_one(small_cfg, tmp_path: Path) -> 
     run(small_cfg("stage=collect", "tracking.enabled=false", "collect.num_grasps=24", "executor.workers=1"),
         tmp_path / "one")
     pd.testing.assert_frame_equal(dataset(tmp_path / "two"), dataset(tmp_path / "one"), check_exact=True)
-
-
-def children(pid: int) -> list[int]:
-    """The processes whose parent is `pid` (a job's pool workers), from /proc."""
-    found = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:  # gone meanwhile
-            continue
-        if int(fields[1]) == pid:
-            found.append(int(stat.parent.name))
-    return found
-
-
-def alive(pid: int) -> bool:
-    """The process runs (a zombie, ended but not yet reaped, does not)."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
 
 
 def test_sigkill_then_rerun_completes_with_the_same_rows(tmp_path: Path) -> None:

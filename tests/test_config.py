@@ -105,7 +105,7 @@ def test_unknown_protocol_key_is_named() -> None:
 def test_auto_process_counts_are_the_cores_this_process_may_use() -> None:
     cfg = compose_config([])
     assert cfg.executor.workers == cfg.train.n_jobs == "auto"  # the defaults use the machine
-    assert 1 <= train_settings(cfg).n_jobs == cores() <= (os.cpu_count() or 1)
+    assert 1 <= train_settings(cfg).processes == cores() <= (os.cpu_count() or 1)
     assert train_settings(compose_config(["train.n_jobs=1"])).n_jobs == 1
 
 

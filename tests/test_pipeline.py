@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import mlflow
 import pandas as pd
 import pytest
 
+from conftest import ROOT, SMALL, alive, answers_ctrl_c, children, tracking_overrides
 from graspexp.core.errors import ConfigError
 from graspexp.dataset import POSE_COLUMNS
 from graspexp.stages import run
@@ -97,3 +102,46 @@ def test_same_config_gives_the_same_dataset(small_cfg, tmp_path: Path) -> None:
     first = collect("a")
     pd.testing.assert_frame_equal(first, collect("b"), check_exact=True)
     assert not collect("c", "seed=1")["rel_x"].equals(first["rel_x"])
+
+
+def test_fresh_grasps_simulated_while_the_model_trains_are_those_simulated_after(small_cfg, tmp_path: Path,
+                                                                               caplog) -> None:
+    # Two workers simulate the fresh grasps in the background during training; one runs them in this process after.
+    def evaluated(name: str, workers: int) -> tuple[pd.DataFrame, dict[str, float]]:
+        metrics = run(small_cfg("tracking.enabled=false", f"executor.workers={workers}", "evaluate.num_grasps=12"),
+                      tmp_path / name)
+        return pd.read_parquet(tmp_path / name / "evaluation.parquet"), metrics
+
+    with caplog.at_level("INFO", logger="graspexp"):
+        ahead, ahead_metrics = evaluated("ahead", 2)
+    assert "simulated while the model trains" in caplog.text
+    caplog.clear()
+    with caplog.at_level("INFO", logger="graspexp"):
+        after, after_metrics = evaluated("after", 1)
+    assert "simulated while the model trains" not in caplog.text
+    pd.testing.assert_frame_equal(ahead, after, check_exact=True)
+    assert {k: v for k, v in ahead_metrics.items() if k.startswith("eval/")} == \
+        {k: v for k, v in after_metrics.items() if k.startswith("eval/")}
+
+
+def test_ctrl_c_while_training_stops_the_fresh_grasps_simulated_beside_it(tmp_path: Path) -> None:
+    # The fresh grasps are being simulated in the background when Ctrl-C reaches the job during training: it ends at
+    # once, as from any stage, keeping the finished chunks, and no worker outlives it.
+    run_dir = tmp_path / "run"
+    job = subprocess.Popen([sys.executable, "run.py", *SMALL, f"hydra.run.dir={run_dir}", *tracking_overrides(tmp_path),
+                            "executor.workers=2", "evaluate.num_grasps=300", "train.repeats=4",
+                            "classifier.grid=[{n_estimators:[200]}]"],
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=answers_ctrl_c)
+    deadline = time.monotonic() + 120
+    while "stage train" not in ((run_dir / "run.log").read_text() if (run_dir / "run.log").exists() else ""):
+        assert time.monotonic() < deadline and job.poll() is None, "the job never reached its train stage"
+        time.sleep(0.05)
+    workers = children(job.pid)
+    job.send_signal(signal.SIGINT)
+    _, err = job.communicate(timeout=60)
+    assert job.returncode == 130 and "Traceback" not in err, err
+    assert "simulated while the model trains" in (run_dir / "run.log").read_text()
+    assert "stage evaluate" not in (run_dir / "run.log").read_text()
+    assert runs(tmp_path)["status"].tolist() == ["KILLED"]
+    assert workers and not any(map(alive, workers))
+    assert len(list((run_dir / "chunks" / "evaluate").glob("chunk_*.parquet"))) < 30  # 300 grasps: 30 chunks

@@ -87,8 +87,9 @@ class TrainSettings:
     scoring: Annotated[str, Spec("the tuning score", choices=SCORINGS)] = "neg_log_loss"
     balance: Annotated[bool, Spec("down-sample the majority label of each training part (seeded)")] = True
     n_jobs: Annotated[int | Literal["auto"], Spec("processes for the tuning fits, or auto (one per core, or the "
-                                                  "job's share of them when sweep jobs run side by side); the "
-                                                  "model is the same for any count", ge=1, le=cores,
+                                                  "job's share of them when sweep jobs run side by side; 1 while "
+                                                  "the evaluation's fresh grasps are simulated beside the "
+                                                  "training); the model is the same for any count", ge=1, le=cores,
                                                   allowed=PROCESSES)] = "auto"
     target: Annotated[str, Spec("what a model learns: the trial's label, or robustness >= robust_threshold",
                                 choices=TARGETS)] = "success"
@@ -96,8 +97,10 @@ class TrainSettings:
     decision_threshold: Annotated[str, Spec("the classifier's own cut, or the one with the best inner-fold "
                                             "balanced accuracy", choices=DECISION_THRESHOLDS)] = "default"
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "n_jobs", process_count(self.n_jobs))  # `auto` read once, here
+    @property
+    def processes(self) -> int:
+        """n_jobs as a count: `auto` is one per core, or the job's share of them."""
+        return process_count(self.n_jobs)
 
 
 @dataclass
@@ -302,7 +305,7 @@ def _inner_scores(parallel: Parallel, tunable: TunableClassifier, parts: list[_P
 def tuned_params(tunable: TunableClassifier, data: pd.DataFrame, settings: TrainSettings,
                  seed: int) -> dict[str, Any]:
     """The candidate that tuning `data` (usable rows; balanced first if asked) picks, with the pipeline's keys."""
-    with Parallel(n_jobs=settings.n_jobs) as parallel:
+    with Parallel(n_jobs=settings.processes) as parallel:
         scores, _ = _inner_scores(parallel, tunable, [_part(data, settings, seed)], settings, seed)
     return _candidates(tunable)[_best(scores[0])]
 
@@ -316,7 +319,7 @@ def train_classifier(df: pd.DataFrame, tunable: TunableClassifier, settings: Tra
     pairs, per_pass = outer_splits(data, y, settings, seed)
     parts = [_part(data.iloc[train], settings, seed, data.iloc[test], y[test]) for train, test in pairs]
     candidates = _candidates(tunable)
-    with Parallel(n_jobs=settings.n_jobs) as parallel:
+    with Parallel(n_jobs=settings.processes) as parallel:
         scores, scored = _inner_scores(parallel, tunable, parts, settings, seed)
         best = [_best(part_scores) for part_scores in scores]
         chosen = _best(scores.mean(axis=0))

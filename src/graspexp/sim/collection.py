@@ -15,6 +15,7 @@ import dataclasses
 import hashlib
 import json
 import logging
+import threading
 import time
 from contextlib import closing
 from dataclasses import dataclass
@@ -188,6 +189,8 @@ class Part:
     store: ChunkStore
 
 
+class Stopped(Exception):
+    """A collection told to stop (a run that ends before it needs these grasps): the chunks finished are kept."""
 
 
 def run_chunked(spec: SceneSpec, task: Task, grasp_ids: list[int], store: ChunkStore, executor: Executor | None = None,
@@ -197,9 +200,11 @@ def run_chunked(spec: SceneSpec, task: Task, grasp_ids: list[int], store: ChunkS
 
 
 def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, progress: bool = False,
-              fresh_processes: bool = False) -> list[pd.DataFrame]:
+              fresh_processes: bool = False, stop: threading.Event | None = None) -> list[pd.DataFrame]:
     """Each part's rows, its finished chunks reused and each new chunk written to its store as it arrives, whichever
-    `executor` runs them (this process when None). `fresh_processes`: never in this process (the label audit)."""
+    `executor` runs them (this process when None). `fresh_processes`: never in this process (the label audit).
+    `stop`, once set, ends the collection as its next chunk finishes, with Stopped (a collection in a background
+    thread, which no Ctrl-C reaches)."""
     executor = executor or LocalExecutor()
     size = executor.chunk_size
     chunks: list[Chunk] = []
@@ -232,6 +237,8 @@ def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, p
                 left[finished.index] -= 1
                 if len(parts) > 1:
                     bar.set_description(f"{len(parts) - sum(map(bool, left.values()))}/{len(parts)} objects, grasps")
+                if stop is not None and stop.is_set():
+                    raise Stopped
     finally:
         executor.tally.seconds += time.perf_counter() - started
     if chunks:

@@ -131,6 +131,12 @@ class Executor:
         re-executions): this executor, unless it runs in this process."""
         return self
 
+    @property
+    def beside(self) -> bool:
+        """Whether a collection can run in a background thread while this process does other work: its trials
+        run in processes of their own on this machine, and the thread only hands them chunks."""
+        return False
+
     def metrics(self) -> dict[str, float]:
         """The tally as MLflow metrics: workers, nodes, grasps per second, peak MB per worker."""
         found = {"executor_workers": float(self.workers), "executor_nodes": float(len(self.tally.nodes) or 1)}
@@ -193,6 +199,10 @@ class ProcessExecutor(Executor):
 
     def fresh(self) -> Executor:
         return self if self.workers > 1 else self.spawning()
+
+    @property
+    def beside(self) -> bool:
+        return self.workers > 1 or self._spawn_one
 
     def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk]) -> Iterator[Finished]:
         if self.workers <= 1 and not self._spawn_one:

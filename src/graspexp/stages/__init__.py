@@ -3,7 +3,8 @@ replay.
 
 `run` checks the whole config first (graspexp.stages.settings and .checks), so nothing is simulated, logged
 or written for a config that cannot finish; then runs the stages `stage` names, one after another, logging
-each one's wall and CPU seconds (`time/<stage>_wall_s`, `time/<stage>_cpu_s`). A stage that reads another run's
+each one's wall and CPU seconds (`time/<stage>_wall_s`, `time/<stage>_cpu_s`). A stage's `ahead` work starts as
+the stage before it does: the evaluation's fresh grasps are simulated while the model trains. A stage that reads another run's
 file takes that file's scene (graspexp.stages.scene), and a run folder named after the configured scene is renamed
 after the scene used.
 """
@@ -59,13 +60,22 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None, chosen: C
         moved(renamed)
     job = Job(scene, renamed, sweep)
     with job.tracked(opens_run=all(stage.opens_run for stage in stages)):
-        for stage in stages:
-            log.info("stage %s", stage.name)
-            with Clock() as clock:
-                stage.run(job)
-            # What the stage cost, its worker processes included: compare runs and find the slow stage.
-            job.log_metrics("time", clock.metrics(stage.name))
-            job.write_metrics()
+        try:
+            for position, stage in enumerate(stages):
+                following = stages[position + 1] if position + 1 < len(stages) else None
+                if following is not None and following.ahead is not None:
+                    started = following.ahead(job)
+                    if started is not None:
+                        job.ahead[following.name] = started
+                log.info("stage %s", stage.name)
+                with Clock() as clock:
+                    stage.run(job)
+                # What the stage cost, its worker processes included: compare runs and find the slow stage.
+                job.log_metrics("time", clock.metrics(stage.name))
+                job.write_metrics()
+        finally:  # a stage that failed or was interrupted: work started for the next one stops too
+            for work in job.ahead.values():
+                work.cancel()
     return job.metrics
 
 

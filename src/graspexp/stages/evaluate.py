@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from functools import partial
 from pathlib import Path
@@ -10,13 +11,14 @@ from typing import Any
 
 import pandas as pd
 
+from graspexp.core.background import Background
 from graspexp.core.files import atomic_write
 from graspexp.dataset import check_finite, usable_rows, write_dataset
 from graspexp.learn.evaluation import evaluate_model, learning_curve, per_object, save_evaluation
 from graspexp.learn.plots import save_learning_curve
 from graspexp.learn.models import is_model_uri, load_model
 from graspexp.learn.training import labels_for
-from graspexp.sim.collection import Part, run_parts, simulate_grasps
+from graspexp.sim.collection import Part, run_parts
 from graspexp.sim.simulator import EVALUATE_STREAM, Simulator
 from graspexp.sim.worker import collect_task
 from graspexp.stages.job import Job, Stage, expected_poses
@@ -48,19 +50,52 @@ def _baseline(job: Job) -> Any:
     return load_model(path) if path is not None and path.is_file() else None
 
 
+def _evaluated(job: Job) -> Scene:
+    """The scene whose fresh grasps evaluation simulates: an object set's (evaluate.objects), else the job's."""
+    scene = job.scene.evaluated
+    return scene if scene.is_set else job.scene
+
+
+def _simulated(job: Job, scene: Scene, stop: threading.Event | None = None) -> list[tuple[Scene, pd.DataFrame]]:
+    """Each object of `scene` with the usable rows of its evaluate.num_grasps fresh grasps. Finished chunks are
+    reused (from collect.resume or this run directory): a NaN in one would be scored silently, so it is an error."""
+    s = job.settings
+    ids = list(range(s.evaluate.num_grasps))
+    members = job.member_stores("evaluate", EVALUATE_STREAM, scene)
+    frames = run_parts([Part(member.spec, ids, store) for member, store in members],
+                       partial(collect_task, stream=EVALUATE_STREAM), job.executor,
+                       s.collect.progress and stop is None, stop=stop)  # no bar drawn from the background
+    simulated = []
+    for (member, store), rows in zip(members, frames):
+        check_finite(rows, "collect.resume" if s.collect.resume else "hydra.run.dir", str(store.folder))
+        simulated.append((member, usable_rows(rows)))
+    return simulated
+
+
+def simulate_ahead(job: Job) -> Background[list[tuple[Scene, pd.DataFrame]]] | None:
+    """The fresh grasps, simulated by the executor's worker processes while this process trains the model (which
+    leaves their cores idle); not when the trials would run in this process. They are the same grasps either way:
+    each is drawn from (seed, stream, grasp id)."""
+    if not job.executor.beside:
+        return None
+    log.info("the fresh grasps for evaluation are simulated while the model trains")
+    return Background(partial(_simulated, job, _evaluated(job)), "fresh grasps")
+
+
+def _fresh(job: Job, scene: Scene) -> list[tuple[Scene, pd.DataFrame]]:
+    """The fresh grasps simulated ahead (simulate_ahead), else now."""
+    ahead = job.ahead.pop(NAME, None)
+    return ahead.result() if ahead is not None else _simulated(job, scene)
+
+
 def evaluate(job: Job) -> None:
     s = job.settings
     model = _model(job)
-    scene = job.scene.evaluated
+    scene = _evaluated(job)
     if scene.is_set:
         evaluate_set(job, scene, model)
         return
-    ids = list(range(s.evaluate.num_grasps))
-    store = job.resumed_store("evaluate", EVALUATE_STREAM)
-    fresh = simulate_grasps(job.spec, ids, EVALUATE_STREAM, store, job.executor, s.collect.progress)
-    # Finished chunks are reused (from collect.resume or this run directory): a NaN in one would be scored silently.
-    check_finite(fresh, "collect.resume" if s.collect.resume else "hydra.run.dir", str(store.folder))
-    fresh = usable_rows(fresh)
+    [(_, fresh)] = _fresh(job, scene)
     truth = labels_for(fresh, s.train)
     surfaces = write_surfaces((job.scene,), job.run_dir)
     with Simulator(job.spec) as simulator:
@@ -109,15 +144,9 @@ def evaluate_set(job: Job, scene: Scene, model: Any) -> None:
     object, all simulated, scored and ranked; the pooled figures, and planning per object (objects.csv), beside
     a geometry model's pose-only baseline."""
     s = job.settings
-    ids = list(range(s.evaluate.num_grasps))
     surfaces = write_surfaces(scene.members, job.run_dir)
-    members = job.member_stores("evaluate", EVALUATE_STREAM, scene)
-    frames = run_parts([Part(member.spec, ids, store) for member, store in members],
-                       partial(collect_task, stream=EVALUATE_STREAM), job.executor, s.collect.progress)
     fresh, expected = [], []
-    for (member, store), rows in zip(members, frames):
-        check_finite(rows, "collect.resume" if s.collect.resume else "hydra.run.dir", str(store.folder))
-        rows = usable_rows(rows)
+    for member, rows in _fresh(job, scene):
         with Simulator(member.spec) as simulator:
             expected.append(expected_poses(simulator, EVALUATE_STREAM, rows["grasp_id"].tolist()).assign(
                 object=rows["object"].to_numpy()))
@@ -165,4 +194,5 @@ def _learning_curve(job: Job, model: Any, fresh: pd.DataFrame, expected: pd.Data
 
 
 KEY = "evaluate.model"
-STAGE = Stage("evaluate", evaluate)
+NAME = "evaluate"
+STAGE = Stage(NAME, evaluate, ahead=simulate_ahead)

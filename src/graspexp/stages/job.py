@@ -14,6 +14,7 @@ from typing import Any
 
 import pandas as pd
 
+from graspexp.core.background import Background
 from graspexp.core.files import atomic_write
 from graspexp.dataset import MODEL_INPUT_COLUMNS, load_dataset
 from graspexp.sim.collection import ChunkStore, find_resumable, fingerprint
@@ -39,6 +40,7 @@ class Job:
     dataset: pd.DataFrame | None = None
     model: Any = None
     baseline: Any = None  # a geometry model's pose-only baseline, trained beside it
+    ahead: dict[str, Background[Any]] = field(default_factory=dict)  # by stage: its work started early (Stage)
 
     @cached_property
     def tracker(self) -> Tracker:
@@ -138,8 +140,11 @@ def expected_poses(simulator: Simulator, stream: int, ids: list[int]) -> pd.Data
 @dataclass(frozen=True)
 class Stage:
     """One entry of the stage table. `opens_run`: the job's MLflow run is open around it (the report reads
-    other runs and records itself in its own run or the sweep's parent)."""
+    other runs and records itself in its own run or the sweep's parent). `ahead`: work of this stage that needs
+    nothing from the stage before it, started in the background as that one starts (None from it: not worth it
+    here); the stage takes it from `job.ahead`."""
 
     name: str
     run: Callable[[Job], None]
     opens_run: bool = True
+    ahead: Callable[[Job], Background[Any] | None] | None = None

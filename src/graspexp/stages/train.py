@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -74,7 +75,10 @@ def _trained(job: Job, dataset: pd.DataFrame, features: Any, stage: str) -> Trai
     """The job's classifier on `features`, its held-out figures logged under `stage`, carrying the scene its rows
     were collected in (that of train.dataset)."""
     s = job.settings
-    result = train_classifier(dataset, CLASSIFIERS.build(s.classifier, features=features, seed=s.seed), s.train, s.seed)
+    scheme = s.train
+    if job.ahead and scheme.n_jobs == "auto":  # the fresh grasps' workers have the cores: fit in this process
+        scheme = replace(scheme, n_jobs=1)
+    result = train_classifier(dataset, CLASSIFIERS.build(s.classifier, features=features, seed=s.seed), scheme, s.seed)
     with_scene(result.model, job.scene.record)
     job.log_metrics(stage, result.metrics)
     return result
