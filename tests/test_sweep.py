@@ -66,11 +66,11 @@ def check_four_jobs(parent: Run, children: list[Run], order: list[tuple[str, str
                 "eval/accuracy", "eval/majority_baseline"} <= set(child.data.metrics)
 
 
-def check_at_a_glance(tmp_path: Path, parent: Run, children: list[Run]) -> None:
+def check_at_a_glance(tmp_path: Path, parent: Run, children: list[Run], order: list[tuple[str, str]] = FOUR) -> None:
     """What the MLflow UI shows first: the jobs' varied overrides as `Sweep.*` params, their headline metrics
     again under `Headline/`, the parent's means of those, its job count and the report's tables as its note."""
     assert parent.data.tags["sweep.varied"] == "gripper object"
-    for child, (gripper, obj) in zip(children, FOUR):
+    for child, (gripper, obj) in zip(children, order):
         assert {k: v for k, v in child.data.params.items() if k.startswith("Sweep.")} == {
             "Sweep.gripper": gripper, "Sweep.object": obj}
         assert child.data.tags["sweep.varied"] == f"gripper={gripper} object={obj}"
@@ -113,47 +113,19 @@ def parent_report(tmp_path: Path, parent: Run) -> str:
     return Path(c.download_artifacts(parent.info.run_id, "report/report.md", str(tmp_path))).read_text()
 
 
-def test_seed_report_preset_runs_the_four_jobs_and_logs_the_report_to_the_parent(tmp_path: Path) -> None:
+def test_seed_report_preset_runs_the_four_jobs_side_by_side_and_the_report_stage_reads_them(tmp_path: Path) -> None:
     done = run_py(tmp_path, "experiment=seed_report", *SWEEP_SMALL, "executor.workers=auto")  # a multirun without -m
-    assert done.returncode == 0, done.stderr
-    parent, children = sweep_runs(tmp_path)
-    check_four_jobs(parent, children, SEED_REPORT_ORDER)
-    assert (tmp_path / "sweep" / "report" / "report.png").stat().st_size > 0
-    check_report(parent_report(tmp_path, parent), children)
-    assert parent.data.metrics["time/report_wall_s"] > 0  # the sweep's report timed like a stage
-    # Two jobs side by side: each job's `auto` workers are its half of the cores (1 on 2 cores: no pool).
-    share = max(1, cores() // min(2, cores()))
-    assert [child.data.metrics["collect/executor_workers"] for child in children] == [share] * 4
-
-
-def test_joblib_jobs_share_the_cores_and_other_launchers_give_each_job_all_of_them() -> None:
-    register_schemas()
-
-    def at_once(*overrides: str) -> int:
-        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-            return jobs_at_once(compose("config", overrides=list(overrides), return_hydra_config=True).hydra)
-
-    assert at_once("experiment=seed_report") == 2
-    assert at_once("experiment=seed_report", "hydra.launcher.n_jobs=-1") == cores()  # joblib's one per core
-    assert at_once("experiment=seed_report", "hydra/launcher=basic") == 1
-    assert at_once("hydra/launcher=joblib") == 1  # a single run, whatever launcher a sweep would use
-    try:
-        share_cores(2)
-        assert process_count("auto") == max(1, cores() // min(2, cores())) and process_count(3) == 3
-    finally:
-        share_cores(1)
-    assert process_count("auto") == cores()
-
-
-def test_joblib_sweep_runs_four_jobs_in_parallel_workers_and_the_report_stage_reads_them(tmp_path: Path) -> None:
-    # Each job, itself in a joblib (loky) worker, starts its own collection pool and training processes.
-    done = run_py(tmp_path, "-m", "gripper=two,three", "object=cube,duck", "hydra/launcher=joblib",
-                  "hydra.launcher.n_jobs=2", *SWEEP_SMALL, "executor.workers=2", "train.n_jobs=2")
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr
     parent, children = sweep_runs(tmp_path)
-    check_four_jobs(parent, children)
-    check_at_a_glance(tmp_path, parent, children)
+    check_four_jobs(parent, children, SEED_REPORT_ORDER)
+    check_at_a_glance(tmp_path, parent, children, SEED_REPORT_ORDER)
+    assert (tmp_path / "sweep" / "report" / "report.png").stat().st_size > 0
+    assert parent.data.metrics["time/report_wall_s"] > 0  # the sweep's report timed like a stage
+    # Two jobs side by side (joblib workers): each job's `auto` workers are its half of the cores (1 on 2 cores: no
+    # pool); explicit counts run pools inside a joblib worker (test_collect).
+    share = max(1, cores() // min(2, cores()))
+    assert [child.data.metrics["collect/executor_workers"] for child in children] == [share] * 4
     # Two workers ran four jobs, so each reused its process: every run holds its own job's dataset, all of it run.
     for child in children:
         path = client(tmp_path).download_artifacts(child.info.run_id, "dataset/dataset.parquet", str(tmp_path))
@@ -178,6 +150,25 @@ def test_joblib_sweep_runs_four_jobs_in_parallel_workers_and_the_report_stage_re
     assert own.info.status == "FINISHED" and own.info.run_name == "report-graspexp"
     assert {a.path for a in client(tmp_path).list_artifacts(own.info.run_id, "report")} == {
         "report/report.md", "report/report.png"}
+
+
+def test_joblib_jobs_share_the_cores_and_other_launchers_give_each_job_all_of_them() -> None:
+    register_schemas()
+
+    def at_once(*overrides: str) -> int:
+        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+            return jobs_at_once(compose("config", overrides=list(overrides), return_hydra_config=True).hydra)
+
+    assert at_once("experiment=seed_report") == 2
+    assert at_once("experiment=seed_report", "hydra.launcher.n_jobs=-1") == cores()  # joblib's one per core
+    assert at_once("experiment=seed_report", "hydra/launcher=basic") == 1
+    assert at_once("hydra/launcher=joblib") == 1  # a single run, whatever launcher a sweep would use
+    try:
+        share_cores(2)
+        assert process_count("auto") == max(1, cores() // min(2, cores())) and process_count(3) == 3
+    finally:
+        share_cores(1)
+    assert process_count("auto") == cores()
 
 
 def test_failed_jobs_are_marked_failed_while_a_hyperparameter_sweep_goes_on(tmp_path: Path, caplog) -> None:
