@@ -79,6 +79,14 @@ def alive(pid: int) -> bool:
         return False
 
 
+def is_pool_worker(pid: int) -> bool:
+    try:
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
+    return b"spawn_main" in cmdline
+
+
 def tracking_overrides(tmp_path: Path) -> list[str]:
     return [f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", f"tracking.artifact_root={tmp_path}/artifacts"]
 

@@ -29,3 +29,19 @@ def test_the_cpu_of_finished_and_of_live_workers_is_counted() -> None:
         assert alive.is_alive()  # still running: its CPU is counted live, not as a waited-for child's
     alive.kill()
     assert clock.cpu >= 1.0 and clock.wall > 0
+
+
+def test_a_worker_spanning_two_clocks_counts_in_each_only_what_it_used_meanwhile() -> None:
+    # A pool that outlives a stage (the fresh grasps simulated during training): live at the first clock's end,
+    # waited for before the second's, where its whole CPU is in this process's waited-for children.
+    ctx = mp.get_context("spawn")
+    worker = ctx.Process(target=burn, args=(1.2,))
+    with Clock() as first:
+        worker.start()
+        while worker.is_alive() and tree_cpu().get(worker.pid, 0.0) < 0.4:
+            time.sleep(0.05)
+    with Clock() as second:
+        worker.join()
+    assert worker.exitcode == 0
+    assert 0.3 <= first.cpu and 0.2 <= second.cpu < 1.0  # the worker's 1.2 s once, not its first part twice
+    assert first.cpu + second.cpu < 1.6

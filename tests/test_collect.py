@@ -14,7 +14,7 @@ import mlflow
 import pandas as pd
 import pytest
 
-from conftest import ROOT, alive, answers_ctrl_c, children, compose_config, spec_of, tracking_overrides
+from conftest import ROOT, alive, answers_ctrl_c, children, compose_config, is_pool_worker, spec_of, tracking_overrides
 from dying_worker import die
 from graspexp.core.errors import ConfigError, WorkerFault
 from graspexp.sim.collection import ChunkStore, run_chunked, simulate_grasps
@@ -47,14 +47,6 @@ def uninterrupted(tmp_path: Path) -> pd.DataFrame:
     """The dataset of the processes' own config, collected in one go by this process."""
     run(compose_config([*COLLECT, "tracking.enabled=false", "executor.workers=1"]), tmp_path / "whole")
     return dataset(tmp_path / "whole")
-
-
-def is_pool_worker(pid: int) -> bool:
-    try:
-        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
-    except OSError:
-        return False
-    return b"spawn_main" in cmdline
 
 
 def test_two_workers_give_the_same_dataset_as_one(small_cfg, tmp_path: Path) -> None:

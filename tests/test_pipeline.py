@@ -13,7 +13,7 @@ import mlflow
 import pandas as pd
 import pytest
 
-from conftest import ROOT, SMALL, alive, answers_ctrl_c, children, tracking_overrides
+from conftest import ROOT, SMALL, alive, answers_ctrl_c, children, is_pool_worker, tracking_overrides
 from graspexp.core.errors import ConfigError
 from graspexp.dataset import POSE_COLUMNS
 from graspexp.stages import run
@@ -124,24 +124,29 @@ def test_fresh_grasps_simulated_while_the_model_trains_are_those_simulated_after
         {k: v for k, v in after_metrics.items() if k.startswith("eval/")}
 
 
-def test_ctrl_c_while_training_stops_the_fresh_grasps_simulated_beside_it(tmp_path: Path) -> None:
-    # The fresh grasps are being simulated in the background when Ctrl-C reaches the job during training: it ends at
-    # once, as from any stage, keeping the finished chunks, and no worker outlives it.
+@pytest.mark.parametrize(("moment", "overrides"), [
+    ("stage train", ["train.repeats=4", "classifier.grid=[{n_estimators:[200]}]"]),  # a training that takes a while
+    ("waiting for the fresh grasps", []),  # a quick one: the evaluate stage waits for them
+])
+def test_ctrl_c_stops_the_fresh_grasps_simulated_beside_the_training(tmp_path: Path, moment: str,
+                                                                     overrides: list[str]) -> None:
+    # Ctrl-C reaches the job while its fresh grasps are simulated in the background: it ends at once, as from any
+    # stage, keeping the finished chunks, and no pool worker outlives it.
     run_dir = tmp_path / "run"
     job = subprocess.Popen([sys.executable, "run.py", *SMALL, f"hydra.run.dir={run_dir}", *tracking_overrides(tmp_path),
-                            "executor.workers=2", "evaluate.num_grasps=300", "train.repeats=4",
-                            "classifier.grid=[{n_estimators:[200]}]"],
+                            "executor.workers=2", "evaluate.num_grasps=300", *overrides],
                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=answers_ctrl_c)
     deadline = time.monotonic() + 120
-    while "stage train" not in ((run_dir / "run.log").read_text() if (run_dir / "run.log").exists() else ""):
-        assert time.monotonic() < deadline and job.poll() is None, "the job never reached its train stage"
+    workers: list[int] = []
+    while moment not in ((run_dir / "run.log").read_text() if (run_dir / "run.log").exists() else "") or not workers:
+        assert time.monotonic() < deadline and job.poll() is None, f"the job never got to {moment!r}"
+        workers = [pid for pid in children(job.pid) if is_pool_worker(pid)]
         time.sleep(0.05)
-    workers = children(job.pid)
     job.send_signal(signal.SIGINT)
     _, err = job.communicate(timeout=60)
     assert job.returncode == 130 and "Traceback" not in err, err
-    assert "simulated while the model trains" in (run_dir / "run.log").read_text()
-    assert "stage evaluate" not in (run_dir / "run.log").read_text()
+    log = (run_dir / "run.log").read_text()
+    assert "simulated while the model trains" in log and "eval accuracy" not in log
     assert runs(tmp_path)["status"].tolist() == ["KILLED"]
-    assert workers and not any(map(alive, workers))
+    assert not any(map(alive, workers))
     assert len(list((run_dir / "chunks" / "evaluate").glob("chunk_*.parquet"))) < 30  # 300 grasps: 30 chunks

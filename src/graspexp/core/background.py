@@ -29,8 +29,12 @@ class Background(Generic[T]):
     def _run(self, work: Callable[[threading.Event], T]) -> None:
         try:
             self._value = work(self._stop)
-        except BaseException as error:  # handed to the thread that asks for the result
+        except BaseException as error:  # noqa: BLE001 - handed to the thread that asks for the result
             self._error = error
+
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive()
 
     def result(self) -> T:
         self._thread.join()

@@ -87,9 +87,9 @@ class TrainSettings:
     scoring: Annotated[str, Spec("the tuning score", choices=SCORINGS)] = "neg_log_loss"
     balance: Annotated[bool, Spec("down-sample the majority label of each training part (seeded)")] = True
     n_jobs: Annotated[int | Literal["auto"], Spec("processes for the tuning fits, or auto (one per core, or the "
-                                                  "job's share of them when sweep jobs run side by side; 1 while "
-                                                  "the evaluation's fresh grasps are simulated beside the "
-                                                  "training); the model is the same for any count", ge=1, le=cores,
+                                                  "job's share of them when sweep jobs run side by side; those the "
+                                                  "workers leave while the evaluation's fresh grasps are simulated "
+                                                  "beside the training); the model is the same for any count", ge=1, le=cores,
                                                   allowed=PROCESSES)] = "auto"
     target: Annotated[str, Spec("what a model learns: the trial's label, or robustness >= robust_threshold",
                                 choices=TARGETS)] = "success"

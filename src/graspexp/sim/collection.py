@@ -203,8 +203,8 @@ def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, p
               fresh_processes: bool = False, stop: threading.Event | None = None) -> list[pd.DataFrame]:
     """Each part's rows, its finished chunks reused and each new chunk written to its store as it arrives, whichever
     `executor` runs them (this process when None). `fresh_processes`: never in this process (the label audit).
-    `stop`, once set, ends the collection as its next chunk finishes, with Stopped (a collection in a background
-    thread, which no Ctrl-C reaches)."""
+    `stop`, once set, ends the collection soon, with Stopped (a collection in a background thread, which no Ctrl-C
+    reaches; the executor abandons what it can, graspexp.sim.executors)."""
     executor = executor or LocalExecutor()
     size = executor.chunk_size
     chunks: list[Chunk] = []
@@ -227,7 +227,7 @@ def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, p
     started, before = time.perf_counter(), executor.tally.grasps
     runner = executor.fresh() if fresh_processes else executor
     try:
-        with bar, closing(runner.run(specs, task, chunks)) as results:
+        with bar, closing(runner.run(specs, task, chunks, stop)) as results:
             for finished in results:
                 rows = finished.rows if finished.rows is not None else \
                     [_failed_row(specs[finished.index], i) for i in finished.ids]
@@ -237,10 +237,10 @@ def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, p
                 left[finished.index] -= 1
                 if len(parts) > 1:
                     bar.set_description(f"{len(parts) - sum(map(bool, left.values()))}/{len(parts)} objects, grasps")
-                if stop is not None and stop.is_set():
-                    raise Stopped
     finally:
         executor.tally.seconds += time.perf_counter() - started
+    if stop is not None and stop.is_set():
+        raise Stopped
     if chunks:
         took = time.perf_counter() - started
         log.info("%d grasps in %.1f s (%.1f grasps/s), executor %s, %d workers", executor.tally.grasps - before,

@@ -12,6 +12,7 @@ import copy
 import logging
 import multiprocessing as mp
 import resource
+import threading
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -28,6 +29,7 @@ from graspexp.sim.worker import Task, init_worker, run_chunk
 log = logging.getLogger("graspexp")
 
 Chunk = tuple[int, list[int]]  # (the part it belongs to, its grasp ids)
+STOP_POLL_S = 0.2  # s between looks at a background run's stop event while its pool's chunks run
 Worlds = Annotated[int, Spec("the scenes' simulators a worker keeps built: a set's chunks come object by object, so a "
                              "few suffice; each costs memory", ge=1)]
 
@@ -123,7 +125,10 @@ class Executor:
     def workers(self) -> int:
         return 1
 
-    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk]) -> Iterator[Finished]:
+    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk],
+            stop: threading.Event | None = None) -> Iterator[Finished]:
+        """`stop`, once set, ends the run early (a run in a background thread, which no Ctrl-C reaches): a pool's
+        chunks in flight are abandoned with its workers, others end with the chunk running."""
         raise NotImplementedError
 
     def fresh(self) -> Executor:
@@ -153,18 +158,22 @@ class LocalExecutor(Executor):
 
     Parameters = LocalParameters
 
-    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk]) -> Iterator[Finished]:
-        return in_process(specs, task, chunks)
+    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk],
+            stop: threading.Event | None = None) -> Iterator[Finished]:
+        return in_process(specs, task, chunks, stop)
 
     def fresh(self) -> Executor:
         return ProcessExecutor(workers=1, chunk_size=self.chunk_size).spawning()
 
 
-def in_process(specs: list[SceneSpec], task: Task, chunks: list[Chunk]) -> Iterator[Finished]:
+def in_process(specs: list[SceneSpec], task: Task, chunks: list[Chunk],
+               stop: threading.Event | None = None) -> Iterator[Finished]:
     """The chunks in order, in this process: one scene's world at a time (the chunks come part by part)."""
     current: tuple[int, Simulator] | None = None
     try:
         for index, chunk in chunks:
+            if stop is not None and stop.is_set():
+                return
             if current is None or current[0] != index:
                 if current is not None:
                     current[1].close()
@@ -204,10 +213,11 @@ class ProcessExecutor(Executor):
     def beside(self) -> bool:
         return self.workers > 1 or self._spawn_one
 
-    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk]) -> Iterator[Finished]:
+    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk],
+            stop: threading.Event | None = None) -> Iterator[Finished]:
         if self.workers <= 1 and not self._spawn_one:
-            return in_process(specs, task, chunks)
-        return _in_pool(specs, task, chunks, self.workers, self.parameters.worlds)
+            return in_process(specs, task, chunks, stop)
+        return _in_pool(specs, task, chunks, self.workers, self.parameters.worlds, stop)
 
 
 class _SpawnProcess(SpawnProcess):
@@ -234,23 +244,29 @@ class _SpawnContext(SpawnContext):
 SPAWN = _SpawnContext()  # every pool's processes, in any parent: run.py, a joblib worker, a notebook
 
 
-def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[Chunk], workers: int,
-             worlds: int) -> Iterator[Finished]:
+def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[Chunk], workers: int, worlds: int,
+             stop: threading.Event | None = None) -> Iterator[Finished]:
     """Chunks through a process pool. A pool that breaks before any worker is ready never ran a chunk: its chunks
-    are not struck, and the second such pool in a row is a WorkerFault."""
+    are not struck, and the second such pool in a row is a WorkerFault. Once `stop` is set no pool is started and
+    the running one is stopped (its workers ignore SIGINT, and SIGTERM kills them: no fresh pool for that)."""
     pending = list(reversed(chunks))
     strikes = Strikes()
     unstarted = 0  # pools in a row that broke before a worker was ready
-    while pending:
+
+    def stopped() -> bool:
+        return stop is not None and stop.is_set()
+
+    while pending and not stopped():
         ready = SPAWN.Event()
         pool = ProcessPoolExecutor(workers, mp_context=SPAWN, initializer=init_worker, initargs=(specs, worlds, ready))
         running: dict[Future, Chunk] = {}
         try:
-            while pending or running:
+            while (pending or running) and not stopped():
                 while pending and len(running) < workers:
                     index, chunk = pending.pop()
                     running[pool.submit(run_chunk, task, index, chunk)] = (index, chunk)
-                finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                finished, _ = wait(running, timeout=None if stop is None else STOP_POLL_S,
+                                   return_when=FIRST_COMPLETED)
                 for future in finished:
                     owned = running.pop(future)
                     try:

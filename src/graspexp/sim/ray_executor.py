@@ -16,6 +16,7 @@ import logging
 import os
 import signal
 import socket
+import threading
 import time
 from collections import deque
 from collections.abc import Iterator
@@ -156,7 +157,8 @@ class RayExecutor(Executor):
     def workers(self) -> int:
         return self._workers or 1
 
-    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk]) -> Iterator[Finished]:
+    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk],
+            stop: threading.Event | None = None) -> Iterator[Finished]:
         if not chunks:
             return
         p = self.parameters
@@ -180,7 +182,7 @@ class RayExecutor(Executor):
         pending, strikes = list(chunks), Strikes()
         running: dict[Any, tuple[_Actor, Chunk]] = {}
         try:
-            while pending or running:
+            while (pending or running) and not (stop is not None and stop.is_set()):
                 for depth in range(1, IN_FLIGHT + 1):  # breadth first: every actor busy before any queues a second
                     for actor in actors:
                         if pending and actor.running < depth and actor.assigned < p.recycle_after:

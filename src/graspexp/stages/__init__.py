@@ -4,9 +4,9 @@ replay.
 `run` checks the whole config first (graspexp.stages.settings and .checks), so nothing is simulated, logged
 or written for a config that cannot finish; then runs the stages `stage` names, one after another, logging
 each one's wall and CPU seconds (`time/<stage>_wall_s`, `time/<stage>_cpu_s`). A stage's `ahead` work starts as
-the stage before it does: the evaluation's fresh grasps are simulated while the model trains. A stage that reads another run's
-file takes that file's scene (graspexp.stages.scene), and a run folder named after the configured scene is renamed
-after the scene used.
+the stage before it does: the evaluation's fresh grasps are simulated while the model trains. A stage that reads
+another run's file takes that file's scene (graspexp.stages.scene), and a run folder named after the configured
+scene is renamed after the scene used.
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ from graspexp.learn.evaluation import evaluate_model, learning_curve, per_object
 from graspexp.learn.plots import save_learning_curve
 from graspexp.learn.models import is_model_uri, load_model
 from graspexp.learn.training import labels_for
-from graspexp.sim.collection import Part, run_parts
+from graspexp.sim.collection import ChunkStore, Part, run_parts
 from graspexp.sim.simulator import EVALUATE_STREAM, Simulator
 from graspexp.sim.worker import collect_task
 from graspexp.stages.job import Job, Stage, expected_poses
@@ -50,18 +50,12 @@ def _baseline(job: Job) -> Any:
     return load_model(path) if path is not None and path.is_file() else None
 
 
-def _evaluated(job: Job) -> Scene:
-    """The scene whose fresh grasps evaluation simulates: an object set's (evaluate.objects), else the job's."""
-    scene = job.scene.evaluated
-    return scene if scene.is_set else job.scene
-
-
-def _simulated(job: Job, scene: Scene, stop: threading.Event | None = None) -> list[tuple[Scene, pd.DataFrame]]:
-    """Each object of `scene` with the usable rows of its evaluate.num_grasps fresh grasps. Finished chunks are
+def _simulated(job: Job, members: list[tuple[Scene, ChunkStore]],
+               stop: threading.Event | None = None) -> list[tuple[Scene, pd.DataFrame]]:
+    """Each object with the usable rows of its evaluate.num_grasps fresh grasps, from its store. Finished chunks are
     reused (from collect.resume or this run directory): a NaN in one would be scored silently, so it is an error."""
     s = job.settings
     ids = list(range(s.evaluate.num_grasps))
-    members = job.member_stores("evaluate", EVALUATE_STREAM, scene)
     frames = run_parts([Part(member.spec, ids, store) for member, store in members],
                        partial(collect_task, stream=EVALUATE_STREAM), job.executor,
                        s.collect.progress and stop is None, stop=stop)  # no bar drawn from the background
@@ -73,25 +67,35 @@ def _simulated(job: Job, scene: Scene, stop: threading.Event | None = None) -> l
 
 
 def simulate_ahead(job: Job) -> Background[list[tuple[Scene, pd.DataFrame]]] | None:
-    """The fresh grasps, simulated by the executor's worker processes while this process trains the model (which
-    leaves their cores idle); not when the trials would run in this process. They are the same grasps either way:
-    each is drawn from (seed, stream, grasp id)."""
+    """The fresh grasps, simulated by the executor's worker processes while this process trains the model: training
+    keeps one core busy, the others would sit idle. Not when the trials would run in this process, nor when every
+    fresh grasp is already done (collect.resume). They are the same grasps either way: each is drawn from (seed,
+    stream, grasp id)."""
     if not job.executor.beside:
         return None
+    members = job.member_stores("evaluate", EVALUATE_STREAM, job.scene.evaluated)
+    wanted = set(range(job.settings.evaluate.num_grasps))
+    if all(wanted <= store.done_ids() for _, store in members):
+        return None
     log.info("the fresh grasps for evaluation are simulated while the model trains")
-    return Background(partial(_simulated, job, _evaluated(job)), "fresh grasps")
+    return Background(partial(_simulated, job, members), "fresh grasps")
 
 
 def _fresh(job: Job, scene: Scene) -> list[tuple[Scene, pd.DataFrame]]:
-    """The fresh grasps simulated ahead (simulate_ahead), else now."""
-    ahead = job.ahead.pop(NAME, None)
-    return ahead.result() if ahead is not None else _simulated(job, scene)
+    """The fresh grasps simulated ahead (simulate_ahead), else now. Ahead, they stay in `job.ahead` until they are
+    in: an interrupt while the stage waits for them stops them, as it would during training."""
+    ahead = job.ahead.get(NAME)
+    if ahead is None:
+        return _simulated(job, job.member_stores("evaluate", EVALUATE_STREAM, scene))
+    if ahead.running:
+        log.info("waiting for the fresh grasps simulated since training began")
+    return ahead.result()
 
 
 def evaluate(job: Job) -> None:
     s = job.settings
     model = _model(job)
-    scene = _evaluated(job)
+    scene = job.scene.evaluated
     if scene.is_set:
         evaluate_set(job, scene, model)
         return

@@ -76,8 +76,8 @@ def _trained(job: Job, dataset: pd.DataFrame, features: Any, stage: str) -> Trai
     were collected in (that of train.dataset)."""
     s = job.settings
     scheme = s.train
-    if job.ahead and scheme.n_jobs == "auto":  # the fresh grasps' workers have the cores: fit in this process
-        scheme = replace(scheme, n_jobs=1)
+    if job.ahead and scheme.n_jobs == "auto":  # the fresh grasps' workers have their cores: fit on those left
+        scheme = replace(scheme, n_jobs=max(1, scheme.processes - job.executor.workers))
     result = train_classifier(dataset, CLASSIFIERS.build(s.classifier, features=features, seed=s.seed), scheme, s.seed)
     with_scene(result.model, job.scene.record)
     job.log_metrics(stage, result.metrics)
