@@ -130,18 +130,21 @@ def test_fresh_grasps_simulated_while_the_model_trains_are_those_simulated_after
 ])
 def test_ctrl_c_stops_the_fresh_grasps_simulated_beside_the_training(tmp_path: Path, moment: str,
                                                                      overrides: list[str]) -> None:
-    # Ctrl-C reaches the job while its fresh grasps are simulated in the background: it ends at once, as from any
-    # stage, keeping the finished chunks, and no pool worker outlives it.
+    # Ctrl-C reaches the job while its fresh grasps are simulated in the background, by the workers that ran the
+    # collection: it ends at once, as from any stage, keeping the finished chunks, and no pool worker outlives it.
     run_dir = tmp_path / "run"
     job = subprocess.Popen([sys.executable, "run.py", *SMALL, f"hydra.run.dir={run_dir}", *tracking_overrides(tmp_path),
                             "executor.workers=2", "evaluate.num_grasps=300", *overrides],
                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=answers_ctrl_c)
     deadline = time.monotonic() + 120
     workers: list[int] = []
+    seen: set[int] = set()
     while moment not in ((run_dir / "run.log").read_text() if (run_dir / "run.log").exists() else "") or not workers:
         assert time.monotonic() < deadline and job.poll() is None, f"the job never got to {moment!r}"
         workers = [pid for pid in children(job.pid) if is_pool_worker(pid)]
+        seen.update(workers)
         time.sleep(0.05)
+    assert len(seen) == 2  # the collection's two workers went on to the fresh grasps
     job.send_signal(signal.SIGINT)
     _, err = job.communicate(timeout=60)
     assert job.returncode == 130 and "Traceback" not in err, err

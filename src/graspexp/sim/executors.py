@@ -15,6 +15,7 @@ import resource
 import threading
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from multiprocessing.context import SpawnContext, SpawnProcess
@@ -142,6 +143,12 @@ class Executor:
         run in processes of their own on this machine, and the thread only hands them chunks."""
         return False
 
+    @contextmanager
+    def keeping(self) -> Iterator[None]:
+        """While open, workers that finished a run may run the next one of the same scenes (a job's collection,
+        then its fresh grasps), instead of new ones starting. Nothing to keep here."""
+        yield
+
     def metrics(self) -> dict[str, float]:
         """The tally as MLflow metrics: workers, nodes, grasps per second, peak MB per worker."""
         found = {"executor_workers": float(self.workers), "executor_nodes": float(len(self.tally.nodes) or 1)}
@@ -195,19 +202,33 @@ class ProcessExecutor(Executor):
     def __init__(self, **parameters: Any) -> None:
         super().__init__(**parameters)
         self._spawn_one = False
+        self._keeper: _Keeper | None = None
 
     @property
     def workers(self) -> int:
         return process_count(self.parameters.workers)
 
     def spawning(self) -> ProcessExecutor:
-        """This pool, spawned even for one worker."""
+        """This pool, spawned even for one worker, and never kept."""
         spawned = copy.copy(self)
-        spawned._spawn_one, spawned.tally = True, Tally()
+        spawned._spawn_one, spawned.tally, spawned._keeper = True, Tally(), None
         return spawned
 
     def fresh(self) -> Executor:
-        return self if self.workers > 1 else self.spawning()
+        if self.workers <= 1:
+            return self.spawning()
+        unkept = copy.copy(self)  # the audit's re-executions: never in a pool that ran the job's trials
+        unkept._keeper = None
+        return unkept
+
+    @contextmanager
+    def keeping(self) -> Iterator[None]:
+        self._keeper = _Keeper()
+        try:
+            yield
+        finally:
+            keeper, self._keeper = self._keeper, None
+            keeper.close()
 
     @property
     def beside(self) -> bool:
@@ -217,7 +238,7 @@ class ProcessExecutor(Executor):
             stop: threading.Event | None = None) -> Iterator[Finished]:
         if self.workers <= 1 and not self._spawn_one:
             return in_process(specs, task, chunks, stop)
-        return _in_pool(specs, task, chunks, self.workers, self.parameters.worlds, stop)
+        return _in_pool(specs, task, chunks, self.workers, self.parameters.worlds, stop, self._keeper)
 
 
 class _SpawnProcess(SpawnProcess):
@@ -244,11 +265,45 @@ class _SpawnContext(SpawnContext):
 SPAWN = _SpawnContext()  # every pool's processes, in any parent: run.py, a joblib worker, a notebook
 
 
+@dataclass
+class _Kept:
+    specs: list[SceneSpec]
+    workers: int
+    pool: ProcessPoolExecutor
+    ready: Any  # the multiprocessing Event its workers set
+
+
+class _Keeper:
+    """The pool of a run that finished every chunk, for the executor's next run (ProcessExecutor.keeping): taken
+    if that one runs the same scenes with as many workers, else stopped. A kept pool whose worker died meanwhile
+    breaks on its first chunk, which is then run again, as any chunk lost with its worker."""
+
+    def __init__(self) -> None:
+        self._kept: _Kept | None = None
+
+    def take(self, specs: list[SceneSpec], workers: int) -> _Kept | None:
+        kept, self._kept = self._kept, None
+        if kept is not None and (kept.specs != specs or kept.workers != workers):
+            _stop(kept.pool)
+            return None
+        return kept
+
+    def keep(self, kept: _Kept) -> None:
+        self.close()
+        self._kept = kept
+
+    def close(self) -> None:
+        if self._kept is not None:
+            _stop(self._kept.pool)
+            self._kept = None
+
+
 def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[Chunk], workers: int, worlds: int,
-             stop: threading.Event | None = None) -> Iterator[Finished]:
-    """Chunks through a process pool. A pool that breaks before any worker is ready never ran a chunk: its chunks
-    are not struck, and the second such pool in a row is a WorkerFault. Once `stop` is set no pool is started and
-    the running one is stopped (its workers ignore SIGINT, and SIGTERM kills them: no fresh pool for that)."""
+             stop: threading.Event | None = None, keeper: _Keeper | None = None) -> Iterator[Finished]:
+    """Chunks through a process pool (the one `keeper` holds for these scenes, else a new one, which it keeps
+    if every chunk finishes). A pool that breaks before any worker is ready never ran a chunk: its chunks are not
+    struck, and the second such pool in a row is a WorkerFault. Once `stop` is set no pool is started and the
+    running one is stopped (its workers ignore SIGINT, and SIGTERM kills them: no fresh pool for that)."""
     pending = list(reversed(chunks))
     strikes = Strikes()
     unstarted = 0  # pools in a row that broke before a worker was ready
@@ -257,9 +312,14 @@ def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[Chunk], workers: i
         return stop is not None and stop.is_set()
 
     while pending and not stopped():
-        ready = SPAWN.Event()
-        pool = ProcessPoolExecutor(workers, mp_context=SPAWN, initializer=init_worker, initargs=(specs, worlds, ready))
+        kept = keeper.take(specs, workers) if keeper is not None else None
+        if kept is None:
+            ready = SPAWN.Event()
+            kept = _Kept(specs, workers, ProcessPoolExecutor(workers, mp_context=SPAWN, initializer=init_worker,
+                                                             initargs=(specs, worlds, ready)), ready)
+        pool, ready = kept.pool, kept.ready
         running: dict[Future, Chunk] = {}
+        finished_all = False
         try:
             while (pending or running) and not stopped():
                 while pending and len(running) < workers:
@@ -275,6 +335,7 @@ def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[Chunk], workers: i
                         running[future] = owned  # struck below, with the others in flight
                         raise
                     yield Finished(*owned, rows, peak_kb)
+            finished_all = not pending and not running
         except BrokenProcessPool:
             if not ready.is_set():
                 unstarted += 1
@@ -292,7 +353,10 @@ def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[Chunk], workers: i
                 else:
                     yield Finished(*chunk, None)
         finally:
-            _stop(pool)
+            if finished_all and keeper is not None:
+                keeper.keep(kept)
+            else:
+                _stop(pool)
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:

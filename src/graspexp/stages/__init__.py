@@ -4,7 +4,8 @@ replay.
 `run` checks the whole config first (graspexp.stages.settings and .checks), so nothing is simulated, logged
 or written for a config that cannot finish; then runs the stages `stage` names, one after another, logging
 each one's wall and CPU seconds (`time/<stage>_wall_s`, `time/<stage>_cpu_s`). A stage's `ahead` work starts as
-the stage before it does: the evaluation's fresh grasps are simulated while the model trains. A stage that reads
+the stage before it does: the evaluation's fresh grasps are simulated while the model trains, by the workers that
+ran the collection (the executor keeps them for the job). A stage that reads
 another run's file takes that file's scene (graspexp.stages.scene), and a run folder named after the configured
 scene is renamed after the scene used.
 """
@@ -59,7 +60,7 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None, chosen: C
     if renamed != run_dir and moved is not None:
         moved(renamed)
     job = Job(scene, renamed, sweep)
-    with job.tracked(opens_run=all(stage.opens_run for stage in stages)):
+    with job.tracked(opens_run=all(stage.opens_run for stage in stages)), job.executor.keeping():
         try:
             for position, stage in enumerate(stages):
                 following = stages[position + 1] if position + 1 < len(stages) else None
