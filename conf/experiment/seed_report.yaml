@@ -8,6 +8,9 @@
 # training processes: on 2 cores each job simulates and trains in its own process, with no pool to start.
 # hydra/launcher=basic runs them one after another, each with every core. The longest job (three-duck) goes first,
 # so the two cores finish together: three-duck then two-cube on one, three-cube then two-duck on the other.
+# The held-out estimate is 5 folds x 2 repeats, not the default 3: on these 250 grasps each mean stays within its
+# std of 3 repeats' and the final model is the same, with two thirds of the fits (docs/benchmarks.md, "A whole
+# study"); train.repeats=3 gives the default's.
 defaults:
   - override /hydra/launcher: side_by_side
 
@@ -17,6 +20,9 @@ hydra:
     params:
       gripper: three,two
       object: duck,cube
+
+train:
+  repeats: 2
 
 report:
   after_sweep: true
