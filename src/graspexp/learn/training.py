@@ -89,8 +89,8 @@ class TrainSettings:
     n_jobs: Annotated[int | Literal["auto"], Spec("processes for the tuning fits, or auto (one per core, or the "
                                                   "job's share of them when sweep jobs run side by side; those the "
                                                   "workers leave while the evaluation's fresh grasps are simulated "
-                                                  "beside the training); the model is the same for any count", ge=1, le=cores,
-                                                  allowed=PROCESSES)] = "auto"
+                                                  "beside the training); the model is the same for any count",
+                                                  ge=1, le=cores, allowed=PROCESSES)] = "auto"
     target: Annotated[str, Spec("what a model learns: the trial's label, or robustness >= robust_threshold",
                                 choices=TARGETS)] = "success"
     robust_threshold: Annotated[float, Spec("target=robust: the robustness a grasp needs", ge=0, le=1)] = 0.8

@@ -29,7 +29,7 @@ from tqdm import tqdm
 from graspexp.core.errors import ConfigError, DiskFault, WorkerFault
 from graspexp.core.files import atomic_write
 from graspexp.dataset import GraspOutcome
-from graspexp.sim.executors import Chunk, Executor, LocalExecutor
+from graspexp.sim.executors import Chunk, Executor, LocalExecutor, stopped
 from graspexp.sim.simulator import SceneSpec
 from graspexp.sim.worker import Task, collect_task
 
@@ -239,7 +239,7 @@ def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, p
                     bar.set_description(f"{len(parts) - sum(map(bool, left.values()))}/{len(parts)} objects, grasps")
     finally:
         executor.tally.seconds += time.perf_counter() - started
-    if stop is not None and stop.is_set():
+    if stopped(stop):
         raise Stopped
     if chunks:
         took = time.perf_counter() - started

@@ -15,8 +15,8 @@ import resource
 import threading
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from contextlib import contextmanager
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing.context import SpawnContext, SpawnProcess
 from typing import Annotated, Any, ClassVar, Literal
@@ -31,6 +31,12 @@ log = logging.getLogger("graspexp")
 
 Chunk = tuple[int, list[int]]  # (the part it belongs to, its grasp ids)
 STOP_POLL_S = 0.2  # s between looks at a background run's stop event while its pool's chunks run
+
+
+def stopped(stop: threading.Event | None) -> bool:
+    """Whether a run given `stop` (None: a run nothing stops) has been told to end."""
+    return stop is not None and stop.is_set()
+
 Worlds = Annotated[int, Spec("the scenes' simulators a worker keeps built: a set's chunks come object by object, so a "
                              "few suffice; each costs memory", ge=1)]
 
@@ -179,7 +185,7 @@ def in_process(specs: list[SceneSpec], task: Task, chunks: list[Chunk],
     current: tuple[int, Simulator] | None = None
     try:
         for index, chunk in chunks:
-            if stop is not None and stop.is_set():
+            if stopped(stop):
                 return
             if current is None or current[0] != index:
                 if current is not None:
@@ -208,18 +214,21 @@ class ProcessExecutor(Executor):
     def workers(self) -> int:
         return process_count(self.parameters.workers)
 
+    def _unkept(self) -> ProcessExecutor:
+        """This executor, never keeping its pool (the audit's re-executions: never in a pool that ran the job's
+        trials)."""
+        unkept = copy.copy(self)
+        unkept._keeper = None
+        return unkept
+
     def spawning(self) -> ProcessExecutor:
         """This pool, spawned even for one worker, and never kept."""
-        spawned = copy.copy(self)
-        spawned._spawn_one, spawned.tally, spawned._keeper = True, Tally(), None
+        spawned = self._unkept()
+        spawned._spawn_one, spawned.tally = True, Tally()
         return spawned
 
     def fresh(self) -> Executor:
-        if self.workers <= 1:
-            return self.spawning()
-        unkept = copy.copy(self)  # the audit's re-executions: never in a pool that ran the job's trials
-        unkept._keeper = None
-        return unkept
+        return self._unkept() if self.workers > 1 else self.spawning()
 
     @contextmanager
     def keeping(self) -> Iterator[None]:
@@ -307,11 +316,7 @@ def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[Chunk], workers: i
     pending = list(reversed(chunks))
     strikes = Strikes()
     unstarted = 0  # pools in a row that broke before a worker was ready
-
-    def stopped() -> bool:
-        return stop is not None and stop.is_set()
-
-    while pending and not stopped():
+    while pending and not stopped(stop):
         kept = keeper.take(specs, workers) if keeper is not None else None
         if kept is None:
             ready = SPAWN.Event()
@@ -321,7 +326,7 @@ def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[Chunk], workers: i
         running: dict[Future, Chunk] = {}
         finished_all = False
         try:
-            while (pending or running) and not stopped():
+            while (pending or running) and not stopped(stop):
                 while pending and len(running) < workers:
                     index, chunk = pending.pop()
                     running[pool.submit(run_chunk, task, index, chunk)] = (index, chunk)

@@ -26,7 +26,7 @@ from urllib.parse import urlsplit
 
 from graspexp.core.errors import ConfigError, WorkerFault, one_line
 from graspexp.core.settings import Spec
-from graspexp.sim.executors import Chunk, Executor, ExecutorParameters, Finished, Strikes, Worlds
+from graspexp.sim.executors import Chunk, Executor, ExecutorParameters, Finished, Strikes, Worlds, stopped
 from graspexp.sim.registries import EXECUTORS
 from graspexp.sim.simulator import SceneSpec
 from graspexp.sim.worker import Task, prepare, run_chunk
@@ -182,7 +182,7 @@ class RayExecutor(Executor):
         pending, strikes = list(chunks), Strikes()
         running: dict[Any, tuple[_Actor, Chunk]] = {}
         try:
-            while (pending or running) and not (stop is not None and stop.is_set()):
+            while (pending or running) and not stopped(stop):
                 for depth in range(1, IN_FLIGHT + 1):  # breadth first: every actor busy before any queues a second
                     for actor in actors:
                         if pending and actor.running < depth and actor.assigned < p.recycle_after:

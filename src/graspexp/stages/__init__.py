@@ -62,8 +62,7 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None, chosen: C
     job = Job(scene, renamed, sweep)
     with job.tracked(opens_run=all(stage.opens_run for stage in stages)), job.executor.keeping():
         try:
-            for position, stage in enumerate(stages):
-                following = stages[position + 1] if position + 1 < len(stages) else None
+            for stage, following in zip(stages, (*stages[1:], None)):
                 if following is not None and following.ahead is not None:
                     started = following.ahead(job)
                     if started is not None:
