@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Any
 
 import mlflow.artifacts
-import skops.io as sio
 from mlflow.exceptions import MlflowException
 from mlflow.models import Model
 from sklearn.compose import ColumnTransformer
@@ -56,6 +55,8 @@ SCENE_ATTRIBUTE = "graspexp_scene_"  # the scene a model's training rows were si
 
 
 def save_model(model: Pipeline | FixedThresholdClassifier, path: Path) -> Path:
+    import skops.io as sio  # here, not at import: a sweep's launching process reads settings and saves no model
+
     return atomic_write(path, lambda tmp: sio.dump(model, tmp))
 
 
@@ -94,6 +95,8 @@ def _download(uri: str, folder: Path) -> Path:
 
 
 def _load_file(path: Path, source: str) -> Pipeline | FixedThresholdClassifier:
+    import skops.io as sio
+
     if not path.is_file():
         raise ConfigError(KEY, source, "an existing .skops model file or an MLflow models:/ or runs:/ URI")
     for old, new in MOVED_MODULES.items():
