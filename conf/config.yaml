@@ -16,7 +16,7 @@ defaults:
   - _self_
   - optional experiment: null
   - debug: none               # debug=small: a run of seconds
-  - override hydra/callbacks: mlflow_sweep   # a multirun = one MLflow parent run, its jobs children
+  - override hydra/callbacks: [warm_workers, mlflow_sweep]   # a multirun: joblib workers warmed, one MLflow parent run
 
 seed: 0
 stage: all            # all | collect | train | evaluate | audit | report | replay

@@ -2,7 +2,7 @@
 
 `core` at the bottom, `dataset` the contract, `sim` and `learn` side by side above it, `tracking` beside
 them, `stages` composing all of them, `config` (conf/ over the settings' schemas) above the stages and `cli` on
-top. Only `sim` loads PyBullet.
+top, beside `launcher` (how a sweep's jobs start). Only `sim` loads PyBullet.
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ ALLOWED = {
     "stages": {"core", "dataset", "sim", "learn", "tracking"},
     "config": {"core", "stages"},  # conf/ composed over the schemas the settings declare
     "reference": {"core", "config", "stages"},  # the config reference generated from both
-    "cli": {"core", "config", "stages", "tracking"},
+    "launcher": {"core", "tracking"},  # how a sweep's jobs start (it names the modules a job imports, as text)
+    "cli": {"core", "config", "stages", "tracking", "launcher"},
     "graspexp": set(),  # the package's own __init__: names load lazily, on first use
 }
 ENGINE = ("pybullet", "pybullet_data", "pybullet_utils")

@@ -20,10 +20,8 @@ from hydra import compose, initialize_config_dir
 from mlflow.entities import Run
 
 from conftest import CONF, ROOT, SMALL, answers_ctrl_c, compose_config, tracking_overrides
-from graspexp.cli import jobs_at_once
-from graspexp.config import register_schemas
 from graspexp.core.errors import ConfigError
-from graspexp.core.settings import cores, process_count, share_cores
+from graspexp.core.settings import cores
 from graspexp.learn.models import load_model
 from graspexp.stages import run
 from graspexp.tracking.sweep import PARENT_FILE, MlflowSweep
@@ -150,25 +148,6 @@ def test_seed_report_preset_runs_the_four_jobs_side_by_side_and_the_report_stage
     assert own.info.status == "FINISHED" and own.info.run_name == "report-graspexp"
     assert {a.path for a in client(tmp_path).list_artifacts(own.info.run_id, "report")} == {
         "report/report.md", "report/report.png"}
-
-
-def test_joblib_jobs_share_the_cores_and_other_launchers_give_each_job_all_of_them() -> None:
-    register_schemas()
-
-    def at_once(*overrides: str) -> int:
-        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-            return jobs_at_once(compose("config", overrides=list(overrides), return_hydra_config=True).hydra)
-
-    assert at_once("experiment=seed_report") == 2
-    assert at_once("experiment=seed_report", "hydra.launcher.n_jobs=-1") == cores()  # joblib's one per core
-    assert at_once("experiment=seed_report", "hydra/launcher=basic") == 1
-    assert at_once("hydra/launcher=joblib") == 1  # a single run, whatever launcher a sweep would use
-    try:
-        share_cores(2)
-        assert process_count("auto") == max(1, cores() // min(2, cores())) and process_count(3) == 3
-    finally:
-        share_cores(1)
-    assert process_count("auto") == cores()
 
 
 def test_failed_jobs_are_marked_failed_while_a_hyperparameter_sweep_goes_on(tmp_path: Path, caplog) -> None:

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from graspexp.core.errors import ConfigError, GraspexpError, RunFault
-from graspexp.core.settings import cores, share_cores
+from graspexp.core.settings import share_cores
 
 if TYPE_CHECKING:
     from omegaconf import DictConfig
@@ -38,14 +38,16 @@ def entry(config_dir: Path) -> None:
 
     from graspexp.config import check_keys, register_schemas
 
-    register_schemas()
     try:
+        register_schemas()
         check_keys(sys.argv[1:], config_dir)
+        hydra.main(version_base="1.3", config_path=str(config_dir), config_name="config")(main)()
     except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(error.exit_status)
-    try:
-        hydra.main(version_base="1.3", config_path=str(config_dir), config_name="config")(main)()
+    except KeyboardInterrupt:  # before a job starts, or in a multirun's parent: each job says what it kept
+        print("interrupted", file=sys.stderr)
+        sys.exit(INTERRUPTED)
     finally:
         _freeze_heap()  # a multirun's parent too
 
@@ -55,6 +57,7 @@ def main(cfg: DictConfig) -> float | None:
     from hydra.core.hydra_config import HydraConfig
 
     from graspexp.config import set_sections
+    from graspexp.launcher import jobs_at_once
     from graspexp.stages import run
     from graspexp.tracking.sweep import record_failure, record_interrupt, sweep_job
 
@@ -104,19 +107,6 @@ def _freeze_heap() -> None:
     still collected."""
     gc.collect()
     gc.freeze()
-
-
-def jobs_at_once(hydra_cfg: DictConfig) -> int:
-    """How many jobs of this sweep run side by side on this machine: the joblib launcher's `n_jobs` (negative
-    counts back from the cores, as joblib's do: -1 is one per core); 1 for a single run and launchers that run
-    one job at a time here (basic) or each on its own allocation (submitit's)."""
-    from hydra.types import RunMode
-
-    launcher = hydra_cfg.launcher
-    if hydra_cfg.mode != RunMode.MULTIRUN or not str(launcher.get("_target_", "")).endswith("JoblibLauncher"):
-        return 1
-    n_jobs = int(launcher.get("n_jobs") or 1)
-    return n_jobs if n_jobs > 0 else max(1, cores() + 1 + n_jobs)
 
 
 def _log_to_file(message: str) -> None:

@@ -53,12 +53,18 @@ def _parsed(overrides: list[str]) -> list[Override]:
     return OverridesParser.create().parse_overrides(overrides)
 
 
+def sweep_overrides(config: DictConfig) -> list[Override]:
+    """A multirun's overrides as the basic sweeper combines them: its params (a preset's `hydra.sweeper.params`),
+    then the command line's, each of which replaces the params' value for its key."""
+    params = config.hydra.sweeper.get("params") or {}
+    overrides = [*(f"{key}={value}" for key, value in params.items()), *config.hydra.overrides.task]
+    return list({o.key_or_group: o for o in _parsed(overrides)}.values())
+
+
 def varied_keys(config: DictConfig) -> list[str]:
     """The config keys a sweep gives more than one value: its command line's sweeps (a,b; range; choice) and its
-    sweeper's params (a preset's `hydra.sweeper.params`)."""
-    params = config.hydra.sweeper.get("params") or {}
-    overrides = [*config.hydra.overrides.task, *(f"{key}={value}" for key, value in params.items())]
-    return list(dict.fromkeys(o.key_or_group for o in _parsed(overrides) if o.is_sweep_override()))
+    sweeper's params (a preset's `hydra.sweeper.params`) that the command line leaves as they are."""
+    return [o.key_or_group for o in sweep_overrides(config) if o.is_sweep_override()]
 
 
 def sweep_job(hydra_cfg: DictConfig) -> SweepJob | None:
