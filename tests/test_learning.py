@@ -109,6 +109,8 @@ def test_every_classifier_and_feature_set_trains_saves_and_evaluates(classifier:
     loaded = load_model(save_model(result.model, tmp_path / "model.skops"))
     assert sorted(set(input_columns(loaded[0]))) == sorted(set(input_columns(feature_set(features))))
     np.testing.assert_array_equal(loaded.predict_proba(fresh), result.model.predict_proba(fresh))
+    scored = score_rows(loaded, fresh, fresh["success"])  # the model's own labels, however they are computed
+    np.testing.assert_array_equal(scored["predicted"], loaded.predict(fresh).astype(bool))
 
     evaluation = evaluate_model(loaded, fresh, fresh["success"], fresh, EvaluateSettings(importance_repeats=2), seed=0)
     assert METRICS | {"majority_baseline", "top_k_success", "top_k_lift", "top_fraction_success"} <= set(

@@ -15,6 +15,8 @@ from typing import Annotated, Any
 import numpy as np
 import pandas as pd
 from sklearn.base import clone
+from sklearn.ensemble import ExtraTreesClassifier, RandomForestClassifier
+from sklearn.pipeline import Pipeline
 from threadpoolctl import threadpool_limits
 
 from graspexp.core.files import atomic_write
@@ -60,15 +62,26 @@ class Evaluation:
     importance: pd.DataFrame
 
 
+FORESTS = (RandomForestClassifier, ExtraTreesClassifier)  # whose predict is the argmax of their predict_proba
+
+
 def success_probability(model: Any, rows: pd.DataFrame) -> np.ndarray:
     """The predicted probability that each grasp succeeds (a fitted pipeline or search over dataset rows)."""
     return model.predict_proba(rows)[:, list(model.classes_).index(True)]
 
 
 def score_rows(model: Any, rows: pd.DataFrame, label: Any) -> pd.DataFrame:
-    """`rows` with their true `label`, the `predicted` label and the `predicted_probability` of success."""
-    return rows.assign(label=np.asarray(label, dtype=bool), predicted=np.asarray(model.predict(rows), dtype=bool),
-                       predicted_probability=success_probability(model, rows))
+    """`rows` with their true `label`, the `predicted` label and the `predicted_probability` of success.
+
+    A pipeline ending in a forest predicts the class of highest probability (scikit-learn's forests' `predict` is
+    exactly that), so its trees are walked once here, not once for each; any other model is asked for both."""
+    probability = model.predict_proba(rows)
+    if isinstance(model, Pipeline) and isinstance(model[-1], FORESTS):
+        predicted = np.asarray(model.classes_).take(np.argmax(probability, axis=1))
+    else:
+        predicted = model.predict(rows)
+    return rows.assign(label=np.asarray(label, dtype=bool), predicted=np.asarray(predicted, dtype=bool),
+                       predicted_probability=probability[:, list(model.classes_).index(True)])
 
 
 def scored_metrics(scored: pd.DataFrame) -> dict[str, float]:
