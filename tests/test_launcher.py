@@ -62,14 +62,16 @@ def test_a_sweeps_jobs_and_varied_keys_are_the_presets_sweeps_as_the_command_lin
     assert sweep("gripper=two") == (2, ["object"])  # one gripper instead of the preset's two
 
 
-def probe(cfg: DictConfig) -> tuple[int, list[str]]:
-    """A job's task function: its process, and which of a job's modules that process had not imported yet."""
-    return os.getpid(), [name for name in JOB_MODULES if name not in sys.modules]
-
-
 def launch(cfg: DictConfig) -> list[tuple[int, list[str]]]:
     """Two jobs of the sweep through Hydra's own JoblibLauncher, as `run.py -m` runs them, in fresh workers unless
     a warm-up started some; what `probe` found in each."""
+    modules = JOB_MODULES
+
+    def probe(cfg: DictConfig) -> tuple[int, list[str]]:
+        """A job's task function: its process, and which of a job's modules that process had not imported yet.
+        Local, so it is pickled by value and a worker imports nothing of this suite to run it."""
+        return os.getpid(), [name for name in modules if name not in sys.modules]
+
     launcher = instantiate(cfg.hydra.launcher)
     loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(CONF)))
     launcher.setup(hydra_context=HydraContext(config_loader=loader, callbacks=Callbacks()), task_function=probe,
