@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import importlib
 import logging
-import sys
 import threading
 from typing import Any
 
@@ -100,12 +99,10 @@ def _warm(arguments: dict[str, Any], workers: int) -> None:
         log.debug("could not warm the sweep's workers", exc_info=True)
 
 
-def import_job_modules() -> list[str]:
-    """Import JOB_MODULES in this process; returns those it had not imported before."""
-    fresh = [name for name in JOB_MODULES if name not in sys.modules]
+def import_job_modules() -> None:
+    """Import JOB_MODULES in this process (a warm-up task)."""
     try:
         for name in JOB_MODULES:
             importlib.import_module(name)
     except KeyboardInterrupt:  # Ctrl-C reaches the workers too: the sweep answers it, this one stays quiet
         pass
-    return fresh
