@@ -67,7 +67,12 @@ FORESTS = (RandomForestClassifier, ExtraTreesClassifier)  # whose predict is the
 
 def success_probability(model: Any, rows: pd.DataFrame) -> np.ndarray:
     """The predicted probability that each grasp succeeds (a fitted pipeline or search over dataset rows)."""
-    return model.predict_proba(rows)[:, list(model.classes_).index(True)]
+    return _of_success(model, model.predict_proba(rows))
+
+
+def _of_success(model: Any, probability: np.ndarray) -> np.ndarray:
+    """The success column of the model's `predict_proba`."""
+    return probability[:, list(model.classes_).index(True)]
 
 
 def score_rows(model: Any, rows: pd.DataFrame, label: Any) -> pd.DataFrame:
@@ -81,7 +86,7 @@ def score_rows(model: Any, rows: pd.DataFrame, label: Any) -> pd.DataFrame:
     else:
         predicted = model.predict(rows)
     return rows.assign(label=np.asarray(label, dtype=bool), predicted=np.asarray(predicted, dtype=bool),
-                       predicted_probability=probability[:, list(model.classes_).index(True)])
+                       predicted_probability=_of_success(model, probability))
 
 
 def scored_metrics(scored: pd.DataFrame) -> dict[str, float]:

@@ -32,13 +32,13 @@ log = logging.getLogger("graspexp")
 Chunk = tuple[int, list[int]]  # (the part it belongs to, its grasp ids)
 STOP_POLL_S = 0.2  # s between looks at a background run's stop event while its pool's chunks run
 
+Worlds = Annotated[int, Spec("the scenes' simulators a worker keeps built: a set's chunks come object by object, so a "
+                             "few suffice; each costs memory", ge=1)]
+
 
 def stopped(stop: threading.Event | None) -> bool:
     """Whether a run given `stop` (None: a run nothing stops) has been told to end."""
     return stop is not None and stop.is_set()
-
-Worlds = Annotated[int, Spec("the scenes' simulators a worker keeps built: a set's chunks come object by object, so a "
-                             "few suffice; each costs memory", ge=1)]
 
 
 @dataclass(frozen=True)
