@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -17,6 +19,7 @@ from conftest import ROOT, SMALL, alive, answers_ctrl_c, children, is_pool_worke
 from graspexp.core.errors import ConfigError
 from graspexp.dataset import POSE_COLUMNS
 from graspexp.stages import run
+from graspexp.tracking.tracker import Tracker
 
 PICTURES = ("grasps_eval.png", "grasps_3d_train.png", "grasps_3d_eval.png")  # render.enabled=true, the default
 EXPECTED_COLUMNS = {"grasp_id", "gripper", "object", "rel_x", "rel_y", "rel_z", "roll", "pitch", "yaw", "success"}
@@ -122,6 +125,16 @@ def test_fresh_grasps_simulated_while_the_model_trains_are_those_simulated_after
     pd.testing.assert_frame_equal(ahead, after, check_exact=True)
     assert {k: v for k, v in ahead_metrics.items() if k.startswith("eval/")} == \
         {k: v for k, v in after_metrics.items() if k.startswith("eval/")}
+
+
+def test_ctrl_c_while_a_fresh_store_is_created_waits_for_it(tmp_path: Path) -> None:
+    # Ctrl-C comes while the store's migrations run (they take seconds); it is raised once they are done, and the
+    # store opens: broken off halfway, no later run could open it.
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
+    with pytest.raises(KeyboardInterrupt):
+        Tracker(uri, "graspexp", None).experiment_id()
+    assert mlflow.MlflowClient(uri).get_experiment_by_name("graspexp") is not None
 
 
 @pytest.mark.parametrize(("moment", "overrides"), [

@@ -13,6 +13,7 @@ import time
 import urllib.error
 import urllib.request
 from collections.abc import Callable, Iterable, Mapping
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
@@ -27,6 +28,7 @@ from mlflow.exceptions import MlflowException
 
 from graspexp.core.errors import ConfigError, TrackingFault
 from graspexp.core.settings import Spec
+from graspexp.core.signals import held_interrupts
 
 if TYPE_CHECKING:  # the sweep callback imports this module: naming and parent runs need no learning libraries
     import pandas as pd
@@ -159,33 +161,41 @@ class Tracker:
 
     @_server_call
     def experiment_id(self) -> str:
-        """The experiment's id, creating it (and a fresh SQLite store) on first use."""
+        """The experiment's id, creating it (and a fresh store) on first use."""
         check_reachable(self.uri)
-        client = self.client
-        found = client.get_experiment_by_name(self.experiment)
-        if found is not None:
-            return found.experiment_id
-        location = None
-        if self.artifact_root and not is_server(self.uri):  # a server decides where its artifacts go
-            location = Path(self.artifact_root).resolve().as_uri()
-        return client.create_experiment(self.experiment, artifact_location=location)
+        with self._whole():
+            client = self.client
+            found = client.get_experiment_by_name(self.experiment)
+            if found is not None:
+                return found.experiment_id
+            location = None
+            if self.artifact_root and not is_server(self.uri):  # a server decides where its artifacts go
+                location = Path(self.artifact_root).resolve().as_uri()
+            return client.create_experiment(self.experiment, artifact_location=location)
+
+    def _whole(self) -> AbstractContextManager[None]:
+        """Ctrl-C held back until the block is done, over a database (SQLite's included): a fresh store's migrations
+        broken off halfway leave a store no later run can open. A server's store is the server's."""
+        return nullcontext() if is_server(self.uri) else held_interrupts()
 
     @_server_call
     def start(self, run_name: str, tags: Mapping[str, str], params: Mapping[str, Any],
               parent_run_id: str | None = None) -> Tracker:
-        """Open the job's run, a child of `parent_run_id` in a sweep; use as `with tracker.start(...):`."""
+        """Open the job's run, a child of `parent_run_id` in a sweep; use as `with tracker.start(...):`. Ctrl-C while
+        it opens ends it KILLED once it is open (_whole)."""
         if not self.enabled:
             return self
-        experiment_id = self.experiment_id()
         self._previous_uri = MLFLOW_TRACKING_URI.get()  # set_tracking_uri mirrors the URI here; None: never set
-        mlflow.set_tracking_uri(self.uri)
         try:
-            run = mlflow.start_run(experiment_id=experiment_id, run_name=run_name, parent_run_id=parent_run_id,
-                                   tags=dict(tags))
-            self.run_id = run.info.run_id
-            mlflow.log_params(flatten(params))
-        except BaseException:
-            self._close("FAILED")
+            with self._whole():
+                experiment_id = self.experiment_id()
+                mlflow.set_tracking_uri(self.uri)
+                run = mlflow.start_run(experiment_id=experiment_id, run_name=run_name, parent_run_id=parent_run_id,
+                                       tags=dict(tags))
+                self.run_id = run.info.run_id
+                mlflow.log_params(flatten(params))
+        except BaseException as error:
+            self._close("KILLED" if isinstance(error, KeyboardInterrupt) else "FAILED")
             raise
         return self
 
