@@ -127,6 +127,26 @@ def test_fresh_grasps_simulated_while_the_model_trains_are_those_simulated_after
         {k: v for k, v in after_metrics.items() if k.startswith("eval/")}
 
 
+def test_the_collections_trials_run_while_the_mlflow_run_opens(small_cfg, tmp_path: Path, monkeypatch) -> None:
+    # Here the run waits to open until a chunk has finished: a collection that began only once it was open would
+    # never get there. Its workers simulate while this process opens the run (and creates its store).
+    run_dir = tmp_path / "run"
+    opening = Tracker.start
+
+    def start_once_a_chunk_is_in(tracker: Tracker, *args: object, **kwargs: object) -> Tracker:
+        deadline = time.monotonic() + 60
+        while not list((run_dir / "chunks" / "collect").glob("chunk_*.parquet")):
+            assert time.monotonic() < deadline, "no chunk finished while the run was opening"
+            time.sleep(0.05)
+        return opening(tracker, *args, **kwargs)
+
+    monkeypatch.setattr(Tracker, "start", start_once_a_chunk_is_in)
+    metrics = run(small_cfg("stage=collect", "executor.workers=2"), run_dir)
+    logged = runs(tmp_path)
+    assert logged["status"].tolist() == ["FINISHED"] and logged["metrics.collect/grasps"].tolist() == [16]
+    assert metrics["collect/grasps"] == 16
+
+
 def test_ctrl_c_while_a_fresh_store_is_created_waits_for_it(tmp_path: Path) -> None:
     # Ctrl-C comes while the store's migrations run (they take seconds); it is raised once they are done, and the
     # store opens: broken off halfway, no later run could open it.
@@ -138,7 +158,8 @@ def test_ctrl_c_while_a_fresh_store_is_created_waits_for_it(tmp_path: Path) -> N
 
 
 @pytest.mark.parametrize(("moment", "overrides"), [
-    ("stage train", ["train.repeats=4", "classifier.grid=[{n_estimators:[200]}]"]),  # a training that takes a while
+    ("simulated while the model trains", ["train.repeats=4", "classifier.grid=[{n_estimators:[200]}]"]),  # a training
+    # that takes a while
     ("waiting for the fresh grasps", []),  # a quick one: the evaluate stage waits for them
 ])
 def test_ctrl_c_stops_the_fresh_grasps_simulated_beside_the_training(tmp_path: Path, moment: str,

@@ -51,24 +51,32 @@ def tree_cpu() -> dict[int | str, float]:
 
 
 class Clock:
-    """`with Clock() as clock:` then `clock.wall` and `clock.cpu` (s). A worker that ended in between is in
-    `own` at the end, less what it had used at the start (a pool that outlives a stage: the fresh grasps simulated
-    during training); one started in between counts whole."""
+    """`with Clock() as clock:` (or `clock = Clock().start()` ... `clock.stop()`, for work that does not nest) then
+    `clock.wall` and `clock.cpu` (s). A worker that ended in between is in `own` at the end, less what it had used
+    at the start (a pool that outlives a stage: the fresh grasps simulated during training); one started in between
+    counts whole."""
 
     wall: float = 0.0
     cpu: float = 0.0
 
-    def __enter__(self) -> Clock:
+    def start(self) -> Clock:
         (self._cpu, self._children), self._wall = _tree(), time.perf_counter()
         return self
 
+    def __enter__(self) -> Clock:
+        return self.start()
+
     def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
                  trace: TracebackType | None) -> None:
+        self.stop()
+
+    def stop(self) -> Clock:
         self.wall = time.perf_counter() - self._wall
         now = tree_cpu()
         # A child live at the start and waited for since is in `own` whole: its CPU before the start is not ours.
         before_start = sum(self._cpu[pid] for pid in self._children if pid not in now)
         self.cpu = sum(value - self._cpu.get(key, 0.0) for key, value in now.items()) - before_start
+        return self
 
     def metrics(self, name: str) -> dict[str, float]:
         """`<name>_wall_s` and `<name>_cpu_s`: the names every timed piece logs under `time/`."""

@@ -4,7 +4,8 @@ replay.
 `run` checks the whole config first (graspexp.stages.settings and .checks), so nothing is simulated, logged
 or written for a config that cannot finish; then runs the stages `stage` names, one after another, logging
 each one's wall and CPU seconds (`time/<stage>_wall_s`, `time/<stage>_cpu_s`). A stage's `ahead` work starts as
-the stage before it does: the evaluation's fresh grasps are simulated while the model trains, by the workers that
+the stage before it does, the first stage's as the job's MLflow run opens: the collection's trials run while this
+process opens the run, and the evaluation's fresh grasps are simulated while the model trains, by the workers that
 ran the collection (the executor keeps them for the job). A stage that reads
 another run's file takes that file's scene (graspexp.stages.scene), and a run folder named after the configured
 scene is renamed after the scene used.
@@ -60,23 +61,41 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None, chosen: C
     if renamed != run_dir and moved is not None:
         moved(renamed)
     job = Job(scene, renamed, sweep)
-    with job.tracked(opens_run=all(stage.opens_run for stage in stages)), job.executor.keeping():
+    with job.executor.keeping():
         try:
-            for stage, following in zip(stages, (*stages[1:], None)):
-                if following is not None and following.ahead is not None:
-                    started = following.ahead(job)
-                    if started is not None:
-                        job.ahead[following.name] = started
-                log.info("stage %s", stage.name)
-                with Clock() as clock:
-                    stage.run(job)
-                # What the stage cost, its worker processes included: compare runs and find the slow stage.
-                job.log_metrics("time", clock.metrics(stage.name))
-                job.write_metrics()
-        finally:  # a stage that failed or was interrupted: work started for the next one stops too
+            _run_stages(job, stages)
+        finally:  # a stage that failed or was interrupted: work started for a later one stops too
             for work in job.ahead.values():
                 work.cancel()
     return job.metrics
+
+
+def _run_stages(job: Job, stages: tuple[Stage, ...]) -> None:
+    """Each stage in turn inside the job's MLflow run, timed: what it cost, its worker processes included, to compare
+    runs and find the slow stage. The first stage starts before the run opens, with its own ahead work (a
+    collection's trials, on the executor's workers), so those cores are busy while this process opens the run and,
+    the first time, creates its store; its time includes the opening."""
+    following = (*stages[1:], None)
+    clock = _start(job, stages[0], stages[0], following[0])
+    with job.tracked(opens_run=all(stage.opens_run for stage in stages)):
+        for number, (stage, after) in enumerate(zip(stages, following)):
+            if number:
+                clock = _start(job, stage, after)
+            stage.run(job)
+            job.log_metrics("time", clock.stop().metrics(stage.name))
+            job.write_metrics()
+
+
+def _start(job: Job, stage: Stage, *ahead_of: Stage | None) -> Clock:
+    """Log `stage`, start its clock, then the ahead work of the stages in `ahead_of`."""
+    log.info("stage %s", stage.name)
+    clock = Clock().start()
+    for later in ahead_of:
+        if later is not None and later.ahead is not None:
+            started = later.ahead(job)
+            if started is not None:
+                job.ahead[later.name] = started
+    return clock
 
 
 def _named_after(run_dir: Path, configured: Settings, scene: Scene) -> Path:

@@ -3,7 +3,8 @@
 A typo can otherwise surface hours into a collection, or never. Settings.from_config has checked every
 key's type and bounds; here the components are built as the stages will build them (their URDFs parsed,
 scikit-learn judging the classifier's values), the run directory is tried, the dataset and model files
-the stages will read are loaded and checked, and the rules that tie sections together are applied.
+the stages will read are loaded and checked, a tracking server is asked whether it answers, and the rules that
+tie sections together are applied.
 Every failure is one ConfigError.
 """
 
@@ -26,6 +27,7 @@ from graspexp.stages.collect import reference_grasps
 from graspexp.stages.replay import stored_grasp
 from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
+from graspexp.tracking.tracker import check_reachable
 
 
 def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
@@ -55,6 +57,8 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     _check_collection(settings, stages)
     if "replay" in stages:
         stored_grasp(settings)  # the file, the grasp, its scene and the film's format
+    if settings.tracking.enabled:
+        check_reachable(settings.tracking.uri)  # the collection's trials start as the job's MLflow run opens
 
 
 def _check_output_dir(run_dir: Path) -> None:

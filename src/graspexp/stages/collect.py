@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import logging
 import shutil
+import threading
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 
 import pandas as pd
 
+from graspexp.core.background import Background
 from graspexp.core.errors import ConfigError
 from graspexp.dataset import GraspOutcome, load_dataset, write_dataset
 from graspexp.learn.active import ChoosingModel, collect_actively
@@ -31,11 +33,8 @@ def collect(job: Job) -> None:
         store = job.resumed_store("collect", COLLECT_STREAM)
         df = _collect_actively(job, partial(simulate_grasps, job.spec, stream=COLLECT_STREAM, store=store,
                                             executor=job.executor, progress=settings.progress))
-    else:  # collect.num_grasps per object: a set's members are simulated as runs of each alone would be
-        ids = list(range(settings.num_grasps))
-        parts = [Part(scene.spec, ids, store) for scene, store in job.member_stores("collect", COLLECT_STREAM)]
-        df = pd.concat(run_parts(parts, partial(collect_task, stream=COLLECT_STREAM), job.executor,
-                                 settings.progress), ignore_index=True)
+    else:
+        df = pd.concat(job.ahead_or(NAME, partial(_simulated, job)), ignore_index=True)
     path = write_dataset(df, job.run_dir, scene=job.scene.record)
     found = {"grasps": len(df), "success_rate": float(df["success"].mean())}
     found.update({f"outcome_{o.value}": float((df["outcome"] == o.value).mean()) for o in GraspOutcome})
@@ -82,4 +81,22 @@ def _collect_actively(job: Job, simulate: Callable[[list[int]], pd.DataFrame]) -
                                 ChoosingModel(tunable, s.train, s.seed))
 
 
-STAGE = Stage("collect", collect)
+def _simulated(job: Job, stop: threading.Event | None = None) -> list[pd.DataFrame]:
+    """collect.num_grasps random grasps per object: a set's members are simulated as runs of each alone would be."""
+    settings = job.settings.collect
+    ids = list(range(settings.num_grasps))
+    parts = [Part(scene.spec, ids, store) for scene, store in job.member_stores("collect", COLLECT_STREAM)]
+    return run_parts(parts, partial(collect_task, stream=COLLECT_STREAM), job.executor, settings.progress, stop=stop)
+
+
+def simulate_ahead(job: Job) -> Background[list[pd.DataFrame]] | None:
+    """The random grasps, simulated by the executor's worker processes from the stage's start, while this process
+    opens the job's MLflow run (collect comes first). Not when the trials would run in this process, nor in active
+    rounds, which need a model."""
+    if job.settings.collect.sampling == "active" or not job.executor.beside:
+        return None
+    return Background(partial(_simulated, job), "collection")
+
+
+NAME = "collect"
+STAGE = Stage(NAME, collect, ahead=simulate_ahead)

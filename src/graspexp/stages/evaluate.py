@@ -67,29 +67,25 @@ def _simulated(job: Job, members: list[tuple[Scene, ChunkStore]],
 
 
 def simulate_ahead(job: Job) -> Background[list[tuple[Scene, pd.DataFrame]]] | None:
-    """The fresh grasps, simulated by the executor's worker processes while this process trains the model: training
-    keeps one core busy, the others would sit idle. Not when the trials would run in this process, nor when every
-    fresh grasp is already done (collect.resume). They are the same grasps either way: each is drawn from (seed,
-    stream, grasp id)."""
+    """The fresh grasps, simulated by the executor's worker processes while this process trains the model (or, in
+    stage=evaluate, opens the job's MLflow run): training keeps one core busy, the others would sit idle. Not when
+    the trials would run in this process, nor when every fresh grasp is already done (collect.resume). They are the
+    same grasps either way: each is drawn from (seed, stream, grasp id)."""
     if not job.executor.beside:
         return None
     members = job.member_stores("evaluate", EVALUATE_STREAM, job.scene.evaluated)
     wanted = set(range(job.settings.evaluate.num_grasps))
     if all(wanted <= store.done_ids() for _, store in members):
         return None
-    log.info("the fresh grasps for evaluation are simulated while the model trains")
+    log.info("the fresh grasps for evaluation are simulated while %s",
+             "the job's MLflow run opens" if job.settings.stage == NAME else "the model trains")
     return Background(partial(_simulated, job, members), "fresh grasps")
 
 
 def _fresh(job: Job, scene: Scene) -> list[tuple[Scene, pd.DataFrame]]:
-    """The fresh grasps simulated ahead (simulate_ahead), else now. Ahead, they stay in `job.ahead` until they are
-    in: an interrupt while the stage waits for them stops them, as it would during training."""
-    ahead = job.ahead.get(NAME)
-    if ahead is None:
-        return _simulated(job, job.member_stores("evaluate", EVALUATE_STREAM, scene))
-    if ahead.running:
-        log.info("waiting for the fresh grasps simulated since training began")
-    return ahead.result()
+    """The fresh grasps simulated ahead (simulate_ahead), else now."""
+    return job.ahead_or(NAME, lambda: _simulated(job, job.member_stores("evaluate", EVALUATE_STREAM, scene)),
+                        waiting="the fresh grasps simulated ahead")
 
 
 def evaluate(job: Job) -> None:

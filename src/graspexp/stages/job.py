@@ -10,7 +10,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import pandas as pd
 
@@ -27,6 +27,7 @@ from graspexp.tracking.naming import SWEPT_PARAMS, SweepJob, run_name, run_tags
 from graspexp.tracking.tracker import Tracker
 
 log = logging.getLogger("graspexp")
+T = TypeVar("T")
 
 
 @dataclass
@@ -125,6 +126,19 @@ class Job:
                 log.info("resume: %d finished %s chunks taken from %s", store.adopt(earlier), name, earlier)
         return store
 
+    def ahead_or(self, stage: str, now: Callable[[], T], waiting: str | None = None) -> T:
+        """What `stage`'s ahead work returned (logging `waiting` if it is still running), else `now()`. The work stays
+        in `ahead` until it is in, so an interrupt while the stage waits for it stops it; then it is gone, and
+        nothing of it runs beside later stages."""
+        work = self.ahead.get(stage)
+        if work is None:
+            return now()
+        if waiting is not None and work.running:
+            log.info("waiting for %s", waiting)
+        value = work.result()
+        del self.ahead[stage]
+        return value
+
     def dataset_from(self, source: str | None, key: str) -> pd.DataFrame:
         """The dataset named by `source`, else this job's own (in memory or in its run directory)."""
         if source is not None:
@@ -141,8 +155,8 @@ def expected_poses(simulator: Simulator, stream: int, ids: list[int]) -> pd.Data
 class Stage:
     """One entry of the stage table. `opens_run`: the job's MLflow run is open around it (the report reads
     other runs and records itself in its own run or the sweep's parent). `ahead`: work of this stage that needs
-    nothing from the stage before it, started in the background as that one starts (None from it: not worth it
-    here); the stage takes it from `job.ahead`."""
+    nothing from the stage before it, started in the background as that one starts, or as the job's MLflow run opens
+    for the first stage (None from it: not worth it here); the stage takes it from `job.ahead`."""
 
     name: str
     run: Callable[[Job], None]

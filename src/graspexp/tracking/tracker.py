@@ -9,6 +9,7 @@ worker runs one job after another in the same process.
 from __future__ import annotations
 
 import functools
+import logging
 import time
 import urllib.error
 import urllib.request
@@ -34,6 +35,10 @@ if TYPE_CHECKING:  # the sweep callback imports this module: naming and parent r
     import pandas as pd
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+# MLflow's two lines as it creates a store's tables ("Creating initial MLflow database tables...") would land in the
+# collection's progress bar: its trials run while the job's run opens (graspexp.stages). Its warnings still show.
+logging.getLogger("mlflow.store.db.utils").setLevel(logging.WARNING)
 
 
 TRACKING_URIS = ("sqlite:///path/to/mlflow.db, http(s)://host[:port], postgresql, mysql or "
@@ -182,7 +187,7 @@ class Tracker:
     def start(self, run_name: str, tags: Mapping[str, str], params: Mapping[str, Any],
               parent_run_id: str | None = None) -> Tracker:
         """Open the job's run, a child of `parent_run_id` in a sweep; use as `with tracker.start(...):`. Ctrl-C while
-        it opens ends it KILLED once it is open (_whole)."""
+        it opens (the collection's trials run meanwhile) ends it KILLED once it is open (_whole)."""
         if not self.enabled:
             return self
         self._previous_uri = MLFLOW_TRACKING_URI.get()  # set_tracking_uri mirrors the URI here; None: never set
