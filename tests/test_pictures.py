@@ -50,8 +50,9 @@ def collected(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_a_stored_grasp_replays_to_its_stored_outcome_on_film(collected: Path, tmp_path: Path) -> None:
     dataset = pd.read_parquet(collected)
     grasp = dataset[dataset["outcome"] == "success"].iloc[0] if dataset["success"].any() else dataset.iloc[0]
-    # The current config is another scene (the defaults: three fingers, the duck): the run's own is replayed.
-    run(compose_config(["stage=replay", "tracking.enabled=false", f"replay.dataset={collected}",
+    # The current config is another scene (the defaults: three fingers, the duck): the run's own is replayed. A replay
+    # logs nothing, so a tracking server that is not there (nothing listens on port 9 of this host) does not stop it.
+    run(compose_config(["stage=replay", "tracking.uri=http://127.0.0.1:9", f"replay.dataset={collected}",
                         f"replay.grasp_id={grasp['grasp_id']}", "replay.fps=5"]), tmp_path)
     film = iio.imread(tmp_path / f"grasp_{grasp['grasp_id']}.gif", index=None)
     assert film.shape[0] > 3 and film.shape[1:3] == (240 + 18, 320)

@@ -57,7 +57,7 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     _check_collection(settings, stages)
     if "replay" in stages:
         stored_grasp(settings)  # the file, the grasp, its scene and the film's format
-    if settings.tracking.enabled:
+    if settings.tracking.enabled and "replay" not in stages:  # a replay logs nothing
         check_reachable(settings.tracking.uri)  # the collection's trials start as the job's MLflow run opens
 
 
