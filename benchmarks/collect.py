@@ -59,8 +59,9 @@ TARGET_SCALING = 90.0  # % of the CPU-bound loop's speed-up
 def framework_run(spec: SceneSpec, ids: list[int], folder: Path, workers: int) -> tuple[Timed, list[str]]:
     """Time (CPU: this process and its workers) and outcomes of `simulate_grasps`, the path collect and
     evaluate take, chunk files included."""
-    from graspexp.sim.collection import ChunkStore, fingerprint, simulate_grasps
-    from graspexp.sim.executors import ProcessExecutor
+    from graspexp.execution.chunks import ChunkStore, fingerprint
+    from graspexp.execution.driver import simulate_grasps
+    from graspexp.execution.executors import ProcessExecutor
     from graspexp.sim.simulator import COLLECT_STREAM
 
     store = ChunkStore(folder, fingerprint(spec, f"collect:{COLLECT_STREAM}"))
@@ -111,7 +112,7 @@ def import_cost(code: str) -> tuple[float, float]:
 def print_worker_imports() -> None:
     """What a spawned worker imports before its first trial, alone and as a worker of run.py (which
     re-imports run.py as __mp_main__ first)."""
-    worker = "graspexp.sim.worker"
+    worker = "graspexp.execution.worker"
     engine = import_cost(f"import {worker}")
     under_run_py = import_cost(f"import runpy\nrunpy.run_path('run.py', run_name='__mp_main__')\nimport {worker}")
     print(f"worker imports: the engine ({worker}) {engine[0]:.2f} s, {engine[1]:.0f} MB; a worker "

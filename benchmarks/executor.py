@@ -67,9 +67,10 @@ def members(objects: int, overrides: list[str]) -> list[Any]:
 
 def collect(name: str, executor: Any, scenes: list[Any], grasps: int, folder: Path) -> Collected:
     """The collection as the collect stage runs it (run_parts over each member's store), timed from the driver."""
-    from graspexp.sim.collection import ChunkStore, Part, fingerprint, run_parts
+    from graspexp.execution.chunks import ChunkStore, fingerprint
+    from graspexp.execution.driver import Part, run_parts
     from graspexp.sim.simulator import COLLECT_STREAM
-    from graspexp.sim.worker import collect_task
+    from graspexp.execution.worker import collect_task
 
     parts = [Part(member.spec, list(range(grasps)), ChunkStore(folder / member.settings.object["name"],
                                                               fingerprint(member.spec, "bench")))
@@ -111,7 +112,7 @@ def round_trip(ray: Any, rows: list[dict[str, Any]], calls: int = 200) -> float:
 
 def driver_write(rows: list[dict[str, Any]], folder: Path, chunks: int = 200) -> float:
     """Seconds the driver spends writing one chunk (its parquet file and index line)."""
-    from graspexp.sim.collection import ChunkStore
+    from graspexp.execution.chunks import ChunkStore
 
     store = ChunkStore(folder, "bench")
     start = time.perf_counter()
@@ -151,8 +152,8 @@ def main() -> None:
     import ray
     from ray.cluster_utils import Cluster
 
-    from graspexp.sim.executors import LocalExecutor, ProcessExecutor
-    from graspexp.sim.ray_executor import RayExecutor, connect
+    from graspexp.execution.executors import LocalExecutor, ProcessExecutor
+    from graspexp.execution.ray_cluster import RayExecutor, connect
 
     load = Load()
     print_machine()

@@ -61,8 +61,9 @@ def variant_spec(spec: SceneSpec, variant: str) -> SceneSpec:
 
 def collect(spec: SceneSpec, ids: list[int], folder: Path, workers: int) -> tuple[pd.DataFrame, Timed]:
     """The rows of `ids` (those already in `folder` reused) and the time the new ones took."""
-    from graspexp.sim.collection import ChunkStore, fingerprint, run_chunked
-    from graspexp.sim.executors import ProcessExecutor
+    from graspexp.execution.chunks import ChunkStore, fingerprint
+    from graspexp.execution.driver import run_chunked
+    from graspexp.execution.executors import ProcessExecutor
     from graspexp.sim.simulator import COLLECT_STREAM
 
     store = ChunkStore(folder, fingerprint(spec, f"collect:{COLLECT_STREAM}"))
@@ -74,7 +75,7 @@ def collect(spec: SceneSpec, ids: list[int], folder: Path, workers: int) -> tupl
 def nudged(spec: SceneSpec, rows: pd.DataFrame, grasps: int, nudges: int, folder: Path, workers: int) -> pd.DataFrame:
     """The audit's table for a seeded sample of `grasps` of `rows`, nudged `nudges` times at 0.01 mm each."""
     from graspexp.sim.audit import AuditLevel, AuditSettings, audit_grasps
-    from graspexp.sim.executors import ProcessExecutor
+    from graspexp.execution.executors import ProcessExecutor
 
     settings = AuditSettings(grasps=grasps, perturbations=nudges, levels=(AuditLevel(*CHAOS),))
     return audit_grasps(spec, rows.reset_index(), settings, folder, ProcessExecutor(workers=workers)).set_index("grasp_id")

@@ -17,8 +17,9 @@ import pytest
 from conftest import ROOT, alive, answers_ctrl_c, children, compose_config, is_pool_worker, spec_of, tracking_overrides
 from dying_worker import die
 from graspexp.core.errors import ConfigError, WorkerFault
-from graspexp.sim.collection import ChunkStore, run_chunked, simulate_grasps
-from graspexp.sim.executors import ProcessExecutor
+from graspexp.execution.chunks import ChunkStore
+from graspexp.execution.driver import run_chunked, simulate_grasps
+from graspexp.execution.executors import ProcessExecutor
 from graspexp.sim.simulator import COLLECT_STREAM
 from graspexp.stages import run
 

@@ -12,9 +12,10 @@ import pytest
 from conftest import compose_config, spec_of
 from graspexp import scene
 from graspexp.core.errors import ConfigError
-from graspexp.sim import collection
-from graspexp.sim.collection import INDEX, ChunkStore, simulate_grasps
-from graspexp.sim.executors import LocalExecutor, ProcessExecutor
+from graspexp.execution import chunks
+from graspexp.execution.chunks import INDEX, ChunkStore
+from graspexp.execution.driver import simulate_grasps
+from graspexp.execution.executors import LocalExecutor, ProcessExecutor
 from graspexp.sim.simulator import COLLECT_STREAM
 
 SMALL = ["debug=small", "gripper=two", "object=cube"]
@@ -37,7 +38,7 @@ def test_a_resume_reads_the_index_not_the_chunk_files(tmp_path: Path, monkeypatc
     simulate_grasps(spec, list(range(6)), COLLECT_STREAM, ChunkStore(folder, "f"), LocalExecutor(chunk_size=2))
     reads: list[Path] = []
     real = pd.read_parquet
-    monkeypatch.setattr(collection.pd, "read_parquet", lambda path, **kw: reads.append(Path(path)) or real(path, **kw))
+    monkeypatch.setattr(chunks.pd, "read_parquet", lambda path, **kw: reads.append(Path(path)) or real(path, **kw))
     assert ChunkStore(folder, "f").done_ids() == set(range(6)) and reads == []
     lines = (folder / INDEX).read_text().splitlines()
     (folder / INDEX).write_text("\n".join(lines[:-1]) + "\n" + lines[-1][:10])  # a run died writing its last line
@@ -56,4 +57,4 @@ def test_ray_not_installed_is_one_line_naming_the_extra(monkeypatch: pytest.Monk
 
 def test_local_runs_one_worker_and_says_what_runs_more() -> None:
     with pytest.raises(ConfigError, match=r"executor.workers=2 .*executor=processes or executor=ray"):
-        scene(["executor=local", "executor.workers=2"]).settings  # noqa: B018
+        scene(["executor=local", "executor.workers=2"]).executor  # noqa: B018 - built as the checks build it

@@ -1,7 +1,7 @@
 """The layers as the code draws them: who imports whom, and what a notebook that loads a model needs.
 
-`core` at the bottom, `dataset` the contract, `sim` and `learn` side by side above it, `tracking` beside
-them, `stages` composing all of them, `config` (conf/ over the settings' schemas) above the stages and `cli` on
+`core` at the bottom, `dataset` the contract, `sim` and `learn` side by side above it, `execution` (how trials
+run) above `sim`, `tracking` beside them, `stages` composing all of them, `config` (conf/ over the settings' schemas) above the stages and `cli` on
 top, beside `launcher` (how a sweep's jobs start). Only `sim` loads PyBullet.
 """
 
@@ -24,9 +24,10 @@ ALLOWED = {
     "core": set(),
     "dataset": {"core"},
     "sim": {"core", "dataset"},
+    "execution": {"core", "dataset", "sim"},  # how trials run: its workers build simulators
     "learn": {"core", "dataset"},
     "tracking": {"core"},
-    "stages": {"core", "dataset", "sim", "learn", "tracking"},
+    "stages": {"core", "dataset", "sim", "execution", "learn", "tracking"},
     "config": {"core", "stages"},  # conf/ composed over the schemas the settings declare
     "reference": {"core", "config", "stages"},  # the config reference generated from both
     "launcher": {"core", "tracking"},  # how a sweep's jobs start (it names the modules a job imports, as text)

@@ -26,7 +26,8 @@ from graspexp.learn.metrics import planning_metrics, roc_auc, top_k_success
 from graspexp.learn.models import load_model, model_pipeline, save_model
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import TrainSettings, balance_classes, train_classifier, tuned_params
-from graspexp.sim.collection import ChunkStore, fingerprint, simulate_grasps
+from graspexp.execution.chunks import ChunkStore, fingerprint
+from graspexp.execution.driver import simulate_grasps
 from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.pose import Pose
 from graspexp.sim.simulator import EVALUATE_STREAM

@@ -22,7 +22,7 @@ from hydra import compose, initialize_config_dir
 
 from conftest import CONF, ROOT, tracking_overrides
 from graspexp.core.errors import ConfigError, TrackingFault
-from graspexp.sim.executors import ExecutorParameters
+from graspexp.execution.executors import ExecutorParameters
 from graspexp.stages import run
 from graspexp.tracking.sweep import PARENT_FILE, MlflowSweep
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = ROOT / "src" / "graspexp"
-LAYERS = ("core", "dataset", "sim", "learn", "tracking", "stages", "config", "reference", "cli")
+LAYERS = ("core", "dataset", "sim", "execution", "learn", "tracking", "stages", "config", "reference", "cli")
 # the repository's other top-level entries: path -> a file whose docstring describes it, or the description itself
 OUTSIDE = {
     "run.py": ROOT / "run.py",

@@ -172,12 +172,12 @@ def _declared(cfg: Any, key: str) -> bool:
 
 
 def _keys(node: Any, prefix: str = "") -> Iterator[str]:
-    """Every dotted key of a composed config (a value still missing, `???`, included)."""
-    from omegaconf import DictConfig
+    """Every dotted key of a composed config (a value still missing, `???`, included), read unresolved."""
+    from omegaconf import OmegaConf
 
-    for key in node.keys():
+    values = OmegaConf.to_container(node, resolve=False) if OmegaConf.is_config(node) else node
+    for key, child in values.items():
         path = f"{prefix}{key}"
         yield path
-        child = node._get_node(key)
-        if isinstance(child, DictConfig) and not child._is_missing():
+        if isinstance(child, dict):
             yield from _keys(child, f"{path}.")

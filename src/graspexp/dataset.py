@@ -24,6 +24,7 @@ MODEL_INPUT_COLUMNS = [*POSE_COLUMNS, *QUATERNION_COLUMNS]  # every dataset colu
 SURFACE_PREFIX = "surface_"  # columns a geometry model reads, computed from an object's surface (graspexp.learn.geometry)
 FINAL_POSE_COLUMNS = ["final_x", "final_y", "final_z", "final_qx", "final_qy", "final_qz", "final_qw"]
 REQUIRED_COLUMNS = [*POSE_COLUMNS, "grasp_id", "success"]
+FAILURE_COLUMN = "failure"  # why a `failed` grasp was not run; present only in a dataset that holds one
 # A parquet file's metadata key for the scene its rows were simulated in (gripper, object, sampler, protocol, sim as
 # the run composed them), so a stage that reads the file can take its scene rather than the configured one.
 SCENE_KEY = b"graspexp.scene"
@@ -40,7 +41,7 @@ class GraspOutcome(str, Enum):
     DROPPED = "dropped"
     FEW_CONTACTS = "few_contacts"
     UNSTABLE = "unstable"
-    FAILED = "failed"  # the worker process running it died twice: nothing was measured
+    FAILED = "failed"  # no trial ran (its worker died twice, its sampler found no candidate): nothing was measured
 
     @classmethod
     def unusable(cls) -> set[str]:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import importlib
 import logging
+import math
 import threading
 from typing import Any
 
@@ -19,6 +20,7 @@ from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
+from graspexp.core.adapters import BASIC_SWEEPER, joblib_parallel_arguments
 from graspexp.core.settings import cores
 
 log = logging.getLogger("graspexp")
@@ -53,25 +55,19 @@ def jobs_at_once(hydra_cfg: DictConfig) -> int:
 def parallel_arguments(launcher: DictConfig) -> dict[str, Any]:
     """The arguments the joblib launcher gives `joblib.Parallel` for this launcher config (as its `launch` does),
     so a pool started with them is the one it reuses."""
-    from hydra_plugins.hydra_joblib_launcher._core import process_joblib_cfg
-
     arguments = {key: value for key, value in OmegaConf.to_container(launcher, resolve=True).items()
                  if key != "_target_"}
-    arguments["backend"] = "loky"
-    process_joblib_cfg(arguments)
-    return arguments
+    return joblib_parallel_arguments({**arguments, "backend": "loky"})
 
 
 def sweep_size(config: DictConfig) -> int | None:
-    """The number of jobs the basic sweeper makes of this multirun (None under another sweeper)."""
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-    from hydra.utils import get_class
-
+    """The number of jobs the basic sweeper makes of this multirun: every combination of its swept values (None
+    under another sweeper)."""
     from graspexp.tracking.sweep import sweep_overrides
 
-    if not issubclass(get_class(str(config.hydra.sweeper.get("_target_", ""))), BasicSweeper):
+    if config.hydra.sweeper.get("_target_") != BASIC_SWEEPER:
         return None
-    return sum(len(batch) for batch in BasicSweeper.split_arguments(sweep_overrides(config), None))
+    return math.prod(len(list(o.sweep_string_iterator())) for o in sweep_overrides(config) if o.is_sweep_override())
 
 
 class WarmWorkers(Callback):

@@ -28,6 +28,9 @@ class ConfigError(GraspexpError):
         message = f"{key}={value!r} is not valid: expected {self.allowed}"
         super().__init__(message if self.hint is None else f"{message}\n  hint: {self.hint}")
 
+    def __reduce__(self) -> tuple[Any, ...]:  # raised in a worker process, read in the driver's: pickled with its args
+        return type(self), (self.key, self.value, self.allowed, self.hint)
+
 
 class RunFault(GraspexpError):
     """The run could not go on for a reason outside its config (the disk, the tracking server, the

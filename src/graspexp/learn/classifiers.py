@@ -22,6 +22,7 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
+from graspexp.core.adapters import check_estimator_parameters
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec, plain
 from graspexp.dataset import POSE_COLUMNS
@@ -114,7 +115,7 @@ def check_classifier(classifier: Mapping[str, Any], seed: int) -> None:
                for grid in tunable.grid for key, candidates in grid.items() for value in candidates]
     for key, name, value in values:
         try:
-            estimator().set_params(**{name: value})._validate_params()  # scikit-learn's own parameter check
+            check_estimator_parameters(estimator().set_params(**{name: value}))
         except (TypeError, ValueError) as error:  # its InvalidParameterError is both
             found = re.search(r"must be (.*?)\. Got", str(error))
             raise ConfigError(f"{key}.{name}", value, found.group(1) if found else str(error)) from error

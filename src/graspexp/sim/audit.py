@@ -1,23 +1,17 @@
 """The label audit's trials: a sample of a dataset's usable grasps executed again in fresh worker processes
 (does the label come out the same, is the final object pose bit-identical), then under small pose
 perturbations (how often the label flips). A perturbed trial that ends `unstable` has no label, as in
-training: it is counted apart, not as a flip. The stage (graspexp.stages.audit) turns the table into figures.
+training: it is counted apart, not as a flip. The stage (graspexp.stages.audit) runs them on the job's executor and turns the table into figures.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
-from pathlib import Path
 from typing import Annotated, Any
-
-import pandas as pd
 
 from graspexp.core.settings import Spec
 from graspexp.dataset import FINAL_POSE_COLUMNS, GraspOutcome
-from graspexp.sim.collection import ChunkStore, fingerprint, run_chunked
-from graspexp.sim.executors import Executor
-from graspexp.sim.simulator import AUDIT_KEY, COLLECT_STREAM, Perturbations, SceneSpec, Simulator, result_row
+from graspexp.sim.simulator import AUDIT_KEY, COLLECT_STREAM, Perturbations, Simulator, result_row
 
 
 @dataclass(frozen=True)
@@ -63,17 +57,3 @@ class AuditSettings:
     perturbations: Annotated[int, Spec("nudged re-executions per grasp and level", ge=1)] = 3
     levels: Annotated[tuple[AuditLevel, ...], Spec("nudge sizes: a list of {position_std: m, rotation_std: rad}")] = (
         AuditLevel(0.001, 0.017453), AuditLevel(0.00001, 0.00017453))
-
-
-def audit_grasps(spec: SceneSpec, dataset: pd.DataFrame, settings: AuditSettings, folder: Path,
-                 executor: Executor) -> pd.DataFrame:
-    """Re-execute a seeded sample of the rows of `dataset` (its usable rows: the stage passes those), each
-    nudged `perturbations` times per level; returns one row per grasp: its label, the label again, whether
-    the final pose is identical, and per level the nudged runs, how many were judged and how many flipped."""
-    sample = dataset.sample(n=min(settings.grasps, len(dataset)), random_state=spec.seed).sort_values("grasp_id")
-    reference = {int(row["grasp_id"]): {col: row[col] for col in ["success", *FINAL_POSE_COLUMNS]}
-                 for _, row in sample.iterrows()}
-    levels, count = list(settings.levels), settings.perturbations
-    task = partial(audit_task, reference=reference, levels=tuple(levels), count=count)
-    store = ChunkStore(folder, fingerprint(spec, f"audit:{sorted(reference)}:{levels}:{count}"))
-    return run_chunked(spec, task, sorted(reference), store, executor, fresh_processes=True)

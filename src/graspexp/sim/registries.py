@@ -9,5 +9,3 @@ GRIPPERS = Registry("gripper", ["graspexp.sim.grippers"], runtime=("physics",))
 OBJECTS = Registry("object", ["graspexp.sim.objects", "graspexp.sim.object_sets"])
 # A sampler may take the hand's geometry and the object's surface at rest (graspexp.sim.samplers.build_sampler).
 SAMPLERS = Registry("sampler", ["graspexp.sim.samplers"], runtime=("surface", "hand"), named=True)
-# How a collection's chunks run (graspexp.sim.executors): here, in a process pool, on a Ray cluster.
-EXECUTORS = Registry("executor", ["graspexp.sim.executors", "graspexp.sim.ray_executor"])

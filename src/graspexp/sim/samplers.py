@@ -137,6 +137,22 @@ def build_sampler(cfg: Mapping[str, Any], hand: HandGeometry, surface: Callable[
 MAX_DRAWS = 1000  # draws of `tries` pairs before a surface sampler gives up: no candidate exists
 
 
+class NoCandidate(Exception):
+    """A sampler gave up on one grasp's draw: no candidate it could find on this object. A fault of that grasp (its
+    row is recorded `failed`, saying so), not of the config: the same sampler may find candidates for the others.
+    Where a config is judged on one draw (a preparation check), `config_error` is what it says."""
+
+    def __init__(self, key: str, value: Any, allowed: str, hint: str) -> None:
+        self.key, self.value, self.allowed, self.hint = key, value, allowed, hint
+        super().__init__(f"no candidate: {key}={value!r} found none ({allowed}; {hint})")
+
+    def __reduce__(self) -> tuple[Any, ...]:  # raised in a worker process, read in the driver's
+        return type(self), (self.key, self.value, self.allowed, self.hint)
+
+    def config_error(self) -> ConfigError:
+        return ConfigError(self.key, self.value, self.allowed, self.hint)
+
+
 class _Faces:
     """A mesh's triangles (f, 3, 3), outward normals and area shares, read once: trimesh checks its caches on
     every property access."""
@@ -266,7 +282,7 @@ class AntipodalSampler:
                 midpoint = (first[k] + second[k]) / 2.0
                 return GraspCandidate(tuple(directions[k].tolist()), orientation, self.distance,
                                       tuple((midpoint - np.asarray(self.surface.centre)).tolist()), 0.0)
-        raise ConfigError("sampler.friction_coefficient", self.friction_coefficient, "a sampler that finds an "
+        raise NoCandidate("sampler.friction_coefficient", self.friction_coefficient, "a sampler that finds an "
                           f"antipodal pair on this object ({MAX_DRAWS * self.tries} tried)",
                           "raise it, or use a gripper that opens wider")
 
@@ -305,5 +321,5 @@ class SurfaceNormalSampler:
                 direction = -normals[k]
                 return GraspCandidate(tuple(direction.tolist()), quaternion_facing(direction, rolls[k]), self.distance,
                                       tuple((points[k] - np.asarray(self.surface.centre)).tolist()), float(depths[k]))
-        raise ConfigError("sampler.polar_max_deg", math.degrees(math.acos(self.min_down)),
+        raise NoCandidate("sampler.polar_max_deg", math.degrees(math.acos(self.min_down)),
                           "an angle some of the object's surface faces", "raise it")

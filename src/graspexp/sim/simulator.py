@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from graspexp.dataset import FINAL_POSE_COLUMNS, POSE_COLUMNS, QUATERNION_COLUMNS, GraspOutcome
+from graspexp.dataset import FAILURE_COLUMN, FINAL_POSE_COLUMNS, POSE_COLUMNS, QUATERNION_COLUMNS, GraspOutcome
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS, OBJECTS
-from graspexp.sim.samplers import GraspCandidate, RestingSurface, build_sampler, perturb
+from graspexp.sim.samplers import GraspCandidate, NoCandidate, RestingSurface, build_sampler, perturb
 from graspexp.sim.trial import GraspProtocol, TrialResult, expected_grasp, run_trial
 from graspexp.sim.world import PhysicsSettings, World
 
@@ -87,8 +87,13 @@ class Simulator:
         ]
 
     def run(self, grasp_ids: list[int], stream: int) -> Iterator[dict[str, Any]]:
+        """A row per grasp id; a grasp its sampler finds no candidate for is a `failed` row that says so."""
         for grasp_id in grasp_ids:
-            candidate = self.candidate(stream, grasp_id)
+            try:
+                candidate = self.candidate(stream, grasp_id)
+            except NoCandidate as error:
+                yield failed_row(self.gripper.name, self.object.name, grasp_id, str(error))
+                continue
             result = self.trial(candidate)
             yield {
                 "grasp_id": grasp_id,
@@ -115,6 +120,12 @@ class Simulator:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def failed_row(gripper: str, obj: str, grasp_id: int, failure: str) -> dict[str, Any]:
+    """The row of a grasp that was not run: nothing was measured, and `failure` says why."""
+    return {"grasp_id": grasp_id, "gripper": gripper, "object": obj, "success": False,
+            "outcome": GraspOutcome.FAILED.value, FAILURE_COLUMN: failure}
 
 
 def pose_columns(pose: Pose) -> dict[str, float]:

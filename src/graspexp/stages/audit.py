@@ -12,14 +12,20 @@ and the estimate errs low.
 from __future__ import annotations
 
 import logging
+from functools import partial
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from graspexp.core.errors import ConfigError
-from graspexp.dataset import usable_rows, write_dataset
+from graspexp.dataset import FINAL_POSE_COLUMNS, usable_rows, write_dataset
 from graspexp.learn.metrics import roc_auc
-from graspexp.sim.audit import AuditLevel, audit_grasps
+from graspexp.execution.chunks import ChunkStore, fingerprint
+from graspexp.execution.driver import run_chunked
+from graspexp.execution.executors import Executor
+from graspexp.sim.audit import AuditLevel, AuditSettings, audit_task
+from graspexp.sim.simulator import SceneSpec
 from graspexp.stages.job import Job, Stage
 from graspexp.stages.pictures import scene_names
 
@@ -42,6 +48,20 @@ def audit(job: Job) -> None:
     log.info("audit of %d grasps: agreement %.3f, identical final poses %.3f, %s", found["grasps"],
              found["agreement"], found["pose_identical"],
              ", ".join(f"{k} {v:.3f}" for k, v in found.items() if k.startswith(("flip_rate", "unstable_rate"))))
+
+
+def audit_grasps(spec: SceneSpec, dataset: pd.DataFrame, settings: AuditSettings, folder: Path,
+                 executor: Executor) -> pd.DataFrame:
+    """Re-execute a seeded sample of the rows of `dataset` (its usable rows: the stage passes those) in fresh worker
+    processes, each nudged `perturbations` times per level; returns one row per grasp: its label, the label again,
+    whether the final pose is identical, and per level the nudged runs, how many were judged and how many flipped."""
+    sample = dataset.sample(n=min(settings.grasps, len(dataset)), random_state=spec.seed).sort_values("grasp_id")
+    reference = {int(row["grasp_id"]): {col: row[col] for col in ["success", *FINAL_POSE_COLUMNS]}
+                 for _, row in sample.iterrows()}
+    levels, count = list(settings.levels), settings.perturbations
+    task = partial(audit_task, reference=reference, levels=tuple(levels), count=count)
+    store = ChunkStore(folder, fingerprint(spec, f"audit:{sorted(reference)}:{levels}:{count}"))
+    return run_chunked(spec, task, sorted(reference), store, executor, fresh_processes=True)
 
 
 def audit_figures(table: pd.DataFrame, levels: tuple[AuditLevel, ...]) -> dict[str, float]:

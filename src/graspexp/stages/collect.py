@@ -17,9 +17,9 @@ from graspexp.dataset import GraspOutcome, load_dataset, write_dataset
 from graspexp.learn.active import ChoosingModel, collect_actively
 from graspexp.learn.coverage import coverage
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
-from graspexp.sim.collection import Part, run_parts, simulate_grasps
+from graspexp.execution.driver import Part, run_parts, simulate_grasps
 from graspexp.sim.simulator import COLLECT_STREAM, Simulator
-from graspexp.sim.worker import collect_task
+from graspexp.execution.worker import collect_task
 from graspexp.stages.job import Job, Stage, expected_poses
 from graspexp.stages.surfaces import write_surfaces
 

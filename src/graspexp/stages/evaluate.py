@@ -18,9 +18,10 @@ from graspexp.learn.evaluation import evaluate_model, learning_curve, per_object
 from graspexp.learn.plots import save_learning_curve
 from graspexp.learn.models import is_model_uri, load_model
 from graspexp.learn.training import labels_for
-from graspexp.sim.collection import ChunkStore, Part, run_parts
+from graspexp.execution.chunks import ChunkStore
+from graspexp.execution.driver import Part, run_parts
 from graspexp.sim.simulator import EVALUATE_STREAM, Simulator
-from graspexp.sim.worker import collect_task
+from graspexp.execution.worker import collect_task
 from graspexp.stages.job import Job, Stage, expected_poses
 from graspexp.stages.pictures import save_first_ranked, save_grasp_snapshots, save_grasp_views_of
 from graspexp.stages.scene import Scene, check_model_scene

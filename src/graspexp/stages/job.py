@@ -17,8 +17,9 @@ import pandas as pd
 from graspexp.core.background import Background
 from graspexp.core.files import atomic_write
 from graspexp.dataset import MODEL_INPUT_COLUMNS, load_dataset
-from graspexp.sim.collection import ChunkStore, find_resumable, fingerprint
-from graspexp.sim.executors import Executor
+from graspexp.execution.chunks import ChunkStore, find_resumable, fingerprint
+from graspexp.execution.executors import Executor
+from graspexp.sim.samplers import NoCandidate
 from graspexp.sim.simulator import SceneSpec, Simulator
 from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
@@ -147,8 +148,15 @@ class Job:
 
 
 def expected_poses(simulator: Simulator, stream: int, ids: list[int]) -> pd.DataFrame:
-    """The pose columns the trials of `ids` are expected to record, found without simulating them."""
-    return pd.DataFrame([simulator.expected_row(stream, i) for i in ids], columns=["grasp_id", *MODEL_INPUT_COLUMNS])
+    """The pose columns the trials of `ids` are expected to record, found without simulating them (none for an id
+    its sampler finds no candidate for: no trial of it runs)."""
+    rows = []
+    for grasp_id in ids:
+        try:
+            rows.append(simulator.expected_row(stream, grasp_id))
+        except NoCandidate:
+            continue
+    return pd.DataFrame(rows, columns=["grasp_id", *MODEL_INPUT_COLUMNS])
 
 
 @dataclass(frozen=True)

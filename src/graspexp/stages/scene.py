@@ -24,8 +24,9 @@ from graspexp.dataset import dataset_scene
 from graspexp.learn.models import is_model_uri, load_model, model_scene
 from graspexp.sim.object_sets import ObjectSet
 from graspexp.sim.pose import Pose
-from graspexp.sim.registries import EXECUTORS, GRIPPERS, OBJECTS
-from graspexp.sim.samplers import RestingSurface, build_sampler
+from graspexp.execution.registries import EXECUTORS
+from graspexp.sim.registries import GRIPPERS, OBJECTS
+from graspexp.sim.samplers import NoCandidate, RestingSurface, build_sampler
 from graspexp.sim.simulator import SceneSpec
 from graspexp.sim.world import rest_orientation
 from graspexp.stages.settings import Settings
@@ -62,7 +63,7 @@ class Scene:
 
     @cached_property
     def executor(self) -> Any:
-        """What runs the job's trials, every simulating stage's (graspexp.sim.executors): built once, so it tallies
+        """What runs the job's trials, every simulating stage's (graspexp.execution.executors): built once, so it tallies
         what it ran and a Ray cluster is joined once."""
         return EXECUTORS.build(self.settings.executor)
 
@@ -114,7 +115,10 @@ class Scene:
             lift = Pose.from_xyz_rpy((0.0, 0.0, -float(rotated.mesh.bounds[0, 2])), self.rest_rpy)
             return RestingSurface.of(obj, cfg["type"], lift)
 
-        build_sampler(cfg, hand, resting).sample(np.random.default_rng(0))
+        try:
+            build_sampler(cfg, hand, resting).sample(np.random.default_rng(0))
+        except NoCandidate as error:
+            raise error.config_error() from None
 
     @cached_property
     def rest_rpy(self) -> tuple[float, float, float]:

@@ -24,7 +24,8 @@ from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import TrainSettings
 from graspexp.sim.audit import AuditSettings
 from graspexp.sim.pictures import FILM_FORMATS
-from graspexp.sim.registries import EXECUTORS, GRIPPERS, OBJECTS, SAMPLERS
+from graspexp.execution.registries import EXECUTORS
+from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
 from graspexp.sim.render import RenderSettings
 from graspexp.sim.simulator import Perturbations
 from graspexp.sim.trial import GraspProtocol

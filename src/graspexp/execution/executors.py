@@ -1,9 +1,10 @@
 """How a collection's chunks run: in this process (`executor=local`), in a local process pool (`processes`, the
-default) or on a Ray cluster (`ray`, graspexp.sim.ray_executor). An executor only runs chunks, as they come, and
-says which were lost with their worker twice; the driver above every one (graspexp.sim.collection) keeps the chunk
-store, resume, the `failed` rows, the fault when most grasps fail, the progress bar and Ctrl-C. Each grasp is
-drawn from (seed, stream, grasp id) and each trial restores its world, so the dataset is bit-identical whichever
-executor runs it, with any number of workers and any chunk size.
+default) or on a Ray cluster (`ray`, graspexp.execution.ray_cluster). An executor only runs the chunks its
+ChunkQueue hands it, as they come, and tells the queue which it lost with their worker: the queue's one retry policy
+decides what runs again. The driver above every executor (graspexp.execution.driver) keeps the chunk store, resume,
+the `failed` rows, the fault when most grasps fail, the progress bar and Ctrl-C. Each grasp is drawn from (seed,
+stream, grasp id) and each trial restores its world, so the dataset is bit-identical whichever executor runs it,
+with any number of workers and any chunk size.
 """
 
 from __future__ import annotations
@@ -13,27 +14,25 @@ import logging
 import multiprocessing as mp
 import resource
 import threading
-from collections.abc import Iterator
+from collections.abc import Collection, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from multiprocessing.context import SpawnContext, SpawnProcess
+from multiprocessing.context import SpawnContext
 from typing import Annotated, Any, ClassVar, Literal
 
-from graspexp.core.errors import WorkerFault
+from graspexp.core.adapters import stop_pool_workers
+from graspexp.core.errors import ConfigError, WorkerFault
 from graspexp.core.settings import PROCESSES, Spec, cores, process_count
-from graspexp.sim.registries import EXECUTORS
+from graspexp.execution.registries import EXECUTORS
+from graspexp.execution.worker import Task, init_worker, run_chunk
 from graspexp.sim.simulator import SceneSpec, Simulator
-from graspexp.sim.worker import Task, init_worker, run_chunk
 
 log = logging.getLogger("graspexp")
 
 Chunk = tuple[int, list[int]]  # (the part it belongs to, its grasp ids)
 STOP_POLL_S = 0.2  # s between looks at a background run's stop event while its pool's chunks run
-
-Worlds = Annotated[int, Spec("the scenes' simulators a worker keeps built: a set's chunks come object by object, so a "
-                             "few suffice; each costs memory", ge=1)]
 
 
 def stopped(stop: threading.Event | None) -> bool:
@@ -53,22 +52,41 @@ class Finished:
     node: str = "local"
 
 
-class Strikes:
-    """A chunk lost with its worker runs once more; lost again, it is given up (the driver records its grasps
-    `failed`). The one retry policy every executor follows."""
+class ChunkQueue:
+    """The chunks still to run, handed out in order, and the one retry policy of every executor: a chunk lost with
+    its worker runs once more, next; lost again, it is given up, and the executor yields it with no rows (the driver
+    records its grasps `failed`)."""
 
-    def __init__(self) -> None:
-        self._count: dict[tuple[int, int], int] = {}
+    def __init__(self, chunks: list[Chunk]) -> None:
+        self._pending = list(chunks)
+        self._losses: dict[tuple[int, int], int] = {}
 
-    def retry(self, chunk: Chunk) -> bool:
+    def __bool__(self) -> bool:
+        return bool(self._pending)
+
+    def take(self, held: Collection[int] = (), window: int = 1) -> Chunk:
+        """The next chunk: the first of the next `window` that belongs to a part in `held` (whose world the worker
+        keeps), else the first."""
+        for position, (index, _) in enumerate(self._pending[:window]):
+            if index in held:
+                return self._pending.pop(position)
+        return self._pending.pop(0)
+
+    def put_back(self, chunks: Iterable[Chunk]) -> None:
+        """Chunks that never reached a worker that ran (a pool that did not start): next, and not counted lost."""
+        self._pending[:0] = list(chunks)
+
+    def lost(self, chunk: Chunk) -> Finished | None:
+        """A chunk lost with its worker: queued again, or, lost a second time, the Finished that gives it up."""
         index, ids = chunk
         key = (index, ids[0])
-        self._count[key] = self._count.get(key, 0) + 1
-        if self._count[key] >= 2:
+        self._losses[key] = self._losses.get(key, 0) + 1
+        if self._losses[key] >= 2:
             log.error("grasps %d-%d failed twice (worker died); recorded as failed", ids[0], ids[-1])
-            return False
+            return Finished(index, ids, None)
         log.warning("a worker died; retrying grasps %d-%d once", ids[0], ids[-1])
-        return True
+        self._pending.insert(0, chunk)
+        return None
 
 
 @dataclass
@@ -94,25 +112,17 @@ class ExecutorParameters:
     chunk_size: Annotated[int, Spec("grasps per chunk: the unit of work handed to a worker and written as one file "
                                     "(a crash loses at most the chunks in flight); the dataset is the same for any",
                                     ge=1)] = 10
-
-
-@dataclass(frozen=True, kw_only=True)
-class LocalParameters(ExecutorParameters):
-    workers: Annotated[int, Spec("always 1: every trial in this process", choices=(1,),
-                                 allowed="1 (executor=processes or executor=ray run more)")] = 1
-
-
-@dataclass(frozen=True, kw_only=True)
-class ProcessParameters(ExecutorParameters):
-    workers: Annotated[int | Literal["auto"], Spec("worker processes, or auto (one per core, or the job's share of "
-                                                   "them when sweep jobs run side by side); 1 runs the trials in "
-                                                   "this process; the dataset is the same for any count", ge=1,
-                                                   le=cores, allowed=PROCESSES)] = "auto"
-    worlds: Worlds = 3
+    workers: Annotated[int | Literal["auto"], Spec(
+        "how many chunks run at once: processes (at most this machine's cores) or Ray actors (at most the cluster's "
+        "CPUs), or auto, one per core or CPU (a job's share of this machine's cores when sweep jobs run side by "
+        "side); 1 runs the trials in this process, and executor=local only so; the dataset is the same for any "
+        "count", ge=1, allowed="an integer of at least 1, or 'auto'")] = "auto"
+    worlds: Annotated[int, Spec("the scenes' simulators a worker keeps built: a library's chunks come object by "
+                                "object, so a few suffice; each costs memory", ge=1)] = 3
 
 
 class Executor:
-    """Runs chunks of grasp ids through a task and yields each as it finishes, in any order."""
+    """Runs the chunks a ChunkQueue hands it through a task and yields each as it finishes, in any order."""
 
     Parameters: ClassVar[type[ExecutorParameters]] = ExecutorParameters
 
@@ -132,7 +142,7 @@ class Executor:
     def workers(self) -> int:
         return 1
 
-    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk],
+    def run(self, specs: list[SceneSpec], task: Task, queue: ChunkQueue,
             stop: threading.Event | None = None) -> Iterator[Finished]:
         """`stop`, once set, ends the run early (a run in a background thread, which no Ctrl-C reaches): a pool's
         chunks in flight are abandoned with its workers, others end with the chunk running."""
@@ -169,24 +179,28 @@ class Executor:
 class LocalExecutor(Executor):
     """Every trial in this process, one scene's world at a time: no start-up, nothing to lose to a dying worker."""
 
-    Parameters = LocalParameters
+    def __init__(self, **parameters: Any) -> None:
+        super().__init__(**parameters)
+        if self.parameters.workers not in (1, "auto"):
+            raise ConfigError("executor.workers", self.parameters.workers,
+                              "1 or auto, both one: executor=local runs every trial in this process "
+                              "(executor=processes or executor=ray run more)")
 
-    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk],
+    def run(self, specs: list[SceneSpec], task: Task, queue: ChunkQueue,
             stop: threading.Event | None = None) -> Iterator[Finished]:
-        return in_process(specs, task, chunks, stop)
+        return in_process(specs, task, queue, stop)
 
     def fresh(self) -> Executor:
         return ProcessExecutor(workers=1, chunk_size=self.chunk_size).spawning()
 
 
-def in_process(specs: list[SceneSpec], task: Task, chunks: list[Chunk],
+def in_process(specs: list[SceneSpec], task: Task, queue: ChunkQueue,
                stop: threading.Event | None = None) -> Iterator[Finished]:
     """The chunks in order, in this process: one scene's world at a time (the chunks come part by part)."""
     current: tuple[int, Simulator] | None = None
     try:
-        for index, chunk in chunks:
-            if stopped(stop):
-                return
+        while queue and not stopped(stop):
+            index, chunk = queue.take()
             if current is None or current[0] != index:
                 if current is not None:
                     current[1].close()
@@ -203,10 +217,11 @@ class ProcessExecutor(Executor):
     """A pool of spawned processes on this machine, at most `workers` chunks in flight so a dying worker takes few
     with it; with one worker the trials run in this process (a pool of one only costs its start-up)."""
 
-    Parameters = ProcessParameters
-
     def __init__(self, **parameters: Any) -> None:
         super().__init__(**parameters)
+        workers = self.parameters.workers
+        if workers != "auto" and workers > cores():
+            raise ConfigError("executor.workers", workers, PROCESSES)
         self._spawn_one = False
         self._keeper: _Keeper | None = None
 
@@ -243,35 +258,21 @@ class ProcessExecutor(Executor):
     def beside(self) -> bool:
         return self.workers > 1 or self._spawn_one
 
-    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk],
+    def run(self, specs: list[SceneSpec], task: Task, queue: ChunkQueue,
             stop: threading.Event | None = None) -> Iterator[Finished]:
         if self.workers <= 1 and not self._spawn_one:
-            return in_process(specs, task, chunks, stop)
-        return _in_pool(specs, task, chunks, self.workers, self.parameters.worlds, stop, self._keeper)
+            return in_process(specs, task, queue, stop)
+        return _in_pool(specs, task, queue, self.workers, self.parameters.worlds, stop, self._keeper)
 
 
-class _SpawnProcess(SpawnProcess):
-    """A spawned process told to use `spawn` itself. A child is told its parent's start method, and a joblib
-    (loky) worker's is `loky`, which a fresh interpreter does not know: its children died before their first
-    line. The global start method is swapped only while the child is launched, and only when it is foreign."""
-
-    @staticmethod
-    def _Popen(process_obj: Any) -> Any:
-        parent_method = mp.get_start_method(allow_none=True)
-        if parent_method in (None, *mp.get_all_start_methods()):
-            return SpawnProcess._Popen(process_obj)
+def spawn_context() -> SpawnContext:
+    """The context every pool's processes start in, in any parent: run.py, a joblib worker, a notebook. A child is
+    told its parent's global start method, and a joblib (loky) worker's is `loky`, which a fresh interpreter does not
+    know: its children would die before their first line. Such a process takes `spawn` as its own global method
+    first (it starts its children no other way)."""
+    if mp.get_start_method(allow_none=True) not in (None, *mp.get_all_start_methods()):
         mp.set_start_method("spawn", force=True)
-        try:
-            return SpawnProcess._Popen(process_obj)
-        finally:
-            mp.set_start_method(parent_method, force=True)
-
-
-class _SpawnContext(SpawnContext):
-    Process = _SpawnProcess
-
-
-SPAWN = _SpawnContext()  # every pool's processes, in any parent: run.py, a joblib worker, a notebook
+    return mp.get_context("spawn")
 
 
 @dataclass
@@ -293,7 +294,7 @@ class _Keeper:
     def take(self, specs: list[SceneSpec], workers: int) -> _Kept | None:
         kept, self._kept = self._kept, None
         if kept is not None and (kept.specs != specs or kept.workers != workers):
-            _stop(kept.pool)
+            stop_pool_workers(kept.pool)
             return None
         return kept
 
@@ -303,32 +304,31 @@ class _Keeper:
 
     def close(self) -> None:
         if self._kept is not None:
-            _stop(self._kept.pool)
+            stop_pool_workers(self._kept.pool)
             self._kept = None
 
 
-def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[Chunk], workers: int, worlds: int,
+def _in_pool(specs: list[SceneSpec], task: Task, queue: ChunkQueue, workers: int, worlds: int,
              stop: threading.Event | None = None, keeper: _Keeper | None = None) -> Iterator[Finished]:
     """Chunks through a process pool (the one `keeper` holds for these scenes, else a new one, which it keeps
-    if every chunk finishes). A pool that breaks before any worker is ready never ran a chunk: its chunks are not
-    struck, and the second such pool in a row is a WorkerFault. Once `stop` is set no pool is started and the
-    running one is stopped (its workers ignore SIGINT, and SIGTERM kills them: no fresh pool for that)."""
-    pending = list(reversed(chunks))
-    strikes = Strikes()
+    if every chunk finishes). A pool that breaks before any worker is ready never ran a chunk: its chunks go back
+    to the queue unstruck, and the second such pool in a row is a WorkerFault. Once `stop` is set no pool is started
+    and the running one is stopped (its workers ignore SIGINT, and SIGTERM kills them: no fresh pool for that)."""
     unstarted = 0  # pools in a row that broke before a worker was ready
-    while pending and not stopped(stop):
+    while queue and not stopped(stop):
         kept = keeper.take(specs, workers) if keeper is not None else None
         if kept is None:
-            ready = SPAWN.Event()
-            kept = _Kept(specs, workers, ProcessPoolExecutor(workers, mp_context=SPAWN, initializer=init_worker,
+            context = spawn_context()
+            ready = context.Event()
+            kept = _Kept(specs, workers, ProcessPoolExecutor(workers, mp_context=context, initializer=init_worker,
                                                              initargs=(specs, worlds, ready)), ready)
         pool, ready = kept.pool, kept.ready
         running: dict[Future, Chunk] = {}
         finished_all = False
         try:
-            while (pending or running) and not stopped(stop):
-                while pending and len(running) < workers:
-                    index, chunk = pending.pop()
+            while (queue or running) and not stopped(stop):
+                while queue and len(running) < workers:
+                    index, chunk = queue.take()
                     running[pool.submit(run_chunk, task, index, chunk)] = (index, chunk)
                 finished, _ = wait(running, timeout=None if stop is None else STOP_POLL_S,
                                    return_when=FIRST_COMPLETED)
@@ -337,10 +337,10 @@ def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[Chunk], workers: i
                     try:
                         rows, peak_kb = future.result()
                     except BrokenProcessPool:
-                        running[future] = owned  # struck below, with the others in flight
+                        running[future] = owned  # lost below, with the others in flight
                         raise
                     yield Finished(*owned, rows, peak_kb)
-            finished_all = not pending and not running
+            finished_all = not queue and not running
         except BrokenProcessPool:
             if not ready.is_set():
                 unstarted += 1
@@ -349,25 +349,15 @@ def _in_pool(specs: list[SceneSpec], task: Task, chunks: list[Chunk], workers: i
                                       "exited before a worker was ready (killed, or their own output above says "
                                       "why); executor.workers=1 runs the grasps in this process") from None
                 log.warning("the collection's worker processes exited before starting; trying a fresh pool once")
-                pending.extend(running.values())
+                queue.put_back(running.values())
                 continue
             unstarted = 0
             for chunk in running.values():
-                if strikes.retry(chunk):
-                    pending.append(chunk)
-                else:
-                    yield Finished(*chunk, None)
+                given_up = queue.lost(chunk)
+                if given_up is not None:
+                    yield given_up
         finally:
             if finished_all and keeper is not None:
                 keeper.keep(kept)
             else:
-                _stop(pool)
-
-
-def _stop(pool: ProcessPoolExecutor) -> None:
-    """Shut the pool down now. The executor has no public way to end busy workers before Python 3.14,
-    so on an interrupt they are terminated through its process table."""
-    for process in list(getattr(pool, "_processes", {}).values()):
-        if process.is_alive():
-            process.terminate()
-    pool.shutdown(wait=True, cancel_futures=True)
+                stop_pool_workers(pool)

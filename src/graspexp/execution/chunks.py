@@ -1,39 +1,22 @@
-"""Running a collection's grasp trials: the driver above every executor (graspexp.sim.executors), and the chunked,
-crash-safe store it writes, resumes and retries from.
-
-Grasp ids are cut into chunks of `executor.chunk_size`; each finished chunk is written at once (a temp file, then a
-rename) and recorded in its folder's index, so an interrupted collection loses at most the chunks in flight, and a
-re-run in the same folder only simulates the ids that are missing (and those recorded `failed`), reading the index
-rather than every chunk file. A chunk whose worker dies is run once more; one that fails twice is recorded as
-`failed` rows and the run goes on, unless most grasps end that way: then the collection is a WorkerFault, as it is
-when the workers never get ready (no grasp is recorded `failed` for workers that never ran one).
-"""
+"""The chunk store a collection writes, resumes and retries from: finished chunks of grasp rows, each written whole
+as it finishes (a temp file, then a rename) and recorded in its folder's index, so an interrupted collection loses at
+most the chunks in flight and a re-run in the same folder reads the index rather than every chunk file."""
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
 import json
-import logging
-import threading
-import time
-from contextlib import closing
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
-from tqdm import tqdm
 
-from graspexp.core.errors import ConfigError, DiskFault, WorkerFault
+from graspexp.core.errors import ConfigError, DiskFault
 from graspexp.core.files import atomic_write
 from graspexp.dataset import GraspOutcome
-from graspexp.sim.executors import Chunk, Executor, LocalExecutor, stopped
 from graspexp.sim.simulator import SceneSpec
-from graspexp.sim.worker import Task, collect_task
-
-log = logging.getLogger("graspexp")
 
 INDEX = "index.jsonl"  # one line per chunk file: its grasp ids and whether they are `failed` rows
 
@@ -177,92 +160,3 @@ def find_resumable(roots: list[Path], store: ChunkStore) -> Path | None:
                     manifest.parent.resolve() != store.folder.resolve():
                 matches.append(manifest.parent)
     return max(matches, key=lambda path: path.stat().st_mtime, default=None)
-
-
-@dataclass(frozen=True)
-class Part:
-    """One scene's share of a collection (an object of a set, or the only one): the scene, the grasp ids it
-    wants and the store its chunks are written to."""
-
-    spec: SceneSpec
-    grasp_ids: list[int]
-    store: ChunkStore
-
-
-class Stopped(Exception):
-    """A collection told to stop (a run that ends before it needs these grasps): the chunks finished are kept."""
-
-
-def run_chunked(spec: SceneSpec, task: Task, grasp_ids: list[int], store: ChunkStore, executor: Executor | None = None,
-                progress: bool = False, fresh_processes: bool = False) -> pd.DataFrame:
-    """Every id's rows, reusing finished chunks in `store` and writing each new chunk as it finishes."""
-    return run_parts([Part(spec, grasp_ids, store)], task, executor, progress, fresh_processes)[0]
-
-
-def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, progress: bool = False,
-              fresh_processes: bool = False, stop: threading.Event | None = None) -> list[pd.DataFrame]:
-    """Each part's rows, its finished chunks reused and each new chunk written to its store as it arrives, whichever
-    `executor` runs them (this process when None). `fresh_processes`: never in this process (the label audit).
-    `stop`, once set, ends the collection soon, with Stopped (a collection in a background thread, which no Ctrl-C
-    reaches; the executor abandons what it can, graspexp.sim.executors)."""
-    executor = executor or LocalExecutor()
-    size = executor.chunk_size
-    chunks: list[Chunk] = []
-    for index, part in enumerate(parts):
-        forgotten = part.store.forget_failed()
-        if forgotten:
-            log.info("running again %d grasps an earlier run recorded as failed", forgotten)
-        done = part.store.done_ids()
-        todo = [i for i in part.grasp_ids if i not in done]
-        if len(todo) < len(part.grasp_ids):
-            log.info("resuming: %d of %d grasps already done in %s", len(part.grasp_ids) - len(todo),
-                     len(part.grasp_ids), part.store.folder)
-        chunks += [(index, todo[i : i + size]) for i in range(0, len(todo), size)]
-    total = sum(len(part.grasp_ids) for part in parts)
-    left = {index: sum(1 for owner, _ in chunks if owner == index) for index in range(len(parts))}
-    bar = tqdm(total=total, initial=total - sum(len(chunk) for _, chunk in chunks), unit="grasp", leave=False,
-               desc="grasps" if len(parts) == 1 else f"{len(parts) - sum(map(bool, left.values()))}/{len(parts)} "
-                                                      "objects, grasps", disable=not progress)
-    specs = [part.spec for part in parts]
-    started, before = time.perf_counter(), executor.tally.grasps
-    runner = executor.fresh() if fresh_processes else executor
-    try:
-        with bar, closing(runner.run(specs, task, chunks, stop)) as results:
-            for finished in results:
-                rows = finished.rows if finished.rows is not None else \
-                    [_failed_row(specs[finished.index], i) for i in finished.ids]
-                parts[finished.index].store.write(rows)
-                executor.tally.add(finished)
-                bar.update(len(rows))
-                left[finished.index] -= 1
-                if len(parts) > 1:
-                    bar.set_description(f"{len(parts) - sum(map(bool, left.values()))}/{len(parts)} objects, grasps")
-    finally:
-        executor.tally.seconds += time.perf_counter() - started
-    if stopped(stop):
-        raise Stopped
-    if chunks:
-        took = time.perf_counter() - started
-        log.info("%d grasps in %.1f s (%.1f grasps/s), executor %s, %d workers", executor.tally.grasps - before,
-                 took, (executor.tally.grasps - before) / took, executor.name, runner.workers)
-    frames = []
-    for part in parts:
-        frame = part.store.frame()
-        frames.append(frame[frame["grasp_id"].isin(set(part.grasp_ids))].reset_index(drop=True))
-    failed = sum(int((frame["outcome"] == GraspOutcome.FAILED.value).sum()) for frame in frames if "outcome" in frame)
-    if 2 * failed > sum(map(len, frames)):
-        raise WorkerFault(f"{failed} of {sum(map(len, frames))} grasps could not be run: the worker processes running "
-                          "them died twice each (the log names them; the kernel's log says whether it ran out of "
-                          "memory, then fewer executor.workers or executor.worlds help)")
-    return frames
-
-
-def _failed_row(spec: SceneSpec, grasp_id: int) -> dict[str, Any]:
-    return {"grasp_id": grasp_id, "gripper": spec.gripper.get("name"), "object": spec.object.get("name"),
-            "success": False, "outcome": GraspOutcome.FAILED.value}
-
-
-def simulate_grasps(spec: SceneSpec, grasp_ids: list[int], stream: int, store: ChunkStore,
-                    executor: Executor | None = None, progress: bool = False) -> pd.DataFrame:
-    """Dataset rows for `grasp_ids` from `stream`, identical for any executor and number of workers."""
-    return run_chunked(spec, partial(collect_task, stream=stream), grasp_ids, store, executor, progress)

@@ -25,7 +25,7 @@ Task = Callable[[Simulator, list[int]], list[dict[str, Any]]]  # a chunk of gras
 _specs: list[SceneSpec] = []
 _simulators: OrderedDict[int, Simulator] = OrderedDict()
 PARENT_CHECK_S = 1.0  # how often a pool worker looks whether the job that started it is still there
-_worlds = 3  # the scenes' worlds this worker keeps (executor.worlds): a set's chunks come object by object
+_worlds = 3  # the scenes' worlds this worker keeps (executor.worlds): a library's chunks come object by object
 
 
 def prepare(specs: list[SceneSpec], worlds: int) -> None:

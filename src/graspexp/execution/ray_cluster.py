@@ -1,11 +1,11 @@
 """executor=ray: one collection across many machines. Ray is an optional extra (`pip install -e ".[ray]"`), imported
 only when this executor is built, so the package runs without it.
 
-Long-lived actors, one CPU each, hold a few built worlds (graspexp.sim.worker, as a pool worker does); the driver
+Long-lived actors, one CPU each, hold a few built worlds (graspexp.execution.worker, as a pool worker does); the driver
 hands each actor chunks (object, grasp ids), preferring one of an object whose world it holds, at most two in flight
 per actor, and writes every chunk as its rows stream back. An actor that dies (its process killed, its node lost)
 takes only its chunks in flight: a fresh actor replaces it, wherever the cluster has a free CPU, and those chunks
-run once more, then are recorded `failed` (graspexp.sim.executors.Strikes). An actor is recycled after
+run once more, then are recorded `failed` (graspexp.execution.executors.ChunkQueue). An actor is recycled after
 `recycle_after` chunks, which bounds what PyBullet leaks in a long-lived process (bodies removed keep their
 collision shapes).
 """
@@ -21,15 +21,15 @@ import time
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 from urllib.parse import urlsplit
 
 from graspexp.core.errors import ConfigError, WorkerFault, one_line
 from graspexp.core.settings import Spec
-from graspexp.sim.executors import Chunk, Executor, ExecutorParameters, Finished, Strikes, Worlds, stopped
-from graspexp.sim.registries import EXECUTORS
+from graspexp.execution.executors import Chunk, ChunkQueue, Executor, ExecutorParameters, Finished, stopped
+from graspexp.execution.registries import EXECUTORS
+from graspexp.execution.worker import Task, prepare, run_chunk
 from graspexp.sim.simulator import SceneSpec
-from graspexp.sim.worker import Task, prepare, run_chunk
 
 log = logging.getLogger("graspexp")
 
@@ -46,11 +46,6 @@ IN_FLIGHT = 2  # chunks queued per actor: the next one is there when a chunk end
 @dataclass(frozen=True, kw_only=True)
 class RayParameters(ExecutorParameters):
     address: Annotated[str | None, Spec("the Ray cluster to run on", allowed=ADDRESSES)] = None
-    workers: Annotated[int | Literal["auto"], Spec("actors, one CPU each, or auto (one per CPU of the cluster); the "
-                                                   "dataset is the same for any count", ge=1,
-                                                   allowed="an integer of at least 1 (at most the cluster's CPUs) "
-                                                           "or 'auto'")] = "auto"
-    worlds: Worlds = 3
     recycle_after: Annotated[int, Spec("chunks an actor runs before a fresh one replaces it: bounds what PyBullet "
                                        "leaks in a long-lived process", ge=1)] = 200
 
@@ -157,9 +152,9 @@ class RayExecutor(Executor):
     def workers(self) -> int:
         return self._workers or 1
 
-    def run(self, specs: list[SceneSpec], task: Task, chunks: list[Chunk],
+    def run(self, specs: list[SceneSpec], task: Task, queue: ChunkQueue,
             stop: threading.Event | None = None) -> Iterator[Finished]:
-        if not chunks:
+        if not queue:
             return
         p = self.parameters
         ray = connect(p.address)
@@ -179,14 +174,13 @@ class RayExecutor(Executor):
             raise WorkerFault(f"the Ray workers could not start within {START_TIMEOUT:.0f} s "
                               f"({type(error).__name__}); executor=processes runs the grasps on this machine") from None
         log.info("Ray: %d workers, nodes: %d", len(actors), len(set(nodes)))
-        pending, strikes = list(chunks), Strikes()
         running: dict[Any, tuple[_Actor, Chunk]] = {}
         try:
-            while (pending or running) and not stopped(stop):
+            while (queue or running) and not stopped(stop):
                 for depth in range(1, IN_FLIGHT + 1):  # breadth first: every actor busy before any queues a second
                     for actor in actors:
-                        if pending and actor.running < depth and actor.assigned < p.recycle_after:
-                            chunk = _take(pending, actor.held, 4 * len(actors))
+                        if queue and actor.running < depth and actor.assigned < p.recycle_after:
+                            chunk = queue.take(actor.held, 4 * len(actors))
                             running[actor.handle.run.remote(task, *chunk)] = (actor, chunk)
                             actor.assigned, actor.running = actor.assigned + 1, actor.running + 1
                             _hold(actor.held, chunk[0], p.worlds)
@@ -200,16 +194,15 @@ class RayExecutor(Executor):
                     for key in [key for key, (owner, _) in running.items() if owner is actor]:
                         lost.append(running.pop(key)[1])
                     for lost_chunk in lost:
-                        if strikes.retry(lost_chunk):
-                            pending.insert(0, lost_chunk)
-                        else:
-                            yield Finished(*lost_chunk, None)
+                        given_up = queue.lost(lost_chunk)
+                        if given_up is not None:
+                            yield given_up
                     actors.remove(actor)
                     if len(actors) < int(ray.cluster_resources().get("CPU", 0)):  # its node may be gone too
                         actors.append(started())
                     log.warning("a Ray worker died with %d chunks in flight; %d workers go on", len(lost),
                                 len(actors))
-                    if not actors and pending:
+                    if not actors and queue:
                         raise WorkerFault("every Ray worker was lost and the cluster has no CPU left for another; "
                                           "the finished grasps are kept") from None
                     continue
@@ -231,14 +224,6 @@ def _actor_count(ray: Any, workers: int | str) -> int:
     if int(workers) > cpus:
         raise ConfigError("executor.workers", workers, f"at most the cluster's {cpus} CPUs, or 'auto'")
     return int(workers)
-
-
-def _take(pending: list[Chunk], held: deque[int], window: int) -> Chunk:
-    """The first of the next `window` pending chunks of a part whose world the actor holds, else the first."""
-    for position, (index, _) in enumerate(pending[:window]):
-        if index in held:
-            return pending.pop(position)
-    return pending.pop(0)
 
 
 def _hold(held: deque[int], index: int, worlds: int) -> None:
