@@ -40,7 +40,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--gripper", default="panda")
     args, extra = parser.parse_known_args()
-    from graspexp.sim.object_sets import split_indices
+    from graspexp.sim.objects.library import split_indices
 
     indices = split_indices("train")[:args.objects]
     shared = [f"gripper={args.gripper}", f"collect.num_grasps={args.grasps}", *extra]

@@ -127,7 +127,7 @@ def replay(spec: SceneSpec, trials: list[TrialLog]) -> Replay:
                 call(*args, **kwargs)
             end = Timed(time.perf_counter(), time.process_time())
             physics, rebuild = physics + (end - reset_done), rebuild + (reset_done - start)
-            deviation = max(deviation, math.dist(world.object.frame(client).position, trial.final))
+            deviation = max(deviation, math.dist(world.object.frame().position, trial.final))
     return Replay(physics, rebuild, deviation)
 
 

@@ -33,7 +33,7 @@ NUDGE_KEY = 99  # an rng sub-key of its own (after the grasp id): nudges that ne
 
 def record_position(world: World, positions: dict[str, list[np.ndarray]], phase: str) -> None:
     """The object's position in the hand (m, TCP frame) once `phase` has ended, added to that phase's list."""
-    held = world.gripper.tcp_pose().inverse() * world.object.frame(world.client)
+    held = world.gripper.tcp_pose().inverse() * world.object.frame()
     positions[phase].append(np.asarray(held.position))
 
 

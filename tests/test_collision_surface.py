@@ -12,8 +12,8 @@ from conftest import compose_config
 from graspexp.core.errors import ConfigError
 from graspexp.sim.engine import connect
 from graspexp.sim.meshes import BRIDGE, ConvexHulls
-from graspexp.sim.object_sets import RandomSet
-from graspexp.sim.objects import GraspObject
+from graspexp.sim.objects.library import RandomSet
+from graspexp.sim.objects.object_type import ObjectType
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import OBJECTS
 from graspexp.stages.settings import Settings
@@ -24,7 +24,7 @@ OBJECTS_TO_TEST = [(["object=cube"], 0.0), (["object=duck"], 0.001), (["object=m
                    (["object=random", "object.index=123"], 0.001)]  # 123: an OBJ of 123 groups
 
 
-def built(*overrides: str) -> GraspObject:
+def built(*overrides: str) -> ObjectType:
     return OBJECTS.build(Settings.from_config(compose_config(list(overrides))).object)
 
 
@@ -34,7 +34,7 @@ def plane_distances(hulls: ConvexHulls, points: np.ndarray) -> np.ndarray:
     return distances.max(axis=2)
 
 
-def check_surface(obj: GraspObject, count: int = 400) -> tuple[np.ndarray, np.ndarray]:
+def check_surface(obj: ObjectType, count: int = 400) -> tuple[np.ndarray, np.ndarray]:
     points, normals = obj.surface_points(count, seed=3)
     hulls = obj.collision_hulls()
     assert points.shape == normals.shape == (count, 3) and points.dtype == normals.dtype == np.float64
@@ -59,7 +59,7 @@ def test_surface_points_lie_on_the_hulls_pybullet_collides(overrides: list[str],
     points, normals = check_surface(obj)
     client = connect()
     try:
-        body = obj.load(client, Pose((0.0, 0.0, 0.0)))
+        body = obj.create_body(client, Pose((0.0, 0.0, 0.0)))
         ball = client.createMultiBody(0, client.createCollisionShape(pb.GEOM_SPHERE, radius=0.0005))
         gaps = []
         for point, normal in zip(points[:40], normals[:40]):
@@ -90,7 +90,7 @@ def test_a_mesh_object_s_points_lie_on_its_decomposition(tmp_path) -> None:
 
 
 def test_a_set_member_has_its_own_surface() -> None:
-    first, second = (OBJECTS.build(member) for member in RandomSet(split="test", limit=2).members)
+    first, second = (OBJECTS.build(member) for member in RandomSet(name="test_pair", split="test", limit=2).entries)
     a, b = check_surface(first, 100)[0], check_surface(second, 100)[0]
     assert not np.allclose(a, b)
 

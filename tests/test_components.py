@@ -25,7 +25,9 @@ from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import GraspCandidate
 from graspexp.sim.simulator import Simulator
 from graspexp.sim.trial import run_trial
-from graspexp.sim.world import PhysicsSettings, World, rest_orientation
+from graspexp.sim.objects.object_type import ObjectInstance, rest_orientation
+from graspexp.sim.physics import PhysicsSettings
+from graspexp.sim.world import World
 from graspexp.stages import run
 
 SHORT = ["protocol.hold_duration=0.5"]
@@ -185,8 +187,7 @@ def test_every_decomposition_loads_as_one_hull_per_part(method: str, options: di
     assert obj.decomposed and count_parts(obj.collision) >= 1
     client = BulletClient(connection_mode=pb.DIRECT)
     try:
-        obj.load(client, Pose((0.0, 0.0, 0.0)))
-        low, high = client.getAABB(obj.body)
+        low, high = client.getAABB(obj.create_body(client, Pose((0.0, 0.0, 0.0))))
     finally:
         client.disconnect()
     assert np.subtract(high, low) == pytest.approx([0.04, 0.05, 0.06], abs=0.01)  # a compound's box has margins
@@ -206,8 +207,8 @@ def test_a_mesh_object_has_its_own_inertia_not_a_box_s(tmp_path: Path) -> None:
     scaled.density = 0.3 / scaled.volume
     client = BulletClient(connection_mode=pb.DIRECT)
     try:
-        obj.load(client, Pose((0.0, 0.0, 1.0)))
-        mass, _, diagonal, centre, axes = client.getDynamicsInfo(obj.body, -1)[:5]
+        body = obj.create_body(client, Pose((0.0, 0.0, 1.0)))
+        mass, _, diagonal, centre, axes = client.getDynamicsInfo(body, -1)[:5]
     finally:
         client.disconnect()
     assert mass == pytest.approx(0.3)
@@ -225,8 +226,8 @@ def test_a_found_rest_is_at_rest_and_the_same_for_every_run_seed() -> None:
         world.reset(Pose((0.0, 0.0, 0.5)))
         for _ in range(240):
             world.step()
-        still = world.object.frame(world.client)
-        height = -5.0 * world.object.approach_depth  # null depth: a fifth of the height at rest
+        still = world.object.frame()
+        height = -5.0 * world.rest.approach_depth  # null depth: a fifth of the height at rest
         low, high = world.client.getAABB(world.object.body)
     assert math.dist(still.position, world.rest_pose.position) < 1e-4  # it stays where it was found
     assert height == pytest.approx(high[2] - low[2], abs=1e-4)  # it settles on by micrometres
@@ -258,12 +259,12 @@ def test_the_surface_mesh_is_the_object_s_surface(name: str, watertight: bool, c
     ends = starts - [0.0, 0.0, high[2] - low[2] + 0.1]
     client = BulletClient(connection_mode=pb.DIRECT)
     try:
-        obj.load(client, Pose((0.0, 0.0, 0.0)))
-        obj.place(client, Pose((0.0, 0.0, 0.0)))
+        instance = ObjectInstance.load(obj, client, Pose((0.0, 0.0, 0.0)))
+        instance.place(Pose((0.0, 0.0, 0.0)))
         pybullet_hits = client.rayTestBatch(starts.tolist(), ends.tolist())
     finally:
         client.disconnect()
-    found = np.array([hit[0] == obj.body for hit in pybullet_hits])
+    found = np.array([hit[0] == instance.body for hit in pybullet_hits])
     found_z = np.array([hit[3][2] for hit in pybullet_hits])
     points, rays, _ = surface.ray.intersects_location(starts, np.tile([0.0, 0.0, -1.0], (len(starts), 1)),
                                                       multiple_hits=False)

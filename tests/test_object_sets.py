@@ -37,7 +37,7 @@ def test_a_members_rows_are_those_of_a_run_of_that_object_alone(tmp_path: Path) 
 def test_the_random_split_is_pybullet_datas() -> None:
     def members(*overrides: str) -> list[str]:
         settings = Settings.from_config(compose_config(["object=random_set", *overrides]))
-        return [member["name"] for member in Scene(settings).object.members]
+        return Scene(settings).library.names()
 
     train, test = members("object.split=train"), members("object.split=test")
     assert len(train) == 900 and len(test) == 100 and not set(train) & set(test)

@@ -114,7 +114,7 @@ def test_the_grasp_views_draw_the_objects_mesh_where_the_grasps_are_projected() 
     """Points on the object's surface mesh, placed as dataset rows place TCPs (object frame), land on the object
     in both views of grasps_3d_*.png: the picture is of the mesh the grasps were sampled around."""
     with Simulator(spec_of(compose_config([*SCENE[:2], "object=duck", "tracking.enabled=false"]))) as simulator:
-        surface = simulator.world.object.surface_mesh().sample(200, seed=0)
+        surface = simulator.world.object.kind.surface_mesh().sample(200, seed=0)
         upright = np.tile([0.0, 0.0, 0.0, 1.0], (len(surface), 1))
         for view in mark_grasps(simulator, surface, upright, 160, 120):
             column, row = np.clip(view.tcp, 0, [159, 119]).astype(int).T

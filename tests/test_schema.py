@@ -35,7 +35,7 @@ def _schema_of(group: str, option: str) -> dict[str, Any]:
         return schema_defaults(SECTIONS[group])
     registry = COMPONENTS[group]
     kind = compose_config([f"{group}={option}"])[group]["type"]
-    return {"type": kind, **({"name": kind} if registry.named else {}), **schema_defaults(registry.get(kind),
+    return {"type": kind, "name": kind, **schema_defaults(registry.get(kind),
                                                                                          registry.runtime)}
 
 

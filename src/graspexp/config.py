@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from graspexp.core.errors import ConfigError
-from graspexp.core.settings import declared_fields
+from graspexp.core.settings import as_config, declared_fields
 
 if TYPE_CHECKING:
     from omegaconf import DictConfig
@@ -62,8 +62,7 @@ def register_schemas() -> None:
     store.store(name=ROOT_SCHEMA, node=_schema("settings", Settings, skip=("config",), extra=components))
     for group, registry in COMPONENTS.items():
         for name in registry.names():
-            extra = {"type": dataclasses.field(default=name), **({"name": dataclasses.field(default=name)}
-                                                                  if registry.named else {})}
+            extra = {"type": dataclasses.field(default=name), "name": dataclasses.field(default=name)}
             node = _schema(name, registry.get(name), skip=registry.runtime, extra=extra)
             store.store(group=f"{SCHEMA_GROUP}/{group}", name=name, node=node)
 
@@ -71,7 +70,7 @@ def register_schemas() -> None:
 def schema_defaults(target: Any, skip: Sequence[str] = ()) -> dict[str, Any]:
     """Each declared key of a settings dataclass or a component -> its default as plain config data
     (`inspect.Parameter.empty` where it has none)."""
-    return {name: _plain(field.default) for name, field in declared_fields(target).items() if name not in skip}
+    return {name: as_config(field.default) for name, field in declared_fields(target).items() if name not in skip}
 
 
 def _schema(name: str, target: Any, skip: Sequence[str] = (), extra: Mapping[str, Any] | None = None) -> type:
@@ -85,7 +84,7 @@ def _schema(name: str, target: Any, skip: Sequence[str] = (), extra: Mapping[str
             nested = _schema(key, declared.kind)
             fields.append((key, Any, dataclasses.field(default_factory=nested)))
         else:
-            fields.append((key, Any, _field(_plain(declared.default))))
+            fields.append((key, Any, _field(as_config(declared.default))))
     return dataclasses.make_dataclass(name, fields)
 
 
@@ -97,17 +96,6 @@ def _field(value: Any) -> Any:
     if isinstance(value, (list, dict)):
         return dataclasses.field(default_factory=lambda: copy.deepcopy(value))
     return dataclasses.field(default=value)
-
-
-def _plain(value: Any) -> Any:
-    """A declared default as config data: a dataclass as a mapping, a tuple as a list."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, (tuple, list)):
-        return [_plain(item) for item in value]
-    if isinstance(value, Mapping):
-        return {key: _plain(item) for key, item in value.items()}
-    return value
 
 
 def check_keys(arguments: Sequence[str], config_dir: Path = CONF_DIR) -> None:

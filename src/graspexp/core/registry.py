@@ -17,14 +17,13 @@ class Registry:
     registered before a name is resolved, whoever asks first.
     """
 
-    def __init__(self, group: str, locations: Sequence[str], runtime: Sequence[str] = (), named: bool = False) -> None:
+    def __init__(self, group: str, locations: Sequence[str], runtime: Sequence[str] = ()) -> None:
         self.group = group
         # What the code knows at build time and offers every component (a seed, the object's rest): each factory
-        # receives those of these names it declares, and no config key may set them.
-        self.runtime = tuple(runtime)
-        # `named`: each option has a `name` key of its own (its type's name by default) that runs and tags use and
-        # that the factory never sees, so two options of one type are told apart.
-        self.named = named
+        # receives those of these names it declares, and no config key may set them. Every option has a `name` key
+        # (its type's name by default) that runs, tags and datasets use, so two options of one type are told apart:
+        # a factory that declares `name` receives it, as a runtime argument.
+        self.runtime = ("name", *runtime)
         self._locations = tuple(locations)
         self._entries: dict[str, Callable[..., Any]] = {}
 
@@ -67,13 +66,13 @@ class Registry:
         one it needs or a value out of bounds is a config mistake; whatever the factory raises is its own.
         """
         factory = self.check(cfg)
-        wanted = {key: value for key, value in runtime.items() if key in declared_fields(factory)}
+        offered = {"name": cfg.get("name") or cfg["type"], **runtime}
+        wanted = {key: value for key, value in offered.items() if key in declared_fields(factory)}
         return factory(**{key: value for key, value in self._parameters(cfg).items() if key != "type"}, **wanted)
 
     def _parameters(self, cfg: Mapping[str, Any]) -> dict[str, Any]:
         params = dict(plain(cfg))
-        if self.named:
-            params.pop("name", None)
+        params.pop("name", None)
         return params
 
     def __repr__(self) -> str:

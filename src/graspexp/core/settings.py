@@ -64,6 +64,17 @@ def plain(node: Any) -> Any:
     return node
 
 
+def as_config(value: Any) -> Any:
+    """A declared value as plain config data: a dataclass as a mapping, a tuple as a list (what a YAML holds)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: as_config(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (tuple, list)):
+        return [as_config(item) for item in value]
+    if isinstance(value, Mapping):
+        return {key: as_config(item) for key, item in value.items()}
+    return value
+
+
 def cores() -> int:
     """The cores this process may run on (its CPU affinity: a SLURM job's or a cpuset's share, not the
     whole machine's; a CPU quota such as docker --cpus is not seen)."""

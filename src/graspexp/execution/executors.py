@@ -116,7 +116,8 @@ class ExecutorParameters:
         "how many chunks run at once: processes (at most this machine's cores) or Ray actors (at most the cluster's "
         "CPUs), or auto, one per core or CPU (a job's share of this machine's cores when sweep jobs run side by "
         "side); 1 runs the trials in this process, and executor=local only so; the dataset is the same for any "
-        "count", ge=1, allowed="an integer of at least 1, or 'auto'")] = "auto"
+        "count", ge=1, allowed=f"an integer of at least 1 (at most this machine's {cores()} cores for "
+                               "executor=processes, the cluster's CPUs for executor=ray) or 'auto'")] = "auto"
     worlds: Annotated[int, Spec("the scenes' simulators a worker keeps built: a library's chunks come object by "
                                 "object, so a few suffice; each costs memory", ge=1)] = 3
 

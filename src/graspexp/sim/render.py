@@ -152,7 +152,7 @@ def replay_grasp(simulator: Simulator, stream: int, grasp_id: int, width: int, h
 
     def shoot(caption: str) -> None:
         tcp = world.gripper.tcp_pose().position
-        obj = world.object.frame(world.client).position
+        obj = world.object.frame().position
         frames.append(render(world.client, framing_camera(tcp, obj, azimuth, width, height)))
         captions.append(caption)
 

@@ -24,7 +24,7 @@ from graspexp.core.geometry import matrix_to_quaternion, quaternion_facing, quat
 from graspexp.core.settings import Spec, declared_fields
 from graspexp.sim.grippers import HandGeometry
 from graspexp.sim.meshes import ConvexHulls, area_points
-from graspexp.sim.objects import GraspObject
+from graspexp.sim.objects.object_type import ObjectType
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import SAMPLERS
 
@@ -97,7 +97,7 @@ class RestingSurface:
 
     mesh: trimesh.Trimesh
     centre: tuple[float, float, float]
-    obj: GraspObject
+    obj: ObjectType
     transform: np.ndarray
 
     @cached_property
@@ -106,14 +106,14 @@ class RestingSurface:
         return self.obj.collision_hulls().transformed(self.transform)
 
     @classmethod
-    def of(cls, obj: GraspObject, sampler: str, rest: Pose = ORIGIN,
+    def of(cls, obj: ObjectType, sampler: str, rest: Pose = ORIGIN,
            centre: tuple[float, float, float] | None = None) -> RestingSurface:
         """`obj`'s surface with its frame at `rest`, aimed at `centre` (None: its bounding box's centre); an
         object without a surface mesh is a config mistake for a `sampler` that needs one."""
         mesh = obj.surface_mesh()
         if len(mesh.faces) == 0:
             raise ConfigError("sampler.type", sampler, f"a sampler that needs no surface mesh (hemisphere) for "
-                              f"object {obj.name!r}", f"{obj.urdf} has no visual geometry to sample")
+                              f"object {obj.name!r}", f"{obj.source} has no visual geometry to sample")
         transform = np.eye(4)
         transform[:3, :3] = rotation_matrices(np.array([rest.orientation]))[0]
         transform[:3, 3] = rest.position

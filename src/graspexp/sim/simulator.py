@@ -18,7 +18,10 @@ from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import GraspCandidate, NoCandidate, RestingSurface, build_sampler, perturb
 from graspexp.sim.trial import GraspProtocol, TrialResult, expected_grasp, run_trial
-from graspexp.sim.world import PhysicsSettings, World
+from graspexp.sim.grippers.hand import Hand
+from graspexp.sim.objects.object_type import ObjectType
+from graspexp.sim.physics import PhysicsSettings
+from graspexp.sim.world import World
 
 COLLECT_STREAM = 0
 EVALUATE_STREAM = 1
@@ -50,15 +53,19 @@ class SceneSpec:
 
 
 class Simulator:
-    """One world and one sampler; `run(ids, stream)` yields a row per grasp id."""
+    """One world and one sampler; `run(ids, stream)` yields a row per grasp id. The gripper, the object type and the
+    sampler are built from the spec, unless this process built them already (a job's own, graspexp.stages.scene): the
+    sampler given must be the one on the object where this world finds it at rest, as the spec's would be."""
 
-    def __init__(self, spec: SceneSpec) -> None:
+    def __init__(self, spec: SceneSpec, gripper: Hand | None = None, obj: ObjectType | None = None,
+                 sampler: Any = None) -> None:
         self.spec = spec
-        self.gripper = GRIPPERS.build(spec.gripper, physics=spec.physics)
-        self.object = OBJECTS.build(spec.object)
+        self.gripper = gripper if gripper is not None else GRIPPERS.build(spec.gripper, physics=spec.physics)
+        self.object = obj if obj is not None else OBJECTS.build(spec.object)
         self.world = World(spec.physics, self.object, self.gripper)
-        self.sampler = build_sampler(spec.sampler, self.gripper.geometry, lambda: RestingSurface.of(
-            self.object, spec.sampler["type"], self.world.rest_pose, self.world.object_centre))
+        self.sampler = sampler if sampler is not None else build_sampler(
+            spec.sampler, self.gripper.geometry, lambda: RestingSurface.of(
+                self.object, spec.sampler["type"], self.world.rest_pose, self.world.object_centre))
 
     def rng(self, stream: int, grasp_id: int, *keys: int) -> np.random.Generator:
         return np.random.default_rng([self.spec.seed, stream, grasp_id, *keys])

@@ -132,7 +132,7 @@ def planned_grasp(world: World, candidate: GraspCandidate, protocol: GraspProtoc
     direction = np.asarray(candidate.direction)
     aim = np.asarray(world.object_centre) + np.asarray(candidate.offset)
     depth = candidate.depth if candidate.depth is not None else \
-        world.object.approach_depth if protocol.approach_depth is None else protocol.approach_depth
+        world.rest.approach_depth if protocol.approach_depth is None else protocol.approach_depth
     return (Pose(tuple(aim - candidate.distance * direction), candidate.orientation),
             Pose(tuple(aim + depth * direction), candidate.orientation))
 
@@ -192,7 +192,7 @@ class _Trial:
         self.hold_displacement = math.nan
 
     def _object_in_tcp(self) -> Pose:
-        return self.gripper.tcp_pose().inverse() * self.world.object.frame(self.client)
+        return self.gripper.tcp_pose().inverse() * self.world.object.frame()
 
     def _plan(self, goal: Pose, speed: float) -> Motion:
         return self.gripper.plan_motion(goal, speed, self.protocol.angular_speed, self.dt, self.protocol.ramp_duration)
@@ -256,7 +256,7 @@ class _Trial:
             if skipped:
                 self.gripper.skip_to(motion, skipped, self.dt)
         self._follow(motion, skipped + 1, guarded=self.protocol.stop_at_ground)
-        frame = self.world.object.frame(self.client)
+        frame = self.world.object.frame()
         self.grasp_in_object = frame.inverse() * self.gripper.tcp_pose()
         pushed = math.dist(frame.position, self.world.rest_pose.position)
         pressed = min((point[8] for point in self.client.getContactPoints(self.gripper.body, self.world.plane)), default=0.0)
@@ -343,7 +343,7 @@ class _Trial:
         return len({point[3] for point in points})
 
     def result(self, outcome: GraspOutcome) -> TrialResult:
-        frame = self.world.object.frame(self.client)
+        frame = self.world.object.frame()
         if self.held_at is not None:
             self.hold_displacement = math.dist(self._object_in_tcp().position, self.held_at.position)
         lift = frame.position[2] - self.world.rest_pose.position[2]

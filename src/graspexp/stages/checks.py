@@ -22,7 +22,6 @@ from graspexp.learn.geometry import surface_step
 from graspexp.learn.models import is_model_uri, load_model
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import check_trainable, out_of_bag
-from graspexp.sim.samplers import RestingSurface, build_sampler
 from graspexp.stages.collect import reference_grasps
 from graspexp.stages.replay import stored_grasp
 from graspexp.stages.scene import Scene
@@ -33,18 +32,17 @@ from graspexp.tracking.tracker import check_reachable
 def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     """Raise ConfigError for the first problem of a job running `stages` into `run_dir`."""
     settings = scene.settings
-    if scene.is_set:
+    if len(scene.library) > 1:
         _check_set(scene, stages)
-    # Built once for the job (each checks its files); a set's first member stands for its objects here.
-    gripper, obj = scene.gripper, scene.members[0].object
-    # the sampler checks the hand and the surface it needs; the object's own frame will do, nothing settles here
-    build_sampler(settings.sampler, gripper.geometry, lambda: RestingSurface.of(obj, settings.sampler["type"]))
-    features = FEATURES.build(settings.features, hand=gripper.geometry)
+    # The objects the stages simulate, built and prepared now: each object's files, rest, hulls and sampler.
+    if "collect" in stages or "audit" in stages or ("evaluate" in stages and settings.evaluate.objects is None):
+        scene.members  # noqa: B018
+    features = FEATURES.build(settings.features, hand=scene.gripper.geometry)
     if surface_step(features) is not None and settings.collect.sampling == "active" and "collect" in stages:
         raise ConfigError("collect.sampling", "active", "random with features=geometry",
                           "active rounds rank candidates by their pose alone; use a pose feature set for them")
     if settings.evaluate.objects is not None:
-        _check_evaluated_objects(scene)
+        _check_evaluated_objects(scene, "evaluate" in stages)
     if any(count < 1 for count in settings.evaluate.learning_curve):
         raise ConfigError("evaluate.learning_curve", list(settings.evaluate.learning_curve),
                           "a list of training object counts, each at least 1")
@@ -116,12 +114,14 @@ def _check_collection(settings: Settings, stages: Sequence[str]) -> None:
 SET_STAGES = ("collect", "train", "evaluate")  # what an object set runs; audit, replay, pictures read one object
 
 
-def _check_evaluated_objects(scene: Scene) -> None:
+def _check_evaluated_objects(scene: Scene, evaluating: bool) -> None:
     """evaluate.objects changes an object set's keys, so the objects evaluated are another set."""
-    if not scene.is_set:
+    if len(scene.library) < 2:
         raise ConfigError("evaluate.objects", scene.settings.evaluate.objects, "null for a single object; with an "
                           "object set, the keys evaluation changes, e.g. {split: test}")
-    scene.evaluated.members  # built, checked and prepared now: a bad key fails before anything is simulated
+    evaluated = scene.evaluated  # its keys checked, its objects none of the job's
+    if evaluating:
+        evaluated.members  # noqa: B018 - built and prepared now, as the job's own
 
 
 def _check_set(scene: Scene, stages: Sequence[str]) -> None:

@@ -18,7 +18,7 @@ from graspexp.learn.active import ChoosingModel, collect_actively
 from graspexp.learn.coverage import coverage
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.execution.driver import Part, run_parts, simulate_grasps
-from graspexp.sim.simulator import COLLECT_STREAM, Simulator
+from graspexp.sim.simulator import COLLECT_STREAM
 from graspexp.execution.worker import collect_task
 from graspexp.stages.job import Job, Stage, expected_poses
 from graspexp.stages.surfaces import write_surfaces
@@ -75,7 +75,7 @@ def _collect_actively(job: Job, simulate: Callable[[list[int]], pd.DataFrame]) -
     s = job.settings
     tunable = CLASSIFIERS.build(s.classifier, features=FEATURES.build(s.features, rest_rpy=job.rest_rpy,
                                                                  hand=job.scene.gripper.geometry), seed=s.seed)
-    with Simulator(job.spec) as simulator:  # one scene scores every round's pool
+    with job.scene.simulator() as simulator:  # one scene scores every round's pool
         return collect_actively(s.active, s.collect.num_grasps, simulate,
                                 partial(expected_poses, simulator, COLLECT_STREAM),
                                 ChoosingModel(tunable, s.train, s.seed))

@@ -20,7 +20,7 @@ from graspexp.learn.models import is_model_uri, load_model
 from graspexp.learn.training import labels_for
 from graspexp.execution.chunks import ChunkStore
 from graspexp.execution.driver import Part, run_parts
-from graspexp.sim.simulator import EVALUATE_STREAM, Simulator
+from graspexp.sim.simulator import EVALUATE_STREAM
 from graspexp.execution.worker import collect_task
 from graspexp.stages.job import Job, Stage, expected_poses
 from graspexp.stages.pictures import save_first_ranked, save_grasp_snapshots, save_grasp_views_of
@@ -93,13 +93,13 @@ def evaluate(job: Job) -> None:
     s = job.settings
     model = _model(job)
     scene = job.scene.evaluated
-    if scene.is_set:
+    if len(scene.library) > 1:
         evaluate_set(job, scene, model)
         return
     [(_, fresh)] = _fresh(job, scene)
     truth = labels_for(fresh, s.train)
-    surfaces = write_surfaces((job.scene,), job.run_dir)
-    with Simulator(job.spec) as simulator:
+    surfaces = write_surfaces(scene.members, job.run_dir)
+    with scene.simulator() as simulator:
         expected = expected_poses(simulator, EVALUATE_STREAM, fresh["grasp_id"].tolist()).assign(
             object=fresh["object"].to_numpy())
         evaluation = evaluate_model(model, described(fresh, model, surfaces, KEY), truth,
@@ -148,7 +148,7 @@ def evaluate_set(job: Job, scene: Scene, model: Any) -> None:
     surfaces = write_surfaces(scene.members, job.run_dir)
     fresh, expected = [], []
     for member, rows in _fresh(job, scene):
-        with Simulator(member.spec) as simulator:
+        with member.simulator() as simulator:
             expected.append(expected_poses(simulator, EVALUATE_STREAM, rows["grasp_id"].tolist()).assign(
                 object=rows["object"].to_numpy()))
         fresh.append(rows)

@@ -103,12 +103,9 @@ class Job:
         return ChunkStore(self.run_dir / "chunks" / name, fingerprint(spec or self.spec, f"{name}:{stream}"))
 
     def member_stores(self, name: str, stream: int, scene: Scene | None = None) -> list[tuple[Scene, ChunkStore]]:
-        """Each object's scene and resumed store: the job's own for a single object, `<name>-<member>` per
-        member of a set (the job's, or `scene`'s), so a member's chunks resume whatever set they were collected in."""
+        """Each object's scene (the job's, or `scene`'s) and resumed store, named as its library names it."""
         scene = scene or self.scene
-        if not scene.is_set:
-            return [(scene, self.resumed_store(name, stream))]
-        return [(member, self.resumed_store(f"{name}-{member.settings.object['name']}", stream, member.spec))
+        return [(member, self.resumed_store(scene.library.store_name(name, member.object.name), stream, member.spec))
                 for member in scene.members]
 
     def resumed_store(self, name: str, stream: int, spec: SceneSpec | None = None) -> ChunkStore:

@@ -109,7 +109,7 @@ def save_first_ranked(members: Sequence[Scene], scored: pd.DataFrame, stream: in
     scenes = {member.object.name: member for member in members}
     closed, ended = [], []
     for row in first.itertuples(index=False):
-        with Simulator(scenes[str(row.object)].spec) as simulator:
+        with scenes[str(row.object)].simulator() as simulator:
             shot = replay_grasp(simulator, stream, int(row.grasp_id), render.width, render.height)
         check_replayed(row._asdict(), shot.row, f"the fresh grasps of {row.object}")
         closed.append(Picture(shot.frames[0].rgb if len(shot.frames) > 1 else None,

@@ -22,13 +22,12 @@ from omegaconf import OmegaConf
 from graspexp.core.errors import ConfigError, GraspexpError
 from graspexp.dataset import dataset_scene
 from graspexp.learn.models import is_model_uri, load_model, model_scene
-from graspexp.sim.object_sets import ObjectSet
-from graspexp.sim.pose import Pose
+from graspexp.sim.objects.library import ObjectLibrary, library_of
+from graspexp.sim.objects.object_type import ObjectType, Rest, rest_alone
 from graspexp.execution.registries import EXECUTORS
 from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import NoCandidate, RestingSurface, build_sampler
-from graspexp.sim.simulator import SceneSpec
-from graspexp.sim.world import rest_orientation
+from graspexp.sim.simulator import SceneSpec, Simulator
 from graspexp.stages.settings import Settings
 from graspexp.tracking.naming import configured_names, sampler_name
 
@@ -41,8 +40,9 @@ NOT_SCENE = {"cache_dir", "gui"}  # where generated files go and whether a windo
 
 @dataclass
 class Scene:
-    """`settings` and, built on first use, the gripper and object they name; `names` is what runs, tags and
-    datasets call them: the built components' own names."""
+    """`settings` and, built on first use, the components they name; `names` is what runs, tags and datasets call
+    them: the built components' own names. The object option names a library (graspexp.sim.objects.library): one
+    object type or many, each a member scene of its own, exactly the scene of a run of that object alone."""
 
     settings: Settings
 
@@ -58,45 +58,58 @@ class Scene:
         return GRIPPERS.build(self.settings.gripper, physics=self.settings.sim)  # its URDF checked, a made hand written
 
     @cached_property
-    def object(self) -> Any:
+    def library(self) -> ObjectLibrary:
+        """The object types the object option names: its one object, or a set's members (as configs, unbuilt)."""
+        return library_of(self.settings.object)
+
+    @cached_property
+    def object(self) -> ObjectType:
+        """The object type of a member scene (one object: its settings' object is one type's config)."""
         return OBJECTS.build(self.settings.object)
 
     @cached_property
     def executor(self) -> Any:
-        """What runs the job's trials, every simulating stage's (graspexp.execution.executors): built once, so it tallies
-        what it ran and a Ray cluster is joined once."""
+        """What runs the job's trials, every simulating stage's (graspexp.execution.executors): built once, so it
+        tallies what it ran and a Ray cluster is joined once."""
         return EXECUTORS.build(self.settings.executor)
 
-    @property
-    def is_set(self) -> bool:
-        """The object option is a set of objects (graspexp.sim.object_sets)."""
-        return isinstance(self.object, ObjectSet)
+    @cached_property
+    def member_scenes(self) -> tuple[Scene, ...]:
+        """One scene per object type of the library, unprepared: this scene itself for a library that is its one
+        object, sharing what it built."""
+        return tuple(self if entry == self.settings.object else
+                     Scene(replace(self.settings, object=entry, config={**self.settings.config, "object": entry}))
+                     for entry in self.library.entries)
 
     @cached_property
     def members(self) -> tuple[Scene, ...]:
-        """One scene per object: a set's members that can be prepared (built, their decomposition made and
-        cached, their rest found, a candidate drawn), each exactly the scene of a run of that object alone; a single object's own.
-        A member that cannot be is named in a warning and left out, unless more than half cannot."""
-        if not self.is_set:
-            return (self,)
+        """The member scenes that can be prepared (built, their decomposition made and cached, their rest found, a
+        candidate drawn). A member that cannot be is named in a warning and left out, unless more than half cannot
+        (a library of one object: its own error)."""
         prepared, failed = [], []
-        for member in self.object.members:
-            scene = Scene(replace(self.settings, object=member))
+        for scene in self.member_scenes:
             try:
-                scene.rest_rpy
-                scene.object.collision_hulls()  # what its surface file and the antipodal sampler read
-                scene.check_candidates()
+                scene.prepare()
             except GraspexpError as error:
-                failed.append((str(member.get("name")), str(error)))
+                if len(self.member_scenes) == 1:
+                    raise
+                failed.append((str(scene.settings.object.get("name")), str(error)))
                 continue
             prepared.append(scene)
         for name, problem in failed:
             log.warning("object %s left out of the set: %s", name, problem)
-        if 2 * len(failed) > len(self.object.members):
-            raise ConfigError("object", self.object.name, "a set most of whose objects can be prepared",
-                              f"{len(failed)} of {len(self.object.members)} cannot, first {failed[0][0]} "
+        if 2 * len(failed) > len(self.member_scenes):
+            raise ConfigError("object", self.library.name, "a set most of whose objects can be prepared",
+                              f"{len(failed)} of {len(self.member_scenes)} cannot, first {failed[0][0]} "
                               f"({failed[0][1]})")
         return tuple(prepared)
+
+    def prepare(self) -> None:
+        """Build what a member's trials need and check it: its object type, its rest, its collision hulls (what its
+        surface file and the antipodal sampler read) and a candidate of its sampler on it."""
+        self.rest_rpy  # noqa: B018
+        self.object.collision_hulls()
+        self.check_candidates()
 
     @cached_property
     def evaluated(self) -> Scene:
@@ -104,30 +117,42 @@ class Scene:
         sampled) and the evaluate stage simulates them."""
         return evaluation_scene(self)
 
+    @cached_property
+    def rest(self) -> Rest:
+        """How a member's object rests, found in a world of its own exactly as every world of the scene finds it."""
+        return rest_alone(self.settings.sim, self.object)
+
+    @cached_property
+    def sampler(self) -> Any:
+        """A member's sampler on its object where the trials find it at rest: the one this process's simulators of
+        the member draw from, built once (a worker builds its own, the same)."""
+        obj, cfg = self.object, self.settings.sampler
+        return build_sampler(cfg, self.gripper.geometry,
+                             lambda: RestingSurface.of(obj, cfg["type"], self.rest.pose, self.rest.centre))
+
     def check_candidates(self) -> None:
-        """A ConfigError unless the sampler draws a candidate on the object resting on the ground (its lowest point
-        at z = 0; the trial's world settles it there): a set's member it cannot sample is left out, not failed
-        grasp by grasp in the workers. The draw is a throwaway one: no trial's candidates change."""
-        hand, obj, cfg = self.gripper.geometry, self.object, self.settings.sampler
-
-        def resting() -> RestingSurface:
-            rotated = RestingSurface.of(obj, cfg["type"], Pose.from_xyz_rpy((0.0, 0.0, 0.0), self.rest_rpy))
-            lift = Pose.from_xyz_rpy((0.0, 0.0, -float(rotated.mesh.bounds[0, 2])), self.rest_rpy)
-            return RestingSurface.of(obj, cfg["type"], lift)
-
+        """A ConfigError unless the sampler draws a candidate on the object at rest: a set's member it cannot sample
+        is left out, not failed grasp by grasp in the workers. The draw is a throwaway one: no trial's candidates
+        change."""
         try:
-            build_sampler(cfg, hand, resting).sample(np.random.default_rng(0))
+            self.sampler.sample(np.random.default_rng(0))
         except NoCandidate as error:
             raise error.config_error() from None
 
+    def simulator(self) -> Simulator:
+        """A simulator of a member scene in this process, of the components it built."""
+        return Simulator(self.spec, gripper=self.gripper, obj=self.object, sampler=self.sampler)
+
     @cached_property
     def rest_rpy(self) -> tuple[float, float, float]:
-        """The orientation the object rests in: approach maps measure directions from its vertical (a rest that
-        is found is settled for, so once)."""
-        if self.is_set:
-            raise ConfigError("object", self.object.name, "a single object: its members rest each their own way",
+        """The orientation the scene's one object rests in: approach maps measure directions from its vertical (a
+        rest that is found is settled for, so once); a library of several has none."""
+        if len(self.library) > 1:
+            raise ConfigError("object", self.library.name, "a single object: its members rest each their own way",
                               "features and pictures that read an object's rest take one object, not a set")
-        return rest_orientation(self.settings.sim, self.object)
+        (scene,) = self.member_scenes
+        kind = scene.object
+        return kind.rest_rpy if kind.rest_rpy is not None else scene.rest.pose.rpy
 
     @property
     def record(self) -> dict[str, Any]:
@@ -138,7 +163,7 @@ class Scene:
     def names(self) -> dict[str, str]:
         """The gripper's and the object's names (as every dataset row records them), the sampler's option name and
         the classifier's type."""
-        return {**configured_names(self.settings.config), "gripper": self.gripper.name, "object": self.object.name}
+        return {**configured_names(self.settings.config), "gripper": self.gripper.name, "object": self.library.name}
 
 
 def described(scene: Mapping[str, Any]) -> str:
@@ -216,10 +241,10 @@ def _novel(key: str, scene: Mapping[str, Any], values: Mapping[str, Any], asked:
 
 
 def _held_out(key: str, value: Any, trained_on: Mapping[str, Any], evaluated_on: Mapping[str, Any]) -> bool:
-    """Whether both are object sets (then sharing no object, else a ConfigError naming `key`, `value` and the
-    shared objects)."""
-    trained, evaluated = _set_members(trained_on), _set_members(evaluated_on)
-    if trained is None or evaluated is None:
+    """Whether a model of several objects is evaluated on others (then sharing none of them, else a ConfigError
+    naming `key`, `value` and the shared objects)."""
+    trained, evaluated = library_of(trained_on).names(), library_of(evaluated_on).names()
+    if len(trained) < 2:
         return False
     shared = sorted(set(trained) & set(evaluated))
     if shared:
@@ -244,14 +269,6 @@ def evaluation_scene(scene: Scene) -> Scene:
     if not settings.evaluate.other_scene:
         _held_out("evaluate.objects", changes, settings.object, evaluated)
     return Scene(replace(settings, object=evaluated, config={**settings.config, "object": evaluated}))
-
-
-def _set_members(config: Mapping[str, Any]) -> list[str] | None:
-    """The names of an object set's members, or None for a single object."""
-    factory = OBJECTS.get(str(config.get("type")))
-    if not (isinstance(factory, type) and issubclass(factory, ObjectSet)):
-        return None
-    return [member["name"] for member in OBJECTS.build(config).members]
 
 
 def _differing(scene: Mapping[str, Any], values: Mapping[str, Any]) -> list[str]:

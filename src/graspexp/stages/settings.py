@@ -29,7 +29,7 @@ from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
 from graspexp.sim.render import RenderSettings
 from graspexp.sim.simulator import Perturbations
 from graspexp.sim.trial import GraspProtocol
-from graspexp.sim.world import PhysicsSettings
+from graspexp.sim.physics import PhysicsSettings
 from graspexp.tracking.report import ReportSettings
 from graspexp.tracking.tracker import TrackingSettings
 

@@ -19,7 +19,6 @@ from graspexp.learn.plots import save_approach_map, save_confusion_matrix
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.geometry import surface_step
 from graspexp.learn.training import TrainResult, check_trainable, train_classifier
-from graspexp.sim.simulator import Simulator
 from graspexp.stages.job import Job, Stage
 from graspexp.stages.pictures import of_scene, save_grasp_views_of
 from graspexp.stages.surfaces import described
@@ -34,7 +33,7 @@ def train(job: Job) -> None:
     dataset = job.dataset_from(s.train.dataset, "train.dataset")
     source = str(s.train.dataset or job.run_dir / "dataset.parquet")
     check_trainable(dataset, s.train, source)
-    single = not job.scene.is_set  # a set's objects rest each their own way: no one rest for features and maps
+    single = len(job.scene.library) == 1  # one object, one rest for features and maps (a set's rest each their own way)
     features = FEATURES.build(s.features, hand=job.scene.gripper.geometry,
                               **({"rest_rpy": job.rest_rpy} if single else {}))
     dataset = described(dataset, features, Path(source).parent, "train.dataset")
@@ -58,7 +57,7 @@ def train(job: Job) -> None:
                                             job.run_dir / "approach_map_train.png"))
     if s.render.enabled and single and of_scene(dataset, job.scene.names):
         started = time.perf_counter()
-        with Simulator(job.spec) as simulator:
+        with job.scene.simulator() as simulator:
             job.log_artifacts(save_grasp_views_of(simulator, result.held_out, s.render, title,
                                                   job.run_dir / "grasps_3d_train.png"))
         log.info("pictures of the training grasps in %.1f s", time.perf_counter() - started)

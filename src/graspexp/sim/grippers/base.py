@@ -45,7 +45,6 @@ ContactDamping = Annotated[float | None, Spec(
     "damping of the fingers' contacts; null: Bullet's rigid contacts (set with contact_stiffness)", "N s/m", gt=0)]
 CoupleFingers = Annotated[bool, Spec("the two finger joints move as one, as a single motor drives a real parallel "
                                      "jaw (a gear constraint between them)")]
-Name = Annotated[str, Spec("the name runs and datasets use")]
 CacheDir = Annotated[str, Spec("folder of generated files (loadable URDF copies, generated hands), shared by "
                                "runs and workers; the YAML sets ${paths.outputs}/assets")]
 
@@ -60,7 +59,6 @@ class HandParameters:
     contact_damping: ContactDamping = None
     base_force: BaseForce = 100.0
     couple_fingers: CoupleFingers = False
-    name: Name = ""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -79,7 +77,7 @@ class ModelHandParameters(HandParameters):
 
     def hand(self, model: Path, name: str) -> dict[str, Any]:
         """FloatingHand's keywords for the checked, loadable `model`."""
-        return dict(model=model, name=self.name or name, tcp_xyz=self.tcp_xyz, tcp_rpy=self.tcp_rpy,
+        return dict(model=model, name=name, tcp_xyz=self.tcp_xyz, tcp_rpy=self.tcp_rpy,
                     finger_joints=driven_joints(self.finger_joints), finger_force=self.finger_force,
                     finger_speed=self.finger_speed, base_force=self.base_force,
                     geometry=HandGeometry.checked(self.max_opening, self.finger_depth, self.closing_axis),
@@ -289,11 +287,11 @@ class UrdfGripper(FloatingHand):
 
     Parameters = UrdfParameters
 
-    def __init__(self, **parameters: Any) -> None:
+    def __init__(self, name: str, **parameters: Any) -> None:
         p = UrdfParameters(**parameters)
         path = resolve_asset(p.urdf, "gripper.urdf")
         check_urdf("gripper.urdf", p.urdf, path, driven_joints(p.finger_joints))
-        super().__init__(**p.hand(materialize(path, Path(p.cache_dir).resolve()), path.stem))
+        super().__init__(**p.hand(materialize(path, Path(p.cache_dir).resolve()), name))
 
 
 def moved_links(client: BulletClient, body: int, joints: list[int]) -> set[int]:

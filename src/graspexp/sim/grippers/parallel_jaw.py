@@ -20,10 +20,10 @@ from typing import Annotated, Any
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
 from graspexp.sim.assets import DEFAULT_CACHE, cached_file
-from graspexp.sim.grippers.base import CacheDir, FloatingHand, HandParameters, Name, Surfaces
+from graspexp.sim.grippers.base import CacheDir, FloatingHand, HandParameters, Surfaces
 from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.registries import GRIPPERS
-from graspexp.sim.world import PhysicsSettings
+from graspexp.sim.physics import PhysicsSettings
 
 SATURATION = 0.95  # measured ratio of a position motor's force ceiling to iterations x mass x speed / time step
 MIN_FINGER_MASS = 0.02  # kg
@@ -52,7 +52,6 @@ class ParallelJawParameters(HandParameters):
     finger_speed: Annotated[float, Spec("motor velocity limit", "m/s", gt=0)] = 0.1
     tcp_from_tip: Annotated[float | None, Spec("TCP distance from the fingertips; null: half the finger length",
                                                "m", ge=0, le="gripper.finger_length")] = None
-    name: Name = "parallel_jaw"
     cache_dir: CacheDir = DEFAULT_CACHE
 
 
@@ -67,7 +66,7 @@ class ParallelJaw(FloatingHand):
 
     Parameters = ParallelJawParameters
 
-    def __init__(self, physics: PhysicsSettings = PhysicsSettings(), **parameters: Any) -> None:
+    def __init__(self, name: str = "parallel_jaw", physics: PhysicsSettings = PhysicsSettings(), **parameters: Any) -> None:
         p = ParallelJawParameters(**parameters)
         span = p.max_opening + 2.0 * p.finger_thickness
         palm = (p.finger_width + 0.01, span + 0.01, 0.03) if p.palm_size is None else tuple(map(float, p.palm_size))
@@ -77,13 +76,13 @@ class ParallelJaw(FloatingHand):
         mass = max(MIN_FINGER_MASS, 2.0 * required_finger_mass(p.finger_force, p.finger_speed, physics)) \
             if p.finger_mass is None else float(p.finger_mass)
         from_tip = p.finger_length / 2.0 if p.tcp_from_tip is None else float(p.tcp_from_tip)
-        text = jaw_urdf(p.name, p.max_opening, (p.finger_width, p.finger_thickness, p.finger_length), palm,
+        text = jaw_urdf(name, p.max_opening, (p.finger_width, p.finger_thickness, p.finger_length), palm,
                         p.palm_mass, mass)
-        self.generated = cached_file(Path(p.cache_dir).resolve(), p.name, ".urdf", text.encode())
+        self.generated = cached_file(Path(p.cache_dir).resolve(), name, ".urdf", text.encode())
         half = round(p.max_opening / 2.0, 9)
         joints = {"left_finger_joint": (half, 0.0), "right_finger_joint": (half, 0.0)}
         self.finger_mass = mass
-        super().__init__(model=self.generated, name=p.name, tcp_xyz=(0.0, 0.0, palm[2] + p.finger_length - from_tip),
+        super().__init__(model=self.generated, name=name, tcp_xyz=(0.0, 0.0, palm[2] + p.finger_length - from_tip),
                          tcp_rpy=(0.0, 0.0, 0.0), finger_joints=joints, finger_force=p.finger_force,
                          finger_speed=p.finger_speed, base_force=p.base_force,
                          geometry=HandGeometry(float(p.max_opening), float(p.finger_length), (0.0, 1.0, 0.0)),

@@ -29,11 +29,11 @@ class SdfGripper(FloatingHand):
 
     Parameters = SdfParameters
 
-    def __init__(self, **parameters: Any) -> None:
+    def __init__(self, name: str, **parameters: Any) -> None:
         p = SdfParameters(**parameters)
         path = resolve_asset(p.sdf, "gripper.sdf", "SDF")
         check_sdf(p.sdf, path, driven_joints(p.finger_joints))
-        super().__init__(**p.hand(path, path.stem))
+        super().__init__(**p.hand(path, name))
 
     def _load_body(self, client: BulletClient, link: Pose) -> int:
         (body,) = client.loadSDF(str(self.model))
