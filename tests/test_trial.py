@@ -40,6 +40,17 @@ def test_top_down_grasp_lifts_and_holds_the_cube(two_cube: Simulator) -> None:
     assert abs(result.grasp_in_object.position[0]) < 0.005
 
 
+def test_the_fingers_count_is_of_the_links_the_finger_joints_move(two_cube: Simulator) -> None:
+    # The PR2's finger joints move its two fingers and their tips (four links); its palm is none of them. A top-down
+    # grasp holds the cube by its fingertip pads: both counts see them, and only finger links touch it.
+    hand = two_cube.gripper
+    parents = {hand.client.getJointInfo(hand.body, link)[16] for link in hand.finger_links}
+    assert len(hand.finger_links) == 4 and parents <= hand.finger_links | {-1}  # fingers and tips, on the palm
+    assert -1 not in hand.finger_links  # the base link, the palm, is not a finger
+    result = run_trial(two_cube.world, top_down(), two_cube.spec.protocol)
+    assert result.finger_link_contacts == result.finger_contacts >= 2
+
+
 def test_closing_short_of_the_object_is_no_contact(two_cube: Simulator) -> None:
     # Stop the TCP 10 cm above the cube's centre: the fingers close on air and the cube stays put.
     protocol = replace(two_cube.spec.protocol, approach_depth=-0.10)
@@ -114,13 +125,13 @@ def test_a_planned_motion_carries_the_tcp_along_a_line_turning_the_short_way(two
     # The constraint targets are the hand's base frame, planned in numpy for every step at once; the TCP
     # they imply must follow the straight line and PyBullet's own slerp to the goal (to the precision,
     # about 1e-7, at which PyBullet reports the hand's base, from which the TCP offset is read here).
-    gripper = two_cube.gripper
+    gripper, carrier = two_cube.gripper, two_cube.world.carrier
     start = Pose.from_xyz_rpy((0.0, 0.0, 0.3), (3.0, 0.2, -0.5))
     two_cube.world.reset(start)
     base = Pose(*two_cube.world.client.getBasePositionAndOrientation(gripper.body))
     tcp_in_base = base.inverse() * gripper.tcp_pose()
     goal = Pose.from_xyz_rpy((0.05, -0.02, 0.1), (-3.0, 0.0, 0.5))  # rolls past pi: the short way is back
-    motion = gripper.plan_motion(goal, 0.15, 1.0, 1.0 / 240.0, 0.25)
+    motion = carrier.plan_motion(goal, 0.15, 1.0, 1.0 / 240.0, 0.25)
     fractions = trapezoid(max(math.dist(start.position, goal.position) / 0.15,
                                angle_between(start.orientation, goal.orientation) / 1.0), 0.25, 1.0 / 240.0)
     assert len(motion.com_positions) == len(fractions)
@@ -132,15 +143,15 @@ def test_a_planned_motion_carries_the_tcp_along_a_line_turning_the_short_way(two
         assert same_rotation(tcp.orientation, expected)
     assert same_rotation(tcp.orientation, goal.orientation)
 
-    # The gripper's target follows the motion however it ends: cut short (a slip raises out of the loop),
+    # The carrier's target follows the motion however it ends: cut short (a slip raises out of the loop),
     # or followed to the goal. The next motion starts from there.
-    for step in gripper.follow(motion):
+    for step in carrier.follow(motion):
         if step == 10:
             break
-    np.testing.assert_allclose(gripper.target.position, motion.tcp_positions[9], atol=0)
-    assert 0.0 < math.dist(gripper.target.position, start.position) < math.dist(goal.position, start.position)
-    assert list(gripper.follow(motion)) == list(range(1, len(fractions) + 1))
-    assert gripper.target == goal
+    np.testing.assert_allclose(carrier.target.position, motion.tcp_positions[9], atol=0)
+    assert 0.0 < math.dist(carrier.target.position, start.position) < math.dist(goal.position, start.position)
+    assert list(carrier.follow(motion)) == list(range(1, len(fractions) + 1))
+    assert carrier.target == goal
 
 
 # -- the protocol's shortcuts ----------------------------------------------------------------------------------------

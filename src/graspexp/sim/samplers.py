@@ -22,7 +22,7 @@ import trimesh
 from graspexp.core.errors import ConfigError
 from graspexp.core.geometry import matrix_to_quaternion, quaternion_facing, quaternion_product, rotation_matrices
 from graspexp.core.settings import Spec, declared_fields
-from graspexp.sim.grippers import HandGeometry
+from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.meshes import ConvexHulls, area_points
 from graspexp.sim.objects.object_type import ObjectType
 from graspexp.sim.pose import Pose

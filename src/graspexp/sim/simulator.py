@@ -149,6 +149,7 @@ def result_row(result: TrialResult) -> dict[str, Any]:
         "success": result.success,
         "outcome": result.outcome.value,
         "finger_contacts": result.finger_contacts,
+        "finger_link_contacts": result.finger_link_contacts,
         "hold_displacement": result.hold_displacement,
         "object_lift": result.object_lift,
         **dict(zip(FINAL_POSE_COLUMNS, (*final.position, *final.orientation))),

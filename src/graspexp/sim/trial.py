@@ -83,12 +83,14 @@ class GraspProtocol:
 @dataclass(frozen=True)
 class TrialResult:
     """What a trial measured. `grasp_in_object`: the TCP in the object frame when closing began;
-    `finger_contacts`: gripper links touching the object at the end; `hold_displacement` (m): how far
-    the object moved relative to the TCP during the hold; `object_pose`: the object's final frame."""
+    `finger_contacts`: gripper links touching the object at the end (the count the labels use), `finger_link_contacts`
+    those of them the finger joints move; `hold_displacement` (m): how far the object moved relative to the TCP
+    during the hold; `object_pose`: the object's final frame."""
 
     grasp_in_object: Pose
     outcome: GraspOutcome
     finger_contacts: int
+    finger_link_contacts: int
     object_lift: float
     hold_displacement: float
     object_pose: Pose
@@ -184,7 +186,7 @@ class _Trial:
 
     def __init__(self, world: World, protocol: GraspProtocol) -> None:
         self.world, self.protocol = world, protocol
-        self.client, self.gripper = world.client, world.gripper
+        self.client, self.gripper, self.carrier = world.client, world.gripper, world.carrier
         self.dt = world.physics.time_step
         self.check_every = max(1, round(protocol.check_interval / self.dt))
         self.grasp_in_object = Pose((math.nan,) * 3, (math.nan,) * 4)
@@ -195,16 +197,16 @@ class _Trial:
         return self.gripper.tcp_pose().inverse() * self.world.object.frame()
 
     def _plan(self, goal: Pose, speed: float) -> Motion:
-        return self.gripper.plan_motion(goal, speed, self.protocol.angular_speed, self.dt, self.protocol.ramp_duration)
+        return self.carrier.plan_motion(goal, speed, self.protocol.angular_speed, self.dt, self.protocol.ramp_duration)
 
     def _follow(self, motion: Motion, first: int = 1, guarded: bool = False, lost: GraspOutcome | None = None) -> None:
         """Follow a planned motion from its step `first`; a guarded move stops where the hand touches the ground,
         as a robot with a force-torque sensor would, instead of pressing into it. With `lost`, the
         object must stay held, checked every interval: the trial ends with that outcome when it is not."""
-        for step in self.gripper.follow(motion, first):
+        for step in self.carrier.follow(motion, first):
             self.world.step()
             if guarded and self.client.getContactPoints(self.gripper.body, self.world.plane):
-                self.gripper.set_target(self.gripper.tcp_pose())
+                self.carrier.set_target(self.gripper.tcp_pose())
                 break
             if lost is not None and step % self.check_every == 0:
                 self._check_stable()
@@ -238,7 +240,7 @@ class _Trial:
         bodies, reach = (self.world.object.body, self.world.plane), float(travelled[-1]) + margin
         step = 1
         while step <= last:
-            clearance = self.gripper.clearance(motion, step, bodies, reach)
+            clearance = self.carrier.clearance(motion, step, bodies, reach)
             if clearance < margin:
                 break
             step = int(np.searchsorted(travelled, travelled[step - 1] + clearance - margin, side="right")) + 1
@@ -254,7 +256,7 @@ class _Trial:
             skipped = self._free_steps(motion, start.orientation == grasp.orientation)
             self.world.reset(start)  # the search moved the hand about: nothing of it stays behind
             if skipped:
-                self.gripper.skip_to(motion, skipped, self.dt)
+                self.carrier.skip_to(motion, skipped, self.dt)
         self._follow(motion, skipped + 1, guarded=self.protocol.stop_at_ground)
         frame = self.world.object.frame()
         self.grasp_in_object = frame.inverse() * self.gripper.tcp_pose()
@@ -282,7 +284,7 @@ class _Trial:
         p = self.protocol
         if p.shake_duration <= 0:
             return
-        centre = self.gripper.target
+        centre = self.carrier.target
         omega = 2.0 * math.pi * p.shake_frequency
 
         def target(t: float) -> Pose:
@@ -304,7 +306,7 @@ class _Trial:
         rest = _Rest(p.quiescent_speed * p.quiescent_window, p.quiescent_angular_speed * p.quiescent_window)
         for step in range(1, steps + 1):
             if target_at is not None:
-                self.gripper.set_target(target_at(step * self.dt))
+                self.carrier.set_target(target_at(step * self.dt))
             self.world.step()
             if quiescent:
                 rest.update(self._object_in_hand())
@@ -339,12 +341,17 @@ class _Trial:
 
     def finger_contacts(self) -> int:
         """Number of gripper links touching the object."""
-        points = self.client.getContactPoints(self.gripper.body, self.world.object.body)
-        return len({point[3] for point in points})
+        return len(self._touching())
+
+    def _touching(self) -> set[int]:
+        """The gripper's links that touch the object."""
+        return {point[3] for point in self.client.getContactPoints(self.gripper.body, self.world.object.body)}
 
     def result(self, outcome: GraspOutcome) -> TrialResult:
         frame = self.world.object.frame()
         if self.held_at is not None:
             self.hold_displacement = math.dist(self._object_in_tcp().position, self.held_at.position)
         lift = frame.position[2] - self.world.rest_pose.position[2]
-        return TrialResult(self.grasp_in_object, outcome, self.finger_contacts(), lift, self.hold_displacement, frame)
+        touching = self._touching()
+        return TrialResult(self.grasp_in_object, outcome, len(touching), len(touching & self.gripper.finger_links), lift,
+                           self.hold_displacement, frame)

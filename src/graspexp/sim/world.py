@@ -1,4 +1,5 @@
-"""The simulated world: one PyBullet client, a ground plane, a body of each object type placed in it, and one hand.
+"""The simulated world: one PyBullet client, a ground plane, a body of each object type placed in it, and one hand
+with what carries it.
 
 The bodies are loaded once. Every trial starts from that scene restored, with each object put back in the pose it
 settled into at start-up. PyBullet's `restoreState` puts back poses and velocities but not Bullet's contact caches,
@@ -10,18 +11,16 @@ first trial of a new world (tested), and no URDF is reloaded per trial.
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
 
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
+from graspexp.sim.carriers import Carrier, FloatingBase
 from graspexp.sim.engine import connect
+from graspexp.sim.grippers.hand import Hand
 from graspexp.sim.objects.object_type import ObjectInstance, ObjectType, Rest, settle
 from graspexp.sim.physics import PhysicsSettings, anchor_friction, build_ground
 from graspexp.sim.pose import Pose
-
-if TYPE_CHECKING:
-    from graspexp.sim.grippers.hand import Hand
 
 
 class _CachedClient(BulletClient):
@@ -47,6 +46,7 @@ class World:
     def __init__(self, physics: PhysicsSettings, obj: ObjectType, gripper: Hand) -> None:
         self.physics = physics
         self.gripper = gripper
+        self.carrier: Carrier = FloatingBase(gripper)  # what moves the hand: its free base, held by a constraint
         self.client = connect(_CachedClient, gui=physics.gui)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.steps = 0  # simulation steps taken by trials, for benchmarks
@@ -79,7 +79,7 @@ class World:
     def reset(self, tcp: Pose) -> None:
         """The scene as built, the object as it settled, the gripper open with its TCP at `tcp`."""
         c = self.client
-        self.gripper.release()
+        self.carrier.release()
         for body, position in zip((self.object.body, self.gripper.body), _PARKED):
             c.resetBasePositionAndOrientation(body, position, (0.0, 0.0, 0.0, 1.0))
         for _ in range(_FLUSH_STEPS):
@@ -87,7 +87,7 @@ class World:
         c.restoreState(self._scene)
         state = self.rest.state
         self.object.place(state.pose, state.linear_velocity, state.angular_velocity)
-        self.gripper.place(tcp)
+        self.carrier.place(tcp)
 
     def step(self) -> None:
         self.steps += 1

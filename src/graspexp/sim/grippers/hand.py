@@ -1,5 +1,6 @@
 """What a hand is to the world, the trial and the samplers, whatever its type: the one interface a gripper type
-implements (graspexp.sim.grippers.base.FloatingHand implements it for every type registered now).
+implements (graspexp.sim.grippers.jointed.JointedHand implements it for every type registered now). How the hand
+is moved is its carrier's (graspexp.sim.carriers).
 
 Poses are of the tool-centre point (TCP): the point between the fingertips, with its z axis along the approach
 direction, so a pose means the same thing for every hand.
@@ -9,14 +10,12 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 from pybullet_utils.bullet_client import BulletClient
 
 from graspexp.core.errors import ConfigError
-from graspexp.sim.motion import Motion
 from graspexp.sim.pose import Pose
 
 
@@ -40,13 +39,16 @@ class HandGeometry:
 
 
 class Hand(ABC):
-    """A hand in a PyBullet world. The world loads it once and places it before every trial; the trial plans
-    and follows motions of its TCP and opens and closes its fingers; samplers read its `geometry`; runs and
-    datasets call it by its `name`, and the job keeps the file it `generated`, if any, with the run."""
+    """A hand in a PyBullet world, apart from what carries it (graspexp.sim.carriers): the world loads it once, its
+    carrier puts and moves it, the trial opens and closes its fingers and reads its TCP; samplers read its
+    `geometry`; runs and datasets call it by its `name`, and the job keeps the file it `generated`, if any. Its
+    `finger_links` are the links its finger joints move: what counts as its fingers touching something."""
 
     name: str
     geometry: HandGeometry
     generated: Path | None = None
+    base_force: float  # N: the force a constraint-carried base may hold it with (the floating carrier's)
+    client: BulletClient | None
     body: int  # the loaded body's id (-1 before `load`)
 
     @abstractmethod
@@ -54,17 +56,12 @@ class Hand(ABC):
         """Load the hand into `client`, open, with its TCP at `tcp` and nothing holding it yet; returns its body."""
 
     @abstractmethod
-    def place(self, tcp: Pose) -> None:
-        """Put the loaded hand at rest, open, with its TCP at `tcp`, held there."""
+    def open_fingers(self) -> None:
+        """Put the finger joints at their open positions, at rest (no motion: where a trial starts)."""
 
     @abstractmethod
-    def release(self) -> None:
-        """Stop holding the hand, if it is held: it then falls freely."""
-
-    @property
-    @abstractmethod
-    def joint_ids(self) -> tuple[int, ...]:
-        """The loaded body's indices of the driven finger joints."""
+    def command_fingers(self, closed: bool) -> None:
+        """Drive the fingers open or closed."""
 
     @abstractmethod
     def tcp_pose(self) -> Pose:
@@ -72,34 +69,15 @@ class Hand(ABC):
 
     @property
     @abstractmethod
-    def target(self) -> Pose:
-        """Where the hand is taking the TCP."""
+    def com_in_tcp(self) -> Pose:
+        """The frame PyBullet moves the loaded body's base by (its centre of mass frame), in the TCP's."""
 
+    @property
     @abstractmethod
-    def set_target(self, tcp: Pose) -> None:
-        """Drive the TCP to one pose: the start, a guarded stop, a shake step (motions use follow())."""
+    def joint_ids(self) -> tuple[int, ...]:
+        """The loaded body's indices of the driven finger joints."""
 
+    @property
     @abstractmethod
-    def command_fingers(self, closed: bool) -> None:
-        """Drive the fingers open or closed."""
-
-    @abstractmethod
-    def plan_motion(self, goal: Pose, max_speed: float, max_angular_speed: float, time_step: float,
-                    ramp: float = 0.0) -> Motion:
-        """A motion of the TCP from the current target to `goal` at bounded speeds (m/s, rad/s), one target per
-        step of `time_step` (s), the speed ramping up and down over `ramp` (s) at each end."""
-
-    @abstractmethod
-    def follow(self, motion: Motion, first: int = 1) -> Iterator[int]:
-        """Drive the hand along `motion` from its step `first`, yielding the step number after each target is set
-        (the caller steps the world)."""
-
-    @abstractmethod
-    def clearance(self, motion: Motion, step: int, bodies: tuple[int, ...], within: float) -> float:
-        """The open hand's distance (m) to the nearest of `bodies` at `motion`'s target of `step`, without
-        simulating; `within` when none is nearer. It leaves the hand there: reset the world after."""
-
-    @abstractmethod
-    def skip_to(self, motion: Motion, step: int, time_step: float) -> None:
-        """Put the hand where following `motion` at constant speed up to `step` leaves it, without simulating the
-        way. Only for a step at cruise speed of a motion that does not turn."""
+    def finger_links(self) -> frozenset[int]:
+        """The loaded body's links that the finger joints move."""

@@ -20,7 +20,7 @@ from typing import Annotated, Any
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
 from graspexp.sim.assets import DEFAULT_CACHE, cached_file
-from graspexp.sim.grippers.base import CacheDir, FloatingHand, HandParameters, Surfaces
+from graspexp.sim.grippers.jointed import CacheDir, JointedHand, HandParameters, Surfaces
 from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.registries import GRIPPERS
 from graspexp.sim.physics import PhysicsSettings
@@ -56,7 +56,7 @@ class ParallelJawParameters(HandParameters):
 
 
 @GRIPPERS.register("parallel_jaw")
-class ParallelJaw(FloatingHand):
+class ParallelJaw(JointedHand):
     """Two flat box fingers on a box palm, from dimensions in m, masses in kg, force in N and speed in m/s. The
     generated URDF goes into `cache_dir` (named after its content) and the job keeps a copy as the run's
     `gripper.urdf`. Its geometry for samplers: `max_opening`, the finger length as `finger_depth`, closing

@@ -11,7 +11,7 @@ from pybullet_utils.bullet_client import BulletClient
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
 from graspexp.sim.assets import check_joints, find_mesh, parse_model, resolve_asset
-from graspexp.sim.grippers.base import FloatingHand, ModelHandParameters, driven_joints
+from graspexp.sim.grippers.jointed import JointedHand, ModelHandParameters, driven_joints
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS
 
@@ -22,7 +22,7 @@ class SdfParameters(ModelHandParameters):
 
 
 @GRIPPERS.register("sdf_gripper")
-class SdfGripper(FloatingHand):
+class SdfGripper(JointedHand):
     """A hand on a free base from an SDF file holding one model (one multibody, as PyBullet loads it), its TCP
     given in that model's base link frame. The parameters are the URDF hand's, with `sdf` for `urdf`; the
     pose the SDF gives its model is replaced by the one the trial asks for."""

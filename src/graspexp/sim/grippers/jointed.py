@@ -1,5 +1,5 @@
-"""Hands on a free base moved by a fixed constraint, fingers driven joint by joint (`FloatingHand`, what every
-gripper type shares), and the URDF hand (`urdf_gripper`).
+"""Hands whose fingers are driven joint by joint (`JointedHand`, what every gripper type shares) and the
+parameters every hand type takes.
 
 PyBullet ignores URDF mimic joints, so every finger joint is commanded here. Each gripper declares its
 tool-centre point (TCP) in its base link frame, and its `HandGeometry`, what a sampler needs to know of the hand.
@@ -7,7 +7,7 @@ tool-centre point (TCP) in its base link frame, and its `HandGeometry`, what a s
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
@@ -17,11 +17,10 @@ from pybullet_utils.bullet_client import BulletClient
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
-from graspexp.sim.assets import DEFAULT_CACHE, check_urdf, materialize, resolve_asset
+from graspexp.sim.assets import DEFAULT_CACHE
 from graspexp.sim.grippers.hand import Hand, HandGeometry
-from graspexp.sim.motion import Motion, plan_motion
+from graspexp.sim.physics import LateralFriction, SpinningFriction
 from graspexp.sim.pose import Pose
-from graspexp.sim.registries import GRIPPERS
 
 # What a hand's parameters mean and accept, for every gripper type's Parameters below.
 TcpXyz = Annotated[tuple[float, float, float], Spec("the TCP in the base link frame", "m")]
@@ -36,8 +35,6 @@ FingerDepth = Annotated[float, Spec("how far the pads reach back along the appro
 ClosingAxis = Annotated[tuple[float, float, float] | None, Spec(
     "unit vector in the TCP frame along which the fingers close; null: no single axis (for samplers)",
     allowed="a unit vector [x, y, z] or null")]
-LateralFriction = Annotated[float, Spec("friction coefficient of every link", ge=0)]
-SpinningFriction = Annotated[float, Spec("torsional friction of every link", "m", ge=0)]
 ContactStiffness = Annotated[float | None, Spec(
     "stiffness of the fingers' contacts (the links the finger joints move): soft pads; null: Bullet's rigid "
     "contacts (set with contact_damping)", "N/m", gt=0)]
@@ -76,7 +73,7 @@ class ModelHandParameters(HandParameters):
     lateral_friction: LateralFriction = 1.0
 
     def hand(self, model: Path, name: str) -> dict[str, Any]:
-        """FloatingHand's keywords for the checked, loadable `model`."""
+        """JointedHand's keywords for the checked, loadable `model`."""
         return dict(model=model, name=name, tcp_xyz=self.tcp_xyz, tcp_rpy=self.tcp_rpy,
                     finger_joints=driven_joints(self.finger_joints), finger_force=self.finger_force,
                     finger_speed=self.finger_speed, base_force=self.base_force,
@@ -109,10 +106,10 @@ class Surfaces:
         return cls(dict(lateralFriction=float(lateral_friction), spinningFriction=float(spinning_friction)), soft)
 
 
-class FloatingHand(Hand):
-    """A hand on a free base: a fixed constraint carries it, its target moving at a bounded speed. A gripper type
-    checks or generates its model file and calls this constructor; a model that is not a URDF overrides
-    `_load_body` (as SdfGripper does)."""
+class JointedHand(Hand):
+    """A hand whose fingers are driven joint by joint, what every gripper type shares: a gripper type checks or
+    generates its model file and calls this constructor; a model that is not a URDF overrides `_load_body` (as
+    SdfGripper does). Its carrier (graspexp.sim.carriers) moves its base."""
 
     def __init__(self, *, model: Path, name: str, tcp_xyz: tuple[float, ...], tcp_rpy: tuple[float, ...],
                  finger_joints: dict[str, tuple[float, float]], finger_force: float, finger_speed: float,
@@ -134,32 +131,28 @@ class FloatingHand(Hand):
         self.surfaces = surfaces
         self.client: BulletClient | None = None
         self.body = -1
-        self._constraint = -1
         self._joint_ids: list[int] = []
+        self._finger_links: frozenset[int] = frozenset()
         self._tcp_in_com = self.tcp_in_link
         self._com_in_tcp = self.tcp_in_link.inverse()  # cached: the constraint target needs it every step
-        self._target = Pose((0.0, 0.0, 0.0))
-        self._following: Motion | None = None  # the motion being followed, and how far
-        self._driven = 0
 
     # -- loading -------------------------------------------------------------------------------
     def load(self, client: BulletClient, tcp: Pose) -> int:
-        """No base constraint yet: `place` gives the hand one."""
+        """Nothing holds it yet: its carrier does (graspexp.sim.carriers)."""
         self.client = client
         link = tcp * self.tcp_in_link.inverse()
         self.body = self._load_body(client, link)
         joints = {client.getJointInfo(self.body, j)[1].decode(): j for j in range(client.getNumJoints(self.body))}
         self._joint_ids = [joints[name] for name in self.finger_joints]  # validation checked them against the URDF
-        fingers = moved_links(client, self.body, self._joint_ids)
+        self._finger_links = frozenset(moved_links(client, self.body, self._joint_ids))
         for link_index in range(-1, client.getNumJoints(self.body)):
             client.changeDynamics(self.body, link_index, **self.surfaces.every,
-                                  **(self.surfaces.fingers if link_index in fingers else {}))
+                                  **(self.surfaces.fingers if link_index in self._finger_links else {}))
         info = client.getDynamicsInfo(self.body, -1)
         com_in_link = Pose(tuple(info[3]), tuple(info[4]))
         self._tcp_in_com = com_in_link.inverse() * self.tcp_in_link
         self._com_in_tcp = self._tcp_in_com.inverse()
-        self._constraint = -1
-        self._open_joints()
+        self.open_fingers()
         if self.coupled:
             self._couple()
         return self.body
@@ -178,27 +171,7 @@ class FloatingHand(Hand):
         """The hand's body, its base link frame at `link`."""
         return client.loadURDF(str(self.model), link.position, link.orientation)
 
-    def place(self, tcp: Pose) -> None:
-        """Put the hand at rest, open, with its TCP at `tcp`, held there by a new base constraint."""
-        c = self.client
-        self.release()
-        com = tcp * self._com_in_tcp
-        c.resetBasePositionAndOrientation(self.body, com.position, com.orientation)
-        c.resetBaseVelocity(self.body, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-        self._open_joints()
-        self._constraint = c.createConstraint(
-            self.body, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], com.position, childFrameOrientation=com.orientation
-        )
-        self.set_target(tcp)
-        self.command_fingers(closed=False)
-
-    def release(self) -> None:
-        """Remove the base constraint, if there is one: the hand then falls freely."""
-        if self._constraint >= 0:
-            self.client.removeConstraint(self._constraint)
-            self._constraint = -1
-
-    def _open_joints(self) -> None:
+    def open_fingers(self) -> None:
         for joint, (opened, _) in zip(self._joint_ids, self.finger_joints.values()):
             self.client.resetJointState(self.body, joint, opened, 0.0)
 
@@ -208,16 +181,16 @@ class FloatingHand(Hand):
         """The loaded body's indices of the driven finger joints, in `finger_joints` order."""
         return tuple(self._joint_ids)
 
-    def tcp_pose(self) -> Pose:
-        return Pose(*self.client.getBasePositionAndOrientation(self.body)) * self._tcp_in_com
+    @property
+    def finger_links(self) -> frozenset[int]:
+        return self._finger_links
 
     @property
-    def target(self) -> Pose:
-        """Where the constraint is taking the TCP: the last target set, or the last step of a motion driven
-        (so it is right however a motion ended: at its goal, stopped on the ground or cut short by a slip)."""
-        if self._following is not None:
-            return self._following.tcp_at(self._driven)
-        return self._target
+    def com_in_tcp(self) -> Pose:
+        return self._com_in_tcp
+
+    def tcp_pose(self) -> Pose:
+        return Pose(*self.client.getBasePositionAndOrientation(self.body)) * self._tcp_in_com
 
     # -- commands ------------------------------------------------------------------------------
     def command_fingers(self, closed: bool) -> None:
@@ -230,68 +203,6 @@ class FloatingHand(Hand):
                 force=self.finger_force,
                 maxVelocity=self.finger_speed,
             )
-
-    def plan_motion(self, goal: Pose, max_speed: float, max_angular_speed: float, time_step: float,
-                    ramp: float = 0.0) -> Motion:
-        """A bounded-speed motion from the current target to `goal` (graspexp.sim.motion.plan_motion)."""
-        return plan_motion(self.target, goal, self._com_in_tcp, max_speed, max_angular_speed, time_step, ramp)
-
-    def follow(self, motion: Motion, first: int = 1) -> Iterator[int]:
-        """`target` follows along: the motion's goal once it is followed to the end."""
-        change, constraint, force = self.client.changeConstraint, self._constraint, self.base_force
-        targets = zip(motion.com_positions[first - 1:], motion.com_orientations[first - 1:])
-        for step, (position, orientation) in enumerate(targets, start=first):
-            change(constraint, position, jointChildFrameOrientation=orientation, maxForce=force)
-            self._following, self._driven = motion, step
-            yield step
-
-    def clearance(self, motion: Motion, step: int, bodies: tuple[int, ...], within: float) -> float:
-        """With its base put at the step's target."""
-        c = self.client
-        c.resetBasePositionAndOrientation(self.body, motion.com_positions[step - 1], motion.com_orientations[step - 1])
-        return min((point[8] for body in bodies for point in c.getClosestPoints(self.body, body, within)),
-                   default=within)
-
-    def skip_to(self, motion: Motion, step: int, time_step: float) -> None:
-        """The constraint at that step's target, the base behind it and moving with it (Motion.cruising_base), the
-        fingers open and still."""
-        c = self.client
-        position, velocity = motion.cruising_base(step, time_step)
-        orientation = motion.com_orientations[step - 1]
-        c.resetBasePositionAndOrientation(self.body, position, orientation)
-        c.resetBaseVelocity(self.body, velocity, (0.0, 0.0, 0.0))
-        self._open_joints()
-        c.changeConstraint(self._constraint, motion.com_positions[step - 1], jointChildFrameOrientation=orientation,
-                           maxForce=self.base_force)
-        self._following, self._driven = motion, step
-
-    def set_target(self, tcp: Pose) -> None:
-        self._target, self._following = tcp, None
-        com = tcp * self._com_in_tcp
-        self.client.changeConstraint(
-            self._constraint, com.position, jointChildFrameOrientation=com.orientation, maxForce=self.base_force
-        )
-
-
-@dataclass(frozen=True, kw_only=True)
-class UrdfParameters(ModelHandParameters):
-    urdf: Annotated[str, Spec("the hand's URDF: a path, or relative to assets/ or pybullet_data")]
-    cache_dir: CacheDir = DEFAULT_CACHE
-
-
-@GRIPPERS.register("urdf_gripper")
-class UrdfGripper(FloatingHand):
-    """A hand on a free base from a URDF: the TCP in its base link frame, each driven joint's [open, closed]
-    positions, the motors' limits and the hand's geometry for samplers. A URDF that names
-    `package://pybullet_data/` meshes is loaded through a copy in `cache_dir`."""
-
-    Parameters = UrdfParameters
-
-    def __init__(self, name: str, **parameters: Any) -> None:
-        p = UrdfParameters(**parameters)
-        path = resolve_asset(p.urdf, "gripper.urdf")
-        check_urdf("gripper.urdf", p.urdf, path, driven_joints(p.finger_joints))
-        super().__init__(**p.hand(materialize(path, Path(p.cache_dir).resolve()), name))
 
 
 def moved_links(client: BulletClient, body: int, joints: list[int]) -> set[int]:
