@@ -15,6 +15,7 @@ from graspexp.sim.simulator import SceneSpec
 from graspexp.stages.checks import check
 from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
+from graspexp.stages.stage import stage_named
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
@@ -49,7 +50,7 @@ def train_settings(cfg: DictConfig) -> TrainSettings:
 
 def validate(cfg: DictConfig, run_dir: Path, stages: Sequence[str]) -> None:
     """Every check run() makes before a job of `stages` starts."""
-    check(Scene(Settings.from_config(cfg)), run_dir, stages)
+    check(Scene(Settings.from_config(cfg)), run_dir, [stage_named(name) for name in stages])
 
 
 def answers_ctrl_c() -> None:

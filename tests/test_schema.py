@@ -20,9 +20,9 @@ from conftest import CONF, ROOT, compose_config, options
 from graspexp.config import check_keys, schema_defaults
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import declared_fields
-from graspexp.stages.settings import COMPONENTS, Settings
+from graspexp.stages.settings import COMPONENTS, Settings, sections
 
-SECTIONS = {name: field.kind for name, field in declared_fields(Settings).items() if dataclasses.is_dataclass(field.kind)}
+SECTIONS = sections()
 
 
 def _own_keys(path: Path) -> dict[str, Any]:

@@ -55,11 +55,13 @@ def register_schemas() -> None:
     """Store the root schema and one per component type in Hydra's ConfigStore (again: the same nodes)."""
     from hydra.core.config_store import ConfigStore
 
-    from graspexp.stages.settings import COMPONENTS, Settings
+    from graspexp.stages.settings import COMPONENTS, OWN, Settings
+    from graspexp.stages.stage import stage_sections
 
     store = ConfigStore.instance()
     components = {name: dataclasses.field(default=None) for name in COMPONENTS}
-    store.store(name=ROOT_SCHEMA, node=_schema("settings", Settings, skip=("config",), extra=components))
+    stages = {name: dataclasses.field(default_factory=_schema(name, kind)) for name, kind in stage_sections().items()}
+    store.store(name=ROOT_SCHEMA, node=_schema("settings", Settings, skip=OWN, extra={**components, **stages}))
     for group, registry in COMPONENTS.items():
         for name in registry.names():
             extra = {"type": dataclasses.field(default=name), "name": dataclasses.field(default=name)}

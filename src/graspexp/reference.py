@@ -27,7 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 from graspexp.config import CONF_DIR, compose
 from graspexp.core.registry import Registry
 from graspexp.core.settings import Field, allowed_text, declared_fields, describe
-from graspexp.stages.settings import COMPONENTS, Settings
+from graspexp.stages.settings import COMPONENTS, OWN, Settings, sections
 
 OTHER_GROUPS = ("debug", "experiment", "hydra/launcher")
 # The groups a newcomer picks options from, in the guides' order.
@@ -200,18 +200,16 @@ def reference() -> str:
            "Defaults are as `conf/` ships them; `${...}` is an interpolation. Every key below can be set on the "
            "command line as it is, without `+`: `python run.py protocol.hold_duration=1.0`.", ""]
     top = [(name, field) for name, field in declared_fields(Settings).items()
-           if name != "config" and name not in COMPONENTS and not dataclasses.is_dataclass(field.kind)]
+           if name not in OWN and name not in COMPONENTS and not dataclasses.is_dataclass(field.kind)]
     out += ["## Top level", "", *_table([_row(name, field, defaults[name]) for name, field in top])]
-    for name, field in declared_fields(Settings).items():
-        if not dataclasses.is_dataclass(field.kind):
-            continue
-        doc = inspect.getdoc(field.kind) or ""
+    for name, kind in sections().items():
+        doc = inspect.getdoc(kind) or ""
         out += [f"## `{name}`", "", doc.split("\n\n")[0].replace("\n", " "), ""]
         if (CONF_DIR / name).is_dir():
             out += ["Options: " + "; ".join(f"`{name}={option}` ({_sets(name, option)})" for option in options(name)),
                     ""]
         out += _table([_row(f"{name}.{key}", sub, defaults[name].get(key, sub.default))
-                       for key, sub in declared_fields(field.kind).items()])
+                       for key, sub in declared_fields(kind).items()])
     for group, registry in COMPONENTS.items():
         out += [f"## `{group}`", "", f"Choose one with `{group}=<option>`; each option names a registered `type`'s "
                 f"schema (`- /schema/{group}/<type>@_here_` in its defaults) and sets what differs from its defaults.",

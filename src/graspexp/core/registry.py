@@ -17,8 +17,9 @@ class Registry:
     registered before a name is resolved, whoever asks first.
     """
 
-    def __init__(self, group: str, locations: Sequence[str], runtime: Sequence[str] = ()) -> None:
+    def __init__(self, group: str, locations: Sequence[str], runtime: Sequence[str] = (), key: str | None = None) -> None:
         self.group = group
+        self.key = key or f"{group}.type"  # the config key that names an entry
         # What the code knows at build time and offers every component (a seed, the object's rest): each factory
         # receives those of these names it declares, and no config key may set them. Every option has a `name` key
         # (its type's name by default) that runs, tags and datasets use, so two options of one type are told apart:
@@ -37,13 +38,17 @@ class Registry:
         return decorator
 
     def names(self) -> list[str]:
+        return sorted(self.in_order())
+
+    def in_order(self) -> list[str]:
+        """The registered names in the order they were registered (their modules', as `locations` lists them)."""
         for location in self._locations:
             importlib.import_module(location)
-        return sorted(self._entries)
+        return list(self._entries)
 
     def get(self, name: str) -> Callable[..., Any]:
         if name not in self.names():
-            raise ConfigError(f"{self.group}.type", name, f"one of {', '.join(self.names())}")
+            raise ConfigError(self.key, name, f"one of {', '.join(self.names())}")
         return self._entries[name]
 
     def check(self, cfg: Mapping[str, Any], lookup: Lookup | None = None) -> Callable[..., Any]:
@@ -52,7 +57,7 @@ class Registry:
         component's own)."""
         params = self._parameters(cfg)
         if "type" not in params:
-            raise ConfigError(f"{self.group}.type", None, f"one of {', '.join(self.names())}")
+            raise ConfigError(self.key, None, f"one of {', '.join(self.names())}")
         factory = self.get(params.pop("type"))
         own = f"{self.group}."
         check_section(self.group, factory, params, lookup or (lambda key: params.get(key.removeprefix(own))

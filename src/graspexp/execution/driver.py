@@ -14,6 +14,7 @@ import logging
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 from contextlib import closing
 from dataclasses import dataclass
 from functools import partial
@@ -27,7 +28,7 @@ from graspexp.dataset import FAILURE_COLUMN, GraspOutcome
 from graspexp.execution.chunks import ChunkStore
 from graspexp.execution.executors import Chunk, ChunkQueue, Executor, LocalExecutor, stopped
 from graspexp.execution.worker import Task, collect_task
-from graspexp.sim.simulator import SceneSpec, failed_row
+from graspexp.sim.simulator import SceneSpec, Simulator, failed_row
 
 log = logging.getLogger("graspexp")
 
@@ -37,11 +38,13 @@ LOST_TWICE = "its worker process died twice"  # a given-up chunk's failure
 @dataclass(frozen=True)
 class Part:
     """One object's share of a collection (a member of a library, or its only object): the scene, the grasp ids it
-    wants and the store its chunks are written to."""
+    wants, the store its chunks are written to, and (`simulator`) how this process makes its simulator of the
+    components it built already, if the executor runs the trials here (worker processes build their own)."""
 
     spec: SceneSpec
     grasp_ids: list[int]
     store: ChunkStore
+    simulator: Callable[[], Simulator] | None = None
 
 
 class Stopped(Exception):
@@ -95,7 +98,8 @@ def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, p
     started, before = time.perf_counter(), executor.tally.grasps
     runner = executor.fresh() if fresh_processes else executor
     try:
-        with bar, closing(runner.run(specs, task, ChunkQueue(chunks), stop)) as results:
+        local = [part.simulator or partial(Simulator, part.spec) for part in parts]
+        with bar, closing(runner.run(specs, task, ChunkQueue(chunks), stop, local)) as results:
             for finished in results:
                 spec = specs[finished.index]
                 rows = finished.rows if finished.rows is not None else \

@@ -14,11 +14,12 @@ import logging
 import multiprocessing as mp
 import resource
 import threading
-from collections.abc import Collection, Iterable, Iterator
+from collections.abc import Callable, Collection, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import partial
 from multiprocessing.context import SpawnContext
 from typing import Annotated, Any, ClassVar, Literal
 
@@ -143,10 +144,11 @@ class Executor:
     def workers(self) -> int:
         return 1
 
-    def run(self, specs: list[SceneSpec], task: Task, queue: ChunkQueue,
-            stop: threading.Event | None = None) -> Iterator[Finished]:
+    def run(self, specs: list[SceneSpec], task: Task, queue: ChunkQueue, stop: threading.Event | None = None,
+            local: Sequence[Callable[[], Simulator]] | None = None) -> Iterator[Finished]:
         """`stop`, once set, ends the run early (a run in a background thread, which no Ctrl-C reaches): a pool's
-        chunks in flight are abandoned with its workers, others end with the chunk running."""
+        chunks in flight are abandoned with its workers, others end with the chunk running. `local`: how each
+        part's simulator is made in this process, for trials run here (else from its spec)."""
         raise NotImplementedError
 
     def fresh(self) -> Executor:
@@ -187,17 +189,18 @@ class LocalExecutor(Executor):
                               "1 or auto, both one: executor=local runs every trial in this process "
                               "(executor=processes or executor=ray run more)")
 
-    def run(self, specs: list[SceneSpec], task: Task, queue: ChunkQueue,
-            stop: threading.Event | None = None) -> Iterator[Finished]:
-        return in_process(specs, task, queue, stop)
+    def run(self, specs: list[SceneSpec], task: Task, queue: ChunkQueue, stop: threading.Event | None = None,
+            local: Sequence[Callable[[], Simulator]] | None = None) -> Iterator[Finished]:
+        return in_process(local or [partial(Simulator, spec) for spec in specs], task, queue, stop)
 
     def fresh(self) -> Executor:
         return ProcessExecutor(workers=1, chunk_size=self.chunk_size).spawning()
 
 
-def in_process(specs: list[SceneSpec], task: Task, queue: ChunkQueue,
+def in_process(simulators: Sequence[Callable[[], Simulator]], task: Task, queue: ChunkQueue,
                stop: threading.Event | None = None) -> Iterator[Finished]:
-    """The chunks in order, in this process: one scene's world at a time (the chunks come part by part)."""
+    """The chunks in order, in this process: one scene's world at a time (the chunks come part by part), each
+    simulator made by its part's entry of `simulators`."""
     current: tuple[int, Simulator] | None = None
     try:
         while queue and not stopped(stop):
@@ -205,7 +208,7 @@ def in_process(specs: list[SceneSpec], task: Task, queue: ChunkQueue,
             if current is None or current[0] != index:
                 if current is not None:
                     current[1].close()
-                current = (index, Simulator(specs[index]))
+                current = (index, simulators[index]())
             rows = task(current[1], chunk)
             yield Finished(index, chunk, rows, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
     finally:
@@ -259,10 +262,10 @@ class ProcessExecutor(Executor):
     def beside(self) -> bool:
         return self.workers > 1 or self._spawn_one
 
-    def run(self, specs: list[SceneSpec], task: Task, queue: ChunkQueue,
-            stop: threading.Event | None = None) -> Iterator[Finished]:
+    def run(self, specs: list[SceneSpec], task: Task, queue: ChunkQueue, stop: threading.Event | None = None,
+            local: Sequence[Callable[[], Simulator]] | None = None) -> Iterator[Finished]:
         if self.workers <= 1 and not self._spawn_one:
-            return in_process(specs, task, queue, stop)
+            return in_process(local or [partial(Simulator, spec) for spec in specs], task, queue, stop)
         return _in_pool(specs, task, queue, self.workers, self.parameters.worlds, stop, self._keeper)
 
 

@@ -19,7 +19,7 @@ import socket
 import threading
 import time
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Annotated, Any
 from urllib.parse import urlsplit
@@ -29,7 +29,7 @@ from graspexp.core.settings import Spec
 from graspexp.execution.executors import Chunk, ChunkQueue, Executor, ExecutorParameters, Finished, stopped
 from graspexp.execution.registries import EXECUTORS
 from graspexp.execution.worker import Task, prepare, run_chunk
-from graspexp.sim.simulator import SceneSpec
+from graspexp.sim.simulator import SceneSpec, Simulator
 
 log = logging.getLogger("graspexp")
 
@@ -152,8 +152,8 @@ class RayExecutor(Executor):
     def workers(self) -> int:
         return self._workers or 1
 
-    def run(self, specs: list[SceneSpec], task: Task, queue: ChunkQueue,
-            stop: threading.Event | None = None) -> Iterator[Finished]:
+    def run(self, specs: list[SceneSpec], task: Task, queue: ChunkQueue, stop: threading.Event | None = None,
+            local: Sequence[Callable[[], Simulator]] | None = None) -> Iterator[Finished]:
         if not queue:
             return
         p = self.parameters

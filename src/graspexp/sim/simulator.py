@@ -60,9 +60,10 @@ class Simulator:
     def __init__(self, spec: SceneSpec, gripper: Hand | None = None, obj: ObjectType | None = None,
                  sampler: Any = None) -> None:
         self.spec = spec
-        self.gripper = gripper if gripper is not None else GRIPPERS.build(spec.gripper, physics=spec.physics)
+        hand = gripper if gripper is not None else GRIPPERS.build(spec.gripper, physics=spec.physics)
         self.object = obj if obj is not None else OBJECTS.build(spec.object)
-        self.world = World(spec.physics, self.object, self.gripper)
+        self.world = World(spec.physics, self.object, hand)
+        self.gripper = self.world.gripper  # the world's own, loaded
         self.sampler = sampler if sampler is not None else build_sampler(
             spec.sampler, self.gripper.geometry, lambda: RestingSurface.of(
                 self.object, spec.sampler["type"], self.world.rest_pose, self.world.object_centre))

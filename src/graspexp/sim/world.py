@@ -10,6 +10,7 @@ first trial of a new world (tested), and no URDF is reloaded per trial.
 
 from __future__ import annotations
 
+import copy
 import time
 
 import pybullet_data
@@ -45,8 +46,8 @@ class World:
 
     def __init__(self, physics: PhysicsSettings, obj: ObjectType, gripper: Hand) -> None:
         self.physics = physics
-        self.gripper = gripper
-        self.carrier: Carrier = FloatingBase(gripper)  # what moves the hand: its free base, held by a constraint
+        self.gripper = copy.copy(gripper)  # this world's: loading it gives it this world's client and body
+        self.carrier: Carrier = FloatingBase(self.gripper)  # what moves the hand: its free base, held by a constraint
         self.client = connect(_CachedClient, gui=physics.gui)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.steps = 0  # simulation steps taken by trials, for benchmarks

@@ -1,5 +1,5 @@
-"""Stages: the job composes simulation, learning and tracking into collect, train, evaluate, audit, report and
-replay.
+"""Stages: the job composes simulation, execution, learning and tracking into the stages registered in
+graspexp.stages.stage (collect, train, evaluate, audit, report, replay; `all` is the first three).
 
 `run` checks the whole config first (graspexp.stages.settings and .checks), so nothing is simulated, logged
 or written for a config that cannot finish; then runs the stages `stage` names, one after another, logging
@@ -21,26 +21,14 @@ from typing import Any
 from omegaconf import DictConfig
 
 from graspexp.core.clock import Clock
-from graspexp.core.errors import ConfigError
-from graspexp.stages import audit, collect, evaluate, replay, report, train
 from graspexp.stages.checks import check
-from graspexp.stages.job import Job, Stage
-from graspexp.stages.replay import stored_grasp
+from graspexp.stages.job import Job
 from graspexp.stages.scene import Scene, of_source
 from graspexp.stages.settings import Settings
+from graspexp.stages.stage import Stage, sequence
 from graspexp.tracking.naming import SweepJob
 
 log = logging.getLogger("graspexp")
-
-STAGES: dict[str, tuple[Stage, ...]] = {
-    "all": (collect.STAGE, train.STAGE, evaluate.STAGE),
-    "collect": (collect.STAGE,),
-    "train": (train.STAGE,),
-    "evaluate": (evaluate.STAGE,),
-    "audit": (audit.STAGE,),
-    "report": (report.STAGE,),
-    "replay": (replay.STAGE,),
-}
 
 
 def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None, chosen: Collection[str] = (),
@@ -52,12 +40,10 @@ def run(cfg: DictConfig, run_dir: Path, sweep: SweepJob | None = None, chosen: C
     path when it is renamed after the scene it runs.
     """
     configured = Settings.from_config(cfg)
-    if configured.stage not in STAGES:
-        raise ConfigError("stage", configured.stage, f"one of {', '.join(STAGES)}")
-    scene = Scene(of_source(configured, chosen))
-    stages = STAGES[scene.settings.stage]
-    check(scene, run_dir, [stage.name for stage in stages])  # before anything is simulated, logged or written
-    renamed = _named_after(run_dir, configured, scene)
+    stages = sequence(configured.stage)
+    scene = Scene(of_source(configured, stages, chosen))
+    check(scene, run_dir, stages)  # before anything is simulated, logged or written
+    renamed = _named_after(run_dir, configured, scene, stages)
     if renamed != run_dir and moved is not None:
         moved(renamed)
     job = Job(scene, renamed, sweep)
@@ -98,16 +84,15 @@ def _start(job: Job, stage: Stage, *ahead_of: Stage | None) -> Clock:
     return clock
 
 
-def _named_after(run_dir: Path, configured: Settings, scene: Scene) -> Path:
+def _named_after(run_dir: Path, configured: Settings, scene: Scene, stages: tuple[Stage, ...]) -> Path:
     """The run folder, renamed when Hydra named it after the configured scene (`<time>_<gripper>-<object>`, as
-    conf/config.yaml's hydra.run.dir) and the job runs another: a file's scene, a replayed grasp's, or none at
-    all (a report)."""
+    conf/config.yaml's hydra.run.dir) and the job runs another: a file's scene (a replayed grasp's), or none at
+    all (a report: `_report`)."""
     suffix = _suffix(configured.gripper, configured.object)
-    if configured.stage == "report":
-        used = "_report"
+    if all(stage.scene for stage in stages):
+        used = _suffix(scene.settings.gripper, scene.settings.object)
     else:
-        spec = stored_grasp(scene.settings).spec if configured.stage == "replay" else scene.spec
-        used = _suffix(spec.gripper, spec.object)
+        used = "_" + "-".join(stage.name for stage in stages)
     renamed = run_dir.with_name(run_dir.name.removesuffix(suffix) + used)
     if not run_dir.name.endswith(suffix) or renamed == run_dir or renamed.exists() or not run_dir.is_dir():
         return run_dir

@@ -12,33 +12,47 @@ and the estimate errs low.
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
 import pandas as pd
 
 from graspexp.core.errors import ConfigError
-from graspexp.dataset import FINAL_POSE_COLUMNS, usable_rows, write_dataset
-from graspexp.learn.metrics import roc_auc
+from graspexp.core.settings import Spec
+from graspexp.dataset import FINAL_POSE_COLUMNS, dataset_scene, load_dataset, usable_rows, write_dataset
 from graspexp.execution.chunks import ChunkStore, fingerprint
 from graspexp.execution.driver import run_chunked
 from graspexp.execution.executors import Executor
+from graspexp.learn.metrics import roc_auc
 from graspexp.sim.audit import AuditLevel, AuditSettings, audit_task
 from graspexp.sim.simulator import SceneSpec
-from graspexp.stages.job import Job, Stage
+from graspexp.stages.job import Job
 from graspexp.stages.pictures import scene_names
+from graspexp.stages.stage import STAGES, Input, Source, Stage
 
 log = logging.getLogger("graspexp")
 
 
+@dataclass(frozen=True)
+class AuditStageSettings(AuditSettings):
+    """The label audit, and the dataset it re-executes."""
+
+    dataset: Annotated[str | None, Spec("a dataset.parquet; null: this run's own",
+                                        allowed="a dataset file path, or null")] = None
+
+
+
+
 def audit(job: Job) -> None:
     s = job.settings
-    dataset = job.dataset_from(s.audit.dataset, "audit.dataset")
+    dataset = job.dataset_from(s.audit.dataset, KEY)
     names = scene_names(dataset)
     own = (job.scene.names["gripper"], job.scene.names["object"])
     if names != {own}:
-        raise ConfigError("audit.dataset", str(s.audit.dataset), f"a dataset of gripper={own[0]} object={own[1]} "
+        raise ConfigError(KEY, str(s.audit.dataset), f"a dataset of gripper={own[0]} object={own[1]} "
                           f"(it holds {sorted(names)})", "audit with the same config the dataset was collected with")
     table = audit_grasps(job.spec, usable_rows(dataset), s.audit, job.run_dir / "chunks" / "audit", job.executor)
     found = audit_figures(table, s.audit.levels)
@@ -88,4 +102,9 @@ def nudged_roc_auc(table: pd.DataFrame, level: str) -> float:
     return roc_auc(rows["label"], np.where(rows["label"], judged - flips, flips) / judged)
 
 
-STAGE = Stage("audit", audit)
+KEY = "audit.dataset"
+DATASET = Input(KEY, "dataset.parquet", partial(load_dataset, key=KEY), "a dataset")
+STAGE = STAGES.register("audit")(Stage(
+    "audit", "re-executes a seeded sample of a dataset's usable rows in fresh processes, plain and nudged", audit,
+    sections={"audit": AuditStageSettings}, reads=(DATASET,), writes=("audit.parquet", "audit.csv", "chunks/audit/"),
+    source=Source(DATASET, partial(dataset_scene, key=KEY)), simulates=lambda scene: scene, one_object=True))

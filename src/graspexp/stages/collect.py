@@ -5,34 +5,65 @@ from __future__ import annotations
 import logging
 import shutil
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
+from typing import Annotated
 
 import pandas as pd
 
 from graspexp.core.background import Background
 from graspexp.core.errors import ConfigError
+from graspexp.core.settings import Spec
 from graspexp.dataset import GraspOutcome, load_dataset, write_dataset
-from graspexp.learn.active import ChoosingModel, collect_actively
+from graspexp.learn.active import SAMPLINGS, ActiveSampling, ChoosingModel, collect_actively
+from graspexp.learn.classifiers import check_classifier
 from graspexp.learn.coverage import coverage
+from graspexp.learn.geometry import surface_step
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
-from graspexp.execution.driver import Part, run_parts, simulate_grasps
-from graspexp.sim.simulator import COLLECT_STREAM
-from graspexp.execution.worker import collect_task
-from graspexp.stages.job import Job, Stage, expected_poses
+from graspexp.sim.simulator import COLLECT_STREAM, Perturbations
+from graspexp.stages.job import Job, expected_poses
+from graspexp.stages.scene import Scene
+from graspexp.stages.stage import STAGES, Stage
 from graspexp.stages.surfaces import write_surfaces
 
 log = logging.getLogger("graspexp")
+
+
+@dataclass(frozen=True)
+class CollectSettings:
+    """How the dataset is collected: its size, resuming, robustness nudges, sampling (the executor runs its trials)."""
+
+    num_grasps: Annotated[int, Spec("grasps to simulate (the report's 250)", ge=1)] = 250
+    progress: Annotated[bool, Spec("show a progress bar")] = True
+    resume: Annotated[bool | str, Spec("true: take the finished chunks of the latest run of this scene under "
+                                       "outputs/; or a run directory",
+                                       allowed="true, false or the run directory of an earlier collection")] = False
+    perturbations: Annotated[int, Spec("K > 0: K extra trials per grasp with its pose nudged: the robustness "
+                                       "column", ge=0)] = 0
+    perturb_position_std: Annotated[float, Spec("std of those nudges per axis", "m", ge=0)] = 0.005
+    perturb_rotation_std: Annotated[float, Spec("std of their angle", "rad", ge=0)] = 0.05
+    sampling: Annotated[str, Spec("random: grasp ids 0 to num_grasps-1; active: rounds spend num_grasps where "
+                                  "the classifier is least sure (see active)", choices=SAMPLINGS)] = "random"
+    coverage_reference: Annotated[str | None, Spec(
+        "a dataset file, or a folder searched for dataset.parquet files: their successful grasps of this gripper and "
+        "object are the reference the collect/coverage metric measures against; null: no coverage",
+        allowed="a dataset file or folder, or null")] = None
+
+    @property
+    def robustness(self) -> Perturbations:
+        return Perturbations(self.perturbations, self.perturb_position_std, self.perturb_rotation_std)
+
+
 
 
 def collect(job: Job) -> None:
     settings = job.settings.collect
     write_surfaces(job.scene.members, job.run_dir)  # what a geometry model reads of each object
     if settings.sampling == "active":
-        store = job.resumed_store("collect", COLLECT_STREAM)
-        df = _collect_actively(job, partial(simulate_grasps, job.spec, stream=COLLECT_STREAM, store=store,
-                                            executor=job.executor, progress=settings.progress))
+        store = job.resumed_store(NAME, COLLECT_STREAM)
+        df = _collect_actively(job, lambda ids: job.simulated([(job.scene, store)], COLLECT_STREAM, ids)[0])
     else:
         df = pd.concat(job.ahead_or(NAME, partial(_simulated, job)), ignore_index=True)
     path = write_dataset(df, job.run_dir, scene=job.scene.record)
@@ -83,20 +114,48 @@ def _collect_actively(job: Job, simulate: Callable[[list[int]], pd.DataFrame]) -
 
 def _simulated(job: Job, stop: threading.Event | None = None) -> list[pd.DataFrame]:
     """collect.num_grasps random grasps per object: a set's members are simulated as runs of each alone would be."""
-    settings = job.settings.collect
-    ids = list(range(settings.num_grasps))
-    parts = [Part(scene.spec, ids, store) for scene, store in job.member_stores("collect", COLLECT_STREAM)]
-    return run_parts(parts, partial(collect_task, stream=COLLECT_STREAM), job.executor, settings.progress, stop=stop)
+    members = job.member_stores(NAME, COLLECT_STREAM)
+    return job.simulated(members, COLLECT_STREAM, list(range(job.settings.collect.num_grasps)), stop)
 
 
 def simulate_ahead(job: Job) -> Background[list[pd.DataFrame]] | None:
     """The random grasps, simulated by the executor's worker processes from the stage's start, while this process
     opens the job's MLflow run (collect comes first). Not when the trials would run in this process, nor in active
     rounds, which need a model."""
-    if job.settings.collect.sampling == "active" or not job.executor.beside:
+    if job.settings.collect.sampling == "active":
         return None
-    return Background(partial(_simulated, job), "collection")
+    return job.in_background(partial(_simulated, job), "collection")
+
+
+def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
+    """Active rounds need one object and a pose feature set, and budget for more than their initial grasps; the
+    coverage reference's files load; a resume folder exists; labels of robustness need the nudges that score it."""
+    s = scene.settings
+    collect, active = s.collect, s.active
+    if collect.sampling == "active":
+        check_classifier(s.classifier, s.seed)  # the rounds choose with it
+        if len(scene.library) > 1:
+            raise ConfigError("collect.sampling", collect.sampling, "random for an object set")
+        if surface_step(FEATURES.build(s.features, hand=scene.gripper.geometry)) is not None:
+            raise ConfigError("collect.sampling", "active", "random with features=geometry",
+                              "active rounds rank candidates by their pose alone; use a pose feature set for them")
+        if active.initial >= collect.num_grasps:
+            raise ConfigError("active.initial", active.initial, f"fewer than collect.num_grasps "
+                              f"({collect.num_grasps}) with collect.sampling=active",
+                              "raise collect.num_grasps (e.g. 2000) or lower active.initial and active.batch")
+    if collect.coverage_reference is not None:
+        reference_grasps(collect.coverage_reference)  # every file there loads
+    if isinstance(collect.resume, str) and not Path(collect.resume).is_dir():
+        raise ConfigError("collect.resume", collect.resume, "true, false or the run directory of an earlier collection")
+    labelled = collect.sampling == "active" or ("train" in stages and s.train.dataset is None)
+    if s.train.target == "robust" and collect.perturbations == 0 and labelled:
+        raise ConfigError("train.target", "robust", "grasps with robustness scores",
+                          "collect them with collect.perturbations=K (K > 0)")
 
 
 NAME = "collect"
-STAGE = Stage(NAME, collect, ahead=simulate_ahead)
+STAGE = STAGES.register(NAME)(Stage(
+    NAME, "collect.num_grasps trials of random candidates (or active rounds), run by the executor",
+    collect, sections={"collect": CollectSettings, "active": ActiveSampling},
+    writes=("dataset.parquet", "dataset.csv", "surfaces/", f"chunks/{NAME}/"), check=check,
+    simulates=lambda scene: scene, ahead=simulate_ahead))

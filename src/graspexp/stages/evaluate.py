@@ -5,30 +5,57 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import pandas as pd
 
 from graspexp.core.background import Background
+from graspexp.core.errors import ConfigError
 from graspexp.core.files import atomic_write
+from graspexp.core.settings import Spec
 from graspexp.dataset import check_finite, usable_rows, write_dataset
-from graspexp.learn.evaluation import evaluate_model, learning_curve, per_object, save_evaluation
-from graspexp.learn.plots import save_learning_curve
-from graspexp.learn.models import is_model_uri, load_model
-from graspexp.learn.training import labels_for
 from graspexp.execution.chunks import ChunkStore
-from graspexp.execution.driver import Part, run_parts
+from graspexp.learn.evaluation import EvaluateSettings, evaluate_model, learning_curve, per_object, save_evaluation
+from graspexp.learn.models import is_model_uri, load_model, model_scene
+from graspexp.learn.plots import save_learning_curve
+from graspexp.learn.training import labels_for
 from graspexp.sim.simulator import EVALUATE_STREAM
-from graspexp.execution.worker import collect_task
-from graspexp.stages.job import Job, Stage, expected_poses
+from graspexp.stages.job import Job, expected_poses
 from graspexp.stages.pictures import save_first_ranked, save_grasp_snapshots, save_grasp_views_of
-from graspexp.stages.scene import Scene, check_model_scene
+from graspexp.stages.scene import Scene, check_carried
+from graspexp.stages.stage import STAGES, Input, Source, Stage
 from graspexp.stages.surfaces import described, without_surface_columns, write_surfaces
 from graspexp.stages.train import BASELINE_FILE
 
 log = logging.getLogger("graspexp")
+
+
+@dataclass(frozen=True)
+class EvaluateStageSettings(EvaluateSettings):
+    """The planning figures, and what the evaluate stage scores: the fresh grasps and the model."""
+
+    num_grasps: Annotated[int, Spec("fresh grasps, from a seed stream collection never uses", ge=1)] = 100
+    model: Annotated[str | None, Spec("a model.skops or an MLflow models:/ or runs:/ URI; null: this run's. Its "
+                                      "scene (what its training grasps were collected with) is the job's, unless "
+                                      "the command line sets it",
+                                      allowed="a model file path or MLflow model URI, or null")] = None
+    other_scene: Annotated[bool, Spec("evaluate evaluate.model on purpose in a scene the command line sets that "
+                                      "differs from the model's own, e.g. a new object (false: an error naming both)"
+                                      )] = False
+    objects: Annotated[dict[str, Any] | None, Spec("an object set's keys that evaluation changes, so one command "
+                                                   "trains on some objects and evaluates on others, e.g. {split: "
+                                                   "test}; they may share none (null: evaluate on the job's objects)",
+                                                   allowed="a mapping of object keys, or null")] = None
+    learning_curve: Annotated[tuple[int, ...], Spec("object sets: refit the model on the first n training objects "
+                                                    "(seeded order) for each n, scored on the evaluation objects "
+                                                    "(learning_curve.png); empty: none",
+                                                    allowed="a list of object counts >= 1")] = ()
+
+
 
 
 def _model(job: Job) -> Any:
@@ -37,7 +64,7 @@ def _model(job: Job) -> Any:
         return job.model if job.model is not None else load_model(job.run_dir / "model.skops")
     model = load_model(source)
     if is_model_uri(source):
-        check_model_scene(model, job.settings)
+        check_carried(STAGE.source, model_scene(model), job.settings)
     return model
 
 
@@ -56,10 +83,7 @@ def _simulated(job: Job, members: list[tuple[Scene, ChunkStore]],
     """Each object with the usable rows of its evaluate.num_grasps fresh grasps, from its store. Finished chunks are
     reused (from collect.resume or this run directory): a NaN in one would be scored silently, so it is an error."""
     s = job.settings
-    ids = list(range(s.evaluate.num_grasps))
-    frames = run_parts([Part(member.spec, ids, store) for member, store in members],
-                       partial(collect_task, stream=EVALUATE_STREAM), job.executor,
-                       s.collect.progress and stop is None, stop=stop)  # no bar drawn from the background
+    frames = job.simulated(members, EVALUATE_STREAM, list(range(s.evaluate.num_grasps)), stop)
     simulated = []
     for (member, store), rows in zip(members, frames):
         check_finite(rows, "collect.resume" if s.collect.resume else "hydra.run.dir", str(store.folder))
@@ -74,18 +98,18 @@ def simulate_ahead(job: Job) -> Background[list[tuple[Scene, pd.DataFrame]]] | N
     same grasps either way: each is drawn from (seed, stream, grasp id)."""
     if not job.executor.beside:
         return None
-    members = job.member_stores("evaluate", EVALUATE_STREAM, job.scene.evaluated)
+    members = job.member_stores(NAME, EVALUATE_STREAM, job.scene.evaluated)
     wanted = set(range(job.settings.evaluate.num_grasps))
     if all(wanted <= store.done_ids() for _, store in members):
         return None
     log.info("the fresh grasps for evaluation are simulated while %s",
              "the job's MLflow run opens" if job.settings.stage == NAME else "the model trains")
-    return Background(partial(_simulated, job, members), "fresh grasps")
+    return job.in_background(partial(_simulated, job, members), "fresh grasps")
 
 
 def _fresh(job: Job, scene: Scene) -> list[tuple[Scene, pd.DataFrame]]:
     """The fresh grasps simulated ahead (simulate_ahead), else now."""
-    return job.ahead_or(NAME, lambda: _simulated(job, job.member_stores("evaluate", EVALUATE_STREAM, scene)),
+    return job.ahead_or(NAME, lambda: _simulated(job, job.member_stores(NAME, EVALUATE_STREAM, scene)),
                         waiting="the fresh grasps simulated ahead")
 
 
@@ -194,6 +218,30 @@ def _learning_curve(job: Job, model: Any, fresh: pd.DataFrame, expected: pd.Data
     return [table, save_learning_curve(curve, f"{job.name}: learning curve", job.run_dir / "learning_curve.png")]
 
 
+def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
+    """The learning curve's object counts; the objects evaluate.objects makes (another set, none of the job's);
+    labels of robustness need the nudges that score the fresh grasps."""
+    s = scene.settings
+    if any(count < 1 for count in s.evaluate.learning_curve):
+        raise ConfigError("evaluate.learning_curve", list(s.evaluate.learning_curve),
+                          "a list of training object counts, each at least 1")
+    if s.evaluate.objects is not None and len(scene.library) < 2:
+        raise ConfigError("evaluate.objects", s.evaluate.objects, "null for a single object; with an object set, "
+                          "the keys evaluation changes, e.g. {split: test}")
+    if s.train.target == "robust" and s.collect.perturbations == 0:
+        raise ConfigError("train.target", "robust", "grasps with robustness scores",
+                          "collect them with collect.perturbations=K (K > 0)")
+
+
 KEY = "evaluate.model"
 NAME = "evaluate"
-STAGE = Stage(NAME, evaluate, ahead=simulate_ahead)
+MODEL = Input(KEY, "model.skops", load_model, "a model", loaded_later=is_model_uri, example=" or models:/<model id>")
+STAGE = STAGES.register(NAME)(Stage(
+    NAME, "evaluate.num_grasps fresh grasps, classified and compared with their simulated labels; planning figures",
+    evaluate, sections={NAME: EvaluateStageSettings}, reads=(MODEL,),
+    writes=("evaluation.parquet", "evaluation.csv", "objects.csv", "learning_curve.csv", "feature_importance.csv",
+            "confusion_matrix_eval.png", "roc_curve_eval.png", "calibration_eval.png", "approach_map_eval.png",
+            "feature_importance_eval.png", "grasps_eval.png", "grasps_3d_eval.png", "learning_curve.png",
+            f"chunks/{NAME}/"),
+    check=check, source=Source(MODEL, lambda value: model_scene(load_model(value)), allowed="evaluate.other_scene"),
+    simulates=lambda scene: scene.evaluated, ahead=simulate_ahead))

@@ -1,14 +1,15 @@
-"""The job: what the stages of one run share (its scene, folder, MLflow run and results so far), and the Stage
-type the stage table is made of."""
+"""The job: what the stages of one run share (its scene, folder, MLflow run and results so far), and how a stage
+simulates grasps of its objects, now or in the background."""
 
 from __future__ import annotations
 
 import json
 import logging
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, partial
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -18,7 +19,9 @@ from graspexp.core.background import Background
 from graspexp.core.files import atomic_write
 from graspexp.dataset import MODEL_INPUT_COLUMNS, load_dataset
 from graspexp.execution.chunks import ChunkStore, find_resumable, fingerprint
+from graspexp.execution.driver import Part, run_parts
 from graspexp.execution.executors import Executor
+from graspexp.execution.worker import collect_task
 from graspexp.sim.samplers import NoCandidate
 from graspexp.sim.simulator import SceneSpec, Simulator
 from graspexp.stages.scene import Scene
@@ -124,6 +127,19 @@ class Job:
                 log.info("resume: %d finished %s chunks taken from %s", store.adopt(earlier), name, earlier)
         return store
 
+    def simulated(self, members: list[tuple[Scene, ChunkStore]], stream: int, ids: list[int],
+                  stop: threading.Event | None = None) -> list[pd.DataFrame]:
+        """The rows of grasp ids `ids` of `stream` on each member, each from its store: simulated on the job's
+        executor as their chunks are missing (`stop`: in the background, with no progress bar)."""
+        parts = [Part(member.spec, ids, store, member.simulator) for member, store in members]
+        return run_parts(parts, partial(collect_task, stream=stream), self.executor,
+                         self.settings.collect.progress and stop is None, stop=stop)
+
+    def in_background(self, work: Callable[[threading.Event], T], name: str) -> Background[T] | None:
+        """`work` started in a background thread while this process goes on, if the executor's trials run in worker
+        processes of their own (None: they would run in this process, beside nothing)."""
+        return Background(work, name) if self.executor.beside else None
+
     def ahead_or(self, stage: str, now: Callable[[], T], waiting: str | None = None) -> T:
         """What `stage`'s ahead work returned (logging `waiting` if it is still running), else `now()`. The work stays
         in `ahead` until it is in, so an interrupt while the stage waits for it stops it; then it is gone, and
@@ -154,16 +170,3 @@ def expected_poses(simulator: Simulator, stream: int, ids: list[int]) -> pd.Data
         except NoCandidate:
             continue
     return pd.DataFrame(rows, columns=["grasp_id", *MODEL_INPUT_COLUMNS])
-
-
-@dataclass(frozen=True)
-class Stage:
-    """One entry of the stage table. `opens_run`: the job's MLflow run is open around it (the report reads
-    other runs and records itself in its own run or the sweep's parent). `ahead`: work of this stage that needs
-    nothing from the stage before it, started in the background as that one starts, or as the job's MLflow run opens
-    for the first stage (None from it: not worth it here); the stage takes it from `job.ahead`."""
-
-    name: str
-    run: Callable[[Job], None]
-    opens_run: bool = True
-    ahead: Callable[[Job], Background[Any] | None] | None = None

@@ -5,8 +5,9 @@ from __future__ import annotations
 import logging
 
 from graspexp.core.errors import ConfigError
-from graspexp.stages.job import Job, Stage
-from graspexp.tracking.report import report_sweep, write_report
+from graspexp.stages.job import Job
+from graspexp.stages.stage import STAGES, Stage
+from graspexp.tracking.report import ReportSettings, report_sweep, write_report
 
 log = logging.getLogger("graspexp")
 
@@ -27,4 +28,6 @@ def report(job: Job) -> None:
     log.info("report of %d runs: %s", len(written.rows), written.markdown)
 
 
-STAGE = Stage("report", report, opens_run=False)
+STAGE = STAGES.register("report")(Stage(
+    "report", "reads finished runs from MLflow and compares them", report, sections={"report": ReportSettings},
+    writes=("report.md", "report.png"), scene=False, opens_run=False))

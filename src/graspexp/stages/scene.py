@@ -10,7 +10,7 @@ evaluate.other_scene asks to evaluate a model on another scene (a new object, sa
 from __future__ import annotations
 
 import logging
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
@@ -20,8 +20,6 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from graspexp.core.errors import ConfigError, GraspexpError
-from graspexp.dataset import dataset_scene
-from graspexp.learn.models import is_model_uri, load_model, model_scene
 from graspexp.sim.objects.library import ObjectLibrary, library_of
 from graspexp.sim.objects.object_type import ObjectType, Rest, rest_alone
 from graspexp.execution.registries import EXECUTORS
@@ -29,6 +27,7 @@ from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import NoCandidate, RestingSurface, build_sampler
 from graspexp.sim.simulator import SceneSpec, Simulator
 from graspexp.stages.settings import Settings
+from graspexp.stages.stage import Input, Source, Stage
 from graspexp.tracking.naming import configured_names, sampler_name
 
 log = logging.getLogger("graspexp")
@@ -172,10 +171,10 @@ def described(scene: Mapping[str, Any]) -> str:
            f"sampler={sampler_name(scene['sampler'])}"
 
 
-def carried_scene(source: str, key: str) -> dict[str, Any] | None:
-    """The scene a dataset or model file carries, else the one of the run directory it sits in, else None."""
-    scene = model_scene(load_model(source)) if key == "evaluate.model" else \
-        dataset_scene(source, key) if Path(source).is_file() else None
+def carried_scene(source: str, read: Input | Source) -> dict[str, Any] | None:
+    """The scene the file `source` of a stage's input carries, else the one of the run directory it sits in, else
+    None."""
+    scene = read.scene(source) if isinstance(read, Source) else None
     run_config = Path(source).parent / RUN_CONFIG
     if scene is None and run_config.is_file():
         scene = _scene_of(OmegaConf.to_container(OmegaConf.load(run_config), resolve=True))
@@ -187,34 +186,40 @@ def _scene_of(config: Mapping[str, Any]) -> dict[str, Any]:
     return {key: config[key] for key in (*SECTIONS, "seed") if key in config}
 
 
-def of_source(settings: Settings, chosen: Collection[str] = ()) -> Settings:
-    """The settings with the scene of the file the job's stage reads (train.dataset, evaluate.model, audit.dataset)
-    where the command line did not set its sections (`chosen`: the sections it set, graspexp.config.set_sections).
-    A section set that differs from the file's is a ConfigError, unless evaluate.other_scene allows it (a model's
-    scene is its data's: training or auditing in another is always a mistake). An MLflow model URI is left to
-    `check_model_scene`, once the job's run has downloaded it; a file that does not exist, to the checks."""
-    stage, values = settings.stage, dict(settings.config)
-    read = {"train": ("train.dataset", settings.train.dataset, False),
-            "evaluate": ("evaluate.model", settings.evaluate.model, settings.evaluate.other_scene),
-            "audit": ("audit.dataset", settings.audit.dataset, False)}
-    if stage not in read or read[stage][1] is None or is_model_uri(read[stage][1]) or \
-            not Path(read[stage][1]).is_file():
+def of_source(settings: Settings, stages: Sequence[Stage], chosen: Collection[str] = ()) -> Settings:
+    """The settings with the scene of the file a job's one stage reads, if it declares a Source (train.dataset,
+    evaluate.model, audit.dataset, replay.dataset), where the command line did not set its sections (`chosen`: the
+    sections it set, graspexp.config.set_sections). A section set that differs from the file's is a ConfigError,
+    unless the Source's setting allows it (evaluate.other_scene; a model's scene is its data's: training or auditing
+    in another is always a mistake), or the objects are ones a model of several did not train on. An input that is
+    reached once the job's run opens (an MLflow model URI) is judged then (`check_carried`); a file that does not
+    exist, by the checks."""
+    source = stages[0].source if len(stages) == 1 else None
+    value = None if source is None else _lookup(settings, source.input.key)
+    if value is None or source.input.loaded_later(str(value)) or not Path(str(value)).is_file():
         return settings
-    key, source, allowed = read[stage]
-    scene = carried_scene(str(source), key)
+    values = dict(settings.config)
+    scene = carried_scene(str(value), source)
     if scene is None:
-        log.warning("%s=%s carries no scene: the configured one (%s) is taken as its own", key, source,
+        log.warning("%s=%s carries no scene: the configured one (%s) is taken as its own", source.input.key, value,
                     described(values))
         return settings
-    differs = _differing(scene, values)
+    differs = _differing(scene, values, source)
     asked = [section for section in differs if section in chosen]
-    if allowed or not _novel(key, scene, values, asked):
-        _judge(key, str(source), scene, values, asked, allowed)
+    _judge(source, str(value), scene, values, asked, settings)
     taken = [section for section in differs if section not in asked]
     if not taken:
         return settings
-    log.info("%s: its own scene taken, %s (%s)", key, described(scene), ", ".join(taken))
-    return Settings.from_config({**values, **{section: _kept(scene[section], values[section]) for section in taken}})
+    log.info("%s: its own scene taken, %s (%s)", source.input.key, described(scene), ", ".join(taken))
+    return Settings.from_config({**values, **{section: _kept(scene[section], values[section])
+                                              if isinstance(values.get(section), Mapping) else scene[section]
+                                              for section in taken}})
+
+
+def _lookup(settings: Settings, key: str) -> Any:
+    """A dotted settings key's value: `evaluate.model`."""
+    section, _, name = key.partition(".")
+    return getattr(getattr(settings, section), name)
 
 
 def _kept(theirs: Mapping[str, Any], ours: Mapping[str, Any]) -> dict[str, Any]:
@@ -222,22 +227,12 @@ def _kept(theirs: Mapping[str, Any], ours: Mapping[str, Any]) -> dict[str, Any]:
     return {**theirs, **{key: ours[key] for key in NOT_SCENE if key in ours}}
 
 
-def check_model_scene(model: Any, settings: Settings) -> None:
-    """A model downloaded in the job's run (an MLflow URI) is of the job's scene, unless evaluate.other_scene asks
-    for another: its scene could not be taken before the job chose its own."""
-    scene = model_scene(model)
+def check_carried(source: Source, scene: Mapping[str, Any] | None, settings: Settings) -> None:
+    """An input reached once the job's run opened (an MLflow model URI) is of the job's scene, unless its Source
+    allows another: its scene could not be taken before the job chose its own."""
     if scene is not None:
-        asked, allowed = _differing(scene, settings.config), settings.evaluate.other_scene
-        if allowed or not _novel("evaluate.model", scene, settings.config, asked):
-            _judge("evaluate.model", str(settings.evaluate.model), scene, settings.config, asked, allowed)
-
-
-def _novel(key: str, scene: Mapping[str, Any], values: Mapping[str, Any], asked: list[str]) -> bool:
-    """A model trained on one set of objects evaluated on another set that shares none of them: the novel-object
-    study, which needs no flag. An overlap is an error naming the shared objects (evaluate.other_scene allows it)."""
-    if key != "evaluate.model" or asked != ["object"]:
-        return False
-    return _held_out("object", values["object"].get("name"), scene["object"], values["object"])
+        _judge(source, str(_lookup(settings, source.input.key)), scene, settings.config,
+               _differing(scene, settings.config, source), settings)
 
 
 def _held_out(key: str, value: Any, trained_on: Mapping[str, Any], evaluated_on: Mapping[str, Any]) -> bool:
@@ -271,34 +266,42 @@ def evaluation_scene(scene: Scene) -> Scene:
     return Scene(replace(settings, object=evaluated, config={**settings.config, "object": evaluated}))
 
 
-def _differing(scene: Mapping[str, Any], values: Mapping[str, Any]) -> list[str]:
-    return [section for section in SECTIONS if section in scene and _differs(scene[section], values[section])]
+def _differing(scene: Mapping[str, Any], values: Mapping[str, Any], source: Source | None = None) -> list[str]:
+    sections = (*SECTIONS, "seed") if source is not None and source.seed else SECTIONS
+    return [section for section in sections if section in scene and _differs(scene[section], values[section])]
 
 
-def _judge(key: str, source: str, scene: Mapping[str, Any], values: Mapping[str, Any], asked: list[str],
-           allowed: bool) -> None:
-    """A ConfigError naming both scenes when the sections `asked` differ from the file's, unless `allowed`; then
-    a warning that says so."""
+def _judge(source: Source, value: str, scene: Mapping[str, Any], values: Mapping[str, Any], asked: list[str],
+           settings: Settings) -> None:
+    """A ConfigError naming both scenes when the sections `asked` differ from the file's, unless the Source's
+    setting allows it (then a warning that says so), or the file is a model of several objects and only the objects
+    differ, none of them the model's: that is the novel-object study, which needs no flag."""
     if not asked:
         return
-    what = "a model" if key == "evaluate.model" else "a dataset"
+    key, what = source.input.key, source.input.what
+    allowed = source.allowed is not None and bool(_lookup(settings, source.allowed))
+    if not allowed and source.allowed is not None and asked == ["object"] and \
+            _held_out("object", values["object"].get("name"), scene["object"], values["object"]):
+        return
     wanted = {**scene, **{section: values[section] for section in asked}}
     if not allowed:
-        raise ConfigError(key, source, f"{what} of the scene the command line sets; it was made with "
+        raise ConfigError(key, value, f"{what} of the scene the command line sets; it was made with "
                           f"{described(scene)} and this job asks for {described(wanted)} (differing in "
                           f"{_differences(scene, values, asked)})",
                           f"drop the {', '.join(asked)} overrides to use its own scene"
-                          + (", or add evaluate.other_scene=true to evaluate it on this one on purpose"
-                             if key == "evaluate.model" else ""))
+                          + (f", or add {source.allowed}=true to evaluate it on this one on purpose"
+                             if source.allowed is not None else ""))
     log.warning("%s: %s of %s used on another scene on purpose, %s (differing in %s)", key, what, described(scene),
                 described(wanted), ", ".join(asked))
 
 
 def _differences(scene: Mapping[str, Any], values: Mapping[str, Any], sections: list[str]) -> str:
     """The first few keys whose values differ, file's then job's: `protocol.hold_duration 0.5 vs 3.0`."""
-    found = [f"{section}.{key} {scene[section][key]!r} vs {values[section][key]!r}" for section in sections
-             for key in scene[section].keys() & values[section].keys() - NOT_SCENE
-             if _differs(scene[section][key], values[section][key])]
+    found = [f"{section} {scene[section]!r} vs {values[section]!r}" for section in sections
+             if not isinstance(scene[section], Mapping)]
+    found += [f"{section}.{key} {scene[section][key]!r} vs {values[section][key]!r}" for section in sections
+              if isinstance(scene[section], Mapping) for key in scene[section].keys() & values[section].keys() - NOT_SCENE
+              if _differs(scene[section][key], values[section][key])]
     return ", ".join(sorted(found)[:3]) + (f" and {len(found) - 3} more" if len(found) > 3 else "")
 
 

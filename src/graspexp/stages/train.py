@@ -5,32 +5,55 @@ from __future__ import annotations
 import json
 import logging
 import time
-from dataclasses import replace
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import pandas as pd
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.files import atomic_write
+from graspexp.core.settings import Spec, declared_fields
+from graspexp.dataset import POSE_COLUMNS, dataset_scene, load_dataset
+from graspexp.learn.classifiers import check_classifier
 from graspexp.learn.features import input_columns
+from graspexp.learn.geometry import surface_step
 from graspexp.learn.models import model_features, save_model, with_scene
 from graspexp.learn.plots import save_approach_map, save_confusion_matrix
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
-from graspexp.learn.geometry import surface_step
-from graspexp.learn.training import TrainResult, check_trainable, train_classifier
-from graspexp.stages.job import Job, Stage
+from graspexp.learn.training import TrainResult, TrainSettings, check_trainable, out_of_bag, train_classifier
+from graspexp.stages.job import Job
 from graspexp.stages.pictures import of_scene, save_grasp_views_of
+from graspexp.stages.scene import Scene
+from graspexp.stages.stage import STAGES, Input, Source, Stage
 from graspexp.stages.surfaces import described
 
 BASELINE_FILE = "baseline.skops"  # a geometry model's pose-only baseline, beside model.skops
+POSE_FEATURES = ("pose", "rotation")  # the feature sets that read only the grasp's pose: a geometry model's baseline
 
 log = logging.getLogger("graspexp")
 
 
+@dataclass(frozen=True)
+class TrainStageSettings(TrainSettings):
+    """The training scheme, and the dataset the train stage reads."""
+
+    dataset: Annotated[str | None, Spec("a dataset.parquet or .csv; null: this run's own. Its scene (the gripper, "
+                                        "object, sampler, protocol and sim it was collected with) is the job's, "
+                                        "unless the command line sets them",
+                                        allowed="a dataset file path, or null")] = None
+    baseline: Annotated[str | None, Spec("features=geometry: also train this pose-only feature set on the same rows "
+                                         "and folds, the baseline evaluation reports beside it (null: none)",
+                                         choices=(*POSE_FEATURES, None))] = "rotation"
+
+
+
+
 def train(job: Job) -> None:
     s = job.settings
-    dataset = job.dataset_from(s.train.dataset, "train.dataset")
+    dataset = job.dataset_from(s.train.dataset, KEY)
     source = str(s.train.dataset or job.run_dir / "dataset.parquet")
     check_trainable(dataset, s.train, source)
     single = len(job.scene.library) == 1  # one object, one rest for features and maps (a set's rest each their own way)
@@ -83,4 +106,24 @@ def _trained(job: Job, dataset: pd.DataFrame, features: Any, stage: str) -> Trai
     return result
 
 
-STAGE = Stage("train", train)
+def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
+    """scikit-learn judges the classifier's values; train.tuning=oob needs a classifier that bags; a dataset given
+    can be trained on; a feature set that reads the object's rest needs one object."""
+    s = scene.settings
+    check_classifier(s.classifier, s.seed)
+    out_of_bag(CLASSIFIERS.build(s.classifier, features=list(POSE_COLUMNS), seed=s.seed), s.train)
+    if s.train.dataset is not None:
+        check_trainable(load_dataset(s.train.dataset, KEY), s.train, str(s.train.dataset))
+    if len(scene.library) > 1 and "rest_rpy" in declared_fields(FEATURES.get(s.features["type"])):
+        raise ConfigError("features", s.features["type"], "a feature set that reads no object's rest for an object "
+                          "set (pose or rotation): its members rest each their own way")
+
+
+KEY = "train.dataset"
+DATASET = Input(KEY, "dataset.parquet", partial(load_dataset, key=KEY), "a dataset")
+STAGE = STAGES.register("train")(Stage(
+    "train", "nested cross-validation, then the final model on all usable rows", train,
+    sections={"train": TrainStageSettings}, reads=(DATASET,),
+    writes=("model.skops", BASELINE_FILE, "best_params.json", "confusion_matrix_train.png", "approach_map_train.png",
+            "grasps_3d_train.png"),
+    check=check, source=Source(DATASET, partial(dataset_scene, key=KEY))))

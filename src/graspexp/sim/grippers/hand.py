@@ -39,8 +39,9 @@ class HandGeometry:
 
 
 class Hand(ABC):
-    """A hand in a PyBullet world, apart from what carries it (graspexp.sim.carriers): the world loads it once, its
-    carrier puts and moves it, the trial opens and closes its fingers and reads its TCP; samplers read its
+    """A hand in a PyBullet world, apart from what carries it (graspexp.sim.carriers): built once per job from its
+    config, each world loads a copy of its own (a loaded hand holds that world's client and body), its carrier puts
+    and moves it, the trial opens and closes its fingers and reads its TCP; samplers read its
     `geometry`; runs and datasets call it by its `name`, and the job keeps the file it `generated`, if any. Its
     `finger_links` are the links its finger joints move: what counts as its fingers touching something."""
 
