@@ -69,8 +69,8 @@ def collect(name: str, executor: Any, scenes: list[Any], grasps: int, folder: Pa
     """The collection as the collect stage runs it (run_parts over each member's store), timed from the driver."""
     from graspexp.execution.chunks import ChunkStore, fingerprint
     from graspexp.execution.driver import Part, run_parts
-    from graspexp.sim.simulator import COLLECT_STREAM
     from graspexp.execution.worker import collect_task
+    from graspexp.sim.simulator import COLLECT_STREAM
 
     parts = [Part(member.spec, list(range(grasps)), ChunkStore(folder / member.settings.object["name"],
                                                               fingerprint(member.spec, "bench")))

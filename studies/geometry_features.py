@@ -16,9 +16,8 @@ import argparse
 from pathlib import Path
 
 import pandas as pd
-from omegaconf import OmegaConf
-
 from benchmarks.lab import print_machine
+from omegaconf import OmegaConf
 
 VARIANTS = {
     "scalars and 6 x 6 images (the default)": {"type": "geometry"},

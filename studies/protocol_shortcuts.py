@@ -74,8 +74,8 @@ def collect(spec: SceneSpec, ids: list[int], folder: Path, workers: int) -> tupl
 
 def nudged(spec: SceneSpec, rows: pd.DataFrame, grasps: int, nudges: int, folder: Path, workers: int) -> pd.DataFrame:
     """The audit's table for a seeded sample of `grasps` of `rows`, nudged `nudges` times at 0.01 mm each."""
-    from graspexp.sim.audit import AuditLevel, AuditSettings, audit_grasps
     from graspexp.execution.executors import ProcessExecutor
+    from graspexp.sim.audit import AuditLevel, AuditSettings, audit_grasps
 
     settings = AuditSettings(grasps=grasps, perturbations=nudges, levels=(AuditLevel(*CHAOS),))
     return audit_grasps(spec, rows.reset_index(), settings, folder, ProcessExecutor(workers=workers)).set_index("grasp_id")

@@ -64,6 +64,7 @@ def test_expected_poses_are_where_unobstructed_trials_measure_the_grasp(small_cf
     assert np.median(turn) > np.cos(np.radians(0.5) / 2)
 
 
+@pytest.mark.slow
 def test_an_active_dataset_is_the_same_for_any_worker_count_and_after_a_resume(small_cfg, tmp_path: Path) -> None:
     run(small_cfg(*ACTIVE, "executor.workers=2"), tmp_path / "two")
     run(small_cfg(*ACTIVE, "executor.workers=1"), tmp_path / "one")

@@ -209,7 +209,7 @@ def tiny_dataset(rows: int = 60, seed: int = 0) -> pd.DataFrame:
 def fit_model(features: list[str]) -> object:
     """A real graspexp pipeline, from the project's own classifier factory."""
     data = tiny_dataset()
-    return random_forest({"n_estimators": 3}, {}, features, seed=0).pipeline.fit(data, data["success"])
+    return random_forest(features, seed=0, params={"n_estimators": 3}).pipeline.fit(data, data["success"])
 
 
 def tamper(model_file: Path, out: Path, module: str, name: str, argument: str) -> Path:
@@ -286,6 +286,7 @@ def test_the_catalogue_is_large() -> None:
     assert len(CATALOGUE) >= 30
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("overrides, words", CATALOGUE, ids=[" ".join(o) for o, _ in CATALOGUE])
 def test_bad_input_fails_before_anything_runs(overrides: list[str], words: list[str], files: dict, small_cfg,
                                               tmp_path: Path) -> None:
@@ -339,6 +340,7 @@ def cli(files: dict, tmp_path_factory: pytest.TempPathFactory) -> list[subproces
     return done
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("index", range(len(CLI_CASES)), ids=[" ".join(args) for args, _, _ in CLI_CASES])
 def test_cli_prints_one_line_and_exits_non_zero(cli: list, files: dict, index: int) -> None:
     _, words, hint = CLI_CASES[index]
@@ -353,6 +355,7 @@ def test_cli_prints_one_line_and_exits_non_zero(cli: list, files: dict, index: i
     assert not Path(files["executed"]).exists()
 
 
+@pytest.mark.slow
 def test_cli_key_of_a_free_form_mapping_gets_hydras_advice_to_add_it(cli: list) -> None:
     done = cli[len(CLI_CASES)]
     assert done.returncode != 0 and "Traceback" not in done.stderr
@@ -365,7 +368,7 @@ def test_a_mesh_of_any_size_is_taken_when_asked(files: dict, tmp_path: Path) -> 
     from graspexp.sim.registries import OBJECTS
 
     giant = OBJECTS.build({"type": "mesh_object", "mesh": fill("{box_mesh}", files), "scale": 1000.0,
-                           "any_size": True, "decomposition": "hull", "cache_dir": str(tmp_path)})
+                           "any_size": True, "decomposition": "hull"}, cache_dir=str(tmp_path))
     assert giant.scale == 1000.0
 
 
@@ -430,6 +433,7 @@ def test_tampered_model_is_refused_and_never_executed(module: str, name: str, ar
     assert not marker.exists()
 
 
+@pytest.mark.slow
 def test_tampered_mlflow_model_is_refused_though_its_mlmodel_trusts_it(files: dict, tmp_path: Path) -> None:
     """mlflow.sklearn.load_model trusts the types the model's own MLmodel lists; load_model does not."""
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")

@@ -7,8 +7,11 @@ import sys
 from pathlib import Path
 
 import mlflow
+import pytest
 
 from conftest import ROOT, SMALL, tracking_overrides
+
+pytestmark = pytest.mark.slow  # processes of their own: run.py jobs, sweeps, servers, docs generated
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:

@@ -50,6 +50,7 @@ def uninterrupted(tmp_path: Path) -> pd.DataFrame:
     return dataset(tmp_path / "whole")
 
 
+@pytest.mark.slow
 def test_two_workers_give_the_same_dataset_as_one(small_cfg, tmp_path: Path) -> None:
     run(small_cfg("stage=collect", "tracking.enabled=false", "collect.num_grasps=24", "executor.workers=2"),
         tmp_path / "two")
@@ -58,6 +59,7 @@ def test_two_workers_give_the_same_dataset_as_one(small_cfg, tmp_path: Path) -> 
     pd.testing.assert_frame_equal(dataset(tmp_path / "two"), dataset(tmp_path / "one"), check_exact=True)
 
 
+@pytest.mark.slow
 def test_sigkill_then_rerun_completes_with_the_same_rows(tmp_path: Path) -> None:
     run_dir = tmp_path / "killed"
     process = start(run_dir, "tracking.enabled=false")
@@ -79,6 +81,7 @@ def test_sigkill_then_rerun_completes_with_the_same_rows(tmp_path: Path) -> None
     pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted(tmp_path), check_exact=True)
 
 
+@pytest.mark.slow
 def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(tmp_path: Path) -> None:
     outputs = tmp_path / "outputs"
     process = start(outputs / "runs" / "first", f"paths.outputs={outputs}", *tracking_overrides(tmp_path))
@@ -100,6 +103,7 @@ def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(tmp_path: 
                                   check_exact=True)
 
 
+@pytest.mark.slow
 def test_a_worker_killed_mid_run_is_replaced_and_its_grasps_retried(tmp_path: Path) -> None:
     run_dir = tmp_path / "workers"
     process = start(run_dir, "tracking.enabled=false", "executor.workers=2")
@@ -113,6 +117,7 @@ def test_a_worker_killed_mid_run_is_replaced_and_its_grasps_retried(tmp_path: Pa
     pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted(tmp_path), check_exact=True)
 
 
+@pytest.mark.slow
 def test_evaluation_resumes_the_fresh_grasps_of_an_earlier_run(small_cfg, tmp_path: Path, caplog) -> None:
     # Comparing classifiers on one dataset: the second run adopts both the collection and the fresh grasps.
     outputs = tmp_path / "outputs"
@@ -135,6 +140,7 @@ def test_resuming_from_a_run_of_another_config_is_refused(small_cfg, tmp_path: P
     assert not list((tmp_path / "second" / "chunks" / "collect").glob("chunk_*.parquet"))
 
 
+@pytest.mark.slow
 def test_a_pool_started_inside_a_joblib_worker_runs_every_grasp(small_cfg, tmp_path: Path) -> None:
     """A joblib (loky) worker's start method is `loky`, which the fresh interpreters of its own pool do not know."""
     spec, ids = spec_of(small_cfg()), list(range(12))
@@ -145,6 +151,7 @@ def test_a_pool_started_inside_a_joblib_worker_runs_every_grasp(small_cfg, tmp_p
     pd.testing.assert_frame_equal(inside, alone, check_exact=True)
 
 
+@pytest.mark.slow
 def test_workers_that_cannot_start_are_a_worker_fault_not_failed_grasps(small_cfg, tmp_path: Path) -> None:
     spec = spec_of(small_cfg())
     broken = dataclasses.replace(spec, gripper={**spec.gripper, "urdf": str(tmp_path / "gone.urdf")})
@@ -154,6 +161,7 @@ def test_workers_that_cannot_start_are_a_worker_fault_not_failed_grasps(small_cf
     assert store.files() == []  # no grasp is recorded `failed` for a pool that never ran one
 
 
+@pytest.mark.slow
 def test_workers_that_keep_dying_are_a_worker_fault_and_a_resume_runs_their_grasps(small_cfg, tmp_path: Path) -> None:
     spec, ids, store = spec_of(small_cfg()), list(range(20)), ChunkStore(tmp_path / "chunks", "f")
     with pytest.raises(WorkerFault, match="20 of 20 grasps could not be run"):
@@ -164,6 +172,7 @@ def test_workers_that_keep_dying_are_a_worker_fault_and_a_resume_runs_their_gras
     pd.testing.assert_frame_equal(resumed, alone, check_exact=True)
 
 
+@pytest.mark.slow
 def test_a_collection_whose_workers_keep_being_killed_is_a_failed_job(tmp_path: Path) -> None:
     """Not a FINISHED run of `failed` rows: exit status 71, one line saying how to resume, the MLflow run FAILED."""
     run_dir = tmp_path / "run"

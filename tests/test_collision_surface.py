@@ -8,7 +8,7 @@ import pybullet as pb
 import pytest
 import trimesh
 
-from conftest import compose_config
+from graspexp import scene
 from graspexp.core.errors import ConfigError
 from graspexp.sim.engine import connect
 from graspexp.sim.meshes import BRIDGE, ConvexHulls
@@ -16,7 +16,6 @@ from graspexp.sim.objects.library import RandomSet
 from graspexp.sim.objects.object_type import ObjectType
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import OBJECTS
-from graspexp.stages.settings import Settings
 
 # Each with PyBullet's collision margin about its shape: 1 mm about a mesh's hulls, none about a box.
 OBJECTS_TO_TEST = [(["object=cube"], 0.0), (["object=duck"], 0.001), (["object=mug"], 0.001),
@@ -25,7 +24,7 @@ OBJECTS_TO_TEST = [(["object=cube"], 0.0), (["object=duck"], 0.001), (["object=m
 
 
 def built(*overrides: str) -> ObjectType:
-    return OBJECTS.build(Settings.from_config(compose_config(list(overrides))).object)
+    return scene(list(overrides)).object
 
 
 def plane_distances(hulls: ConvexHulls, points: np.ndarray) -> np.ndarray:
@@ -84,7 +83,7 @@ def test_a_mesh_object_s_points_lie_on_its_decomposition(tmp_path) -> None:
     mesh = trimesh.creation.capsule(height=0.04, radius=0.015)
     mesh.export(tmp_path / "capsule.stl")
     obj = built("object=mesh", f"object.mesh={tmp_path / 'capsule.stl'}", "object.decomposition=hull",
-                f"object.cache_dir={tmp_path}")
+                f"paths.assets={tmp_path}")
     points, _ = check_surface(obj, 200)
     assert np.abs(trimesh.proximity.signed_distance(mesh.convex_hull, points)).max() < 1e-6
 

@@ -21,6 +21,8 @@ import pytest
 
 from conftest import ROOT
 
+pytestmark = pytest.mark.slow  # processes of their own: run.py jobs, sweeps, servers, docs generated
+
 PAGES = ("README.md", "docs/getting-started.md")
 # What a test cannot run, by how the command starts, and why.
 NOT_RUN = {

@@ -14,19 +14,20 @@ import trimesh
 from pybullet_utils.bullet_client import BulletClient
 
 from conftest import compose_config, options, spec_of
+from graspexp import scene
 from graspexp.core.geometry import quaternion_facing
 from graspexp.core.settings import plain
 from graspexp.dataset import GraspOutcome
 from graspexp.sim.assets import DATA_DIR, materialize, resolve_asset
 from graspexp.sim.grippers.parallel_jaw import MIN_FINGER_MASS
 from graspexp.sim.meshes import count_parts
+from graspexp.sim.objects.object_type import ObjectInstance, rest_orientation
+from graspexp.sim.physics import PhysicsSettings
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import GraspCandidate
 from graspexp.sim.simulator import Simulator
 from graspexp.sim.trial import run_trial
-from graspexp.sim.objects.object_type import ObjectInstance, rest_orientation
-from graspexp.sim.physics import PhysicsSettings
 from graspexp.sim.world import World
 from graspexp.stages import run
 
@@ -53,8 +54,9 @@ def test_every_gripper_closed_on_a_cube_holds_it(gripper: str) -> None:
 def test_coupled_fingers_move_as_one(gripper: str, coupled: bool) -> None:
     # One finger's motor off, the other closing: coupled, the free finger is carried along; not, it stays open.
     spec = spec_of(compose_config([f"gripper={gripper}", "object=cube", f"gripper.couple_fingers={coupled}"]))
-    hand = GRIPPERS.build(spec.gripper, physics=spec.physics)
-    with World(spec.physics, OBJECTS.build(spec.object), hand) as world:
+    hand = GRIPPERS.build(spec.gripper, physics=spec.physics, cache_dir=spec.assets)
+    with World(spec.physics, OBJECTS.build(spec.object, cache_dir=spec.assets), hand) as world:
+        hand = world.gripper  # the world's own, loaded
         world.reset(Pose((0.0, 0.0, 0.5)))
         hand.command_fingers(closed=True)
         free, driven = hand.joint_ids
@@ -105,10 +107,10 @@ def test_the_stated_hand_geometry_is_the_hand_s(gripper: str) -> None:
     # are not centred on its TCP; the three-finger hand has no closing axis: its fingers sit max_opening / 2 out).
     cfg = compose_config([f"gripper={gripper}", "object=cube"])
     spec = spec_of(cfg)
-    hand = GRIPPERS.build(spec.gripper, physics=spec.physics)
+    hand = GRIPPERS.build(spec.gripper, physics=spec.physics, cache_dir=spec.assets)
     stated = plain(cfg.gripper)
     assert hand.geometry.max_opening == stated["max_opening"]
-    with World(spec.physics, OBJECTS.build(spec.object), hand) as world:
+    with World(spec.physics, OBJECTS.build(spec.object, cache_dir=spec.assets), hand) as world:
         world.reset(Pose((0.0, 0.0, 0.5)))
         if hand.geometry.closing_axis is None:
             assert 2 * reach(world, (1.0, 0.0, 0.0)) == pytest.approx(hand.geometry.max_opening, abs=0.002)  # finger 0
@@ -123,11 +125,11 @@ def test_the_parallel_jaw_is_made_from_its_dimensions_and_kept_with_the_run(smal
     cfg = small_cfg("gripper=parallel_jaw", "gripper.max_opening=0.07", "gripper.finger_length=0.04",
                     f"paths.outputs={tmp_path}", "stage=collect", "collect.num_grasps=2", "tracking.enabled=false",
                     *SHORT)
-    hand = GRIPPERS.build(plain(cfg.gripper))
+    hand = GRIPPERS.build(plain(cfg.gripper), cache_dir=cfg.paths.assets)
     assert hand.geometry.max_opening == 0.07 and hand.geometry.finger_depth == 0.04
     assert hand.geometry.closing_axis == (0.0, 1.0, 0.0)
     assert hand.finger_joints == {"left_finger_joint": (0.035, 0.0), "right_finger_joint": (0.035, 0.0)}
-    assert hand.generated.parent == tmp_path / "assets" and GRIPPERS.build(plain(cfg.gripper)).generated == \
+    assert hand.generated.parent == tmp_path / "assets" and GRIPPERS.build(plain(cfg.gripper), cache_dir=cfg.paths.assets).generated == \
         hand.generated  # content-addressed: the same dimensions, the same file
     run(cfg, tmp_path / "run")
     assert (tmp_path / "run" / "gripper.urdf").read_text() == hand.generated.read_text()
@@ -136,10 +138,10 @@ def test_the_parallel_jaw_is_made_from_its_dimensions_and_kept_with_the_run(smal
 def test_the_parallel_jaw_s_default_finger_mass_is_sized_for_the_run_s_solver(tmp_path: Path) -> None:
     # A position motor's force ceiling grows with the solver iterations: three times as many need a third of the
     # mass to press with the same force (a force high enough that the mass stays above its minimum).
-    cfg = {"type": "parallel_jaw", "finger_force": 60.0, "cache_dir": str(tmp_path)}
-    shipped = GRIPPERS.build(cfg, physics=PhysicsSettings()).finger_mass
-    assert shipped == GRIPPERS.build(cfg).finger_mass  # the shipped physics by default
-    thrice = GRIPPERS.build(cfg, physics=PhysicsSettings(solver_iterations=150)).finger_mass
+    cfg = {"type": "parallel_jaw", "finger_force": 60.0}
+    shipped = GRIPPERS.build(cfg, physics=PhysicsSettings(), cache_dir=str(tmp_path)).finger_mass
+    assert shipped == GRIPPERS.build(cfg, cache_dir=str(tmp_path)).finger_mass  # the shipped physics by default
+    thrice = GRIPPERS.build(cfg, physics=PhysicsSettings(solver_iterations=150), cache_dir=str(tmp_path)).finger_mass
     assert thrice == pytest.approx(shipped / 3.0, rel=1e-12) and thrice > MIN_FINGER_MASS
 
 
@@ -168,10 +170,10 @@ def test_a_mesh_file_collects_and_decomposes_once(small_cfg, tmp_path: Path) -> 
     mesh = write_box(tmp_path / "block.obj")
     cfg = small_cfg("object=mesh", f"object.mesh={mesh}", "object.name=block", f"paths.outputs={tmp_path}",
                     "stage=collect", "collect.num_grasps=4", "tracking.enabled=false", *SHORT)
-    first = OBJECTS.build(plain(cfg.object))
+    first = OBJECTS.build(plain(cfg.object), cache_dir=cfg.paths.assets)
     assert first.decomposed and first.collision.parent == tmp_path / "assets"
     run(cfg, tmp_path / "run")  # validation and the worker build it again: from the cache
-    again = OBJECTS.build(plain(cfg.object))
+    again = OBJECTS.build(plain(cfg.object), cache_dir=cfg.paths.assets)
     assert not again.decomposed and again.collision == first.collision
     dataset = pd.read_parquet(tmp_path / "run" / "dataset.parquet")
     assert len(dataset) == 4 and set(dataset["object"]) == {"block"}
@@ -183,7 +185,7 @@ def test_a_mesh_file_collects_and_decomposes_once(small_cfg, tmp_path: Path) -> 
 def test_every_decomposition_loads_as_one_hull_per_part(method: str, options: dict, tmp_path: Path) -> None:
     mesh = write_box(tmp_path / "block.ply")  # PLY: its visual is converted to OBJ, which PyBullet reads
     obj = OBJECTS.build({"type": "mesh_object", "mesh": str(mesh), "decomposition": method,
-                         "decomposition_options": options, "cache_dir": str(tmp_path / "cache")})
+                         "decomposition_options": options}, cache_dir=str(tmp_path / "cache"))
     assert obj.decomposed and count_parts(obj.collision) >= 1
     client = BulletClient(connection_mode=pb.DIRECT)
     try:
@@ -201,7 +203,7 @@ def test_a_mesh_object_has_its_own_inertia_not_a_box_s(tmp_path: Path) -> None:
     path = tmp_path / "ell.stl"
     solid.export(path)
     obj = OBJECTS.build({"type": "mesh_object", "mesh": str(path), "scale": 2.0, "mass": 0.3,
-                         "decomposition": "hull", "cache_dir": str(tmp_path)})
+                         "decomposition": "hull"}, cache_dir=str(tmp_path))
     scaled = trimesh.load(path, force="mesh")
     scaled.apply_scale(2.0)
     scaled.density = 0.3 / scaled.volume
@@ -222,7 +224,7 @@ def test_a_mesh_object_has_its_own_inertia_not_a_box_s(tmp_path: Path) -> None:
 def test_a_found_rest_is_at_rest_and_the_same_for_every_run_seed() -> None:
     spec = spec_of(compose_config(["object=mug"]))
     other_seed = spec_of(compose_config(["object=mug", "seed=7"]))
-    with World(spec.physics, OBJECTS.build(spec.object), GRIPPERS.build(spec.gripper, physics=spec.physics)) as world:
+    with World(spec.physics, OBJECTS.build(spec.object, cache_dir=spec.assets), GRIPPERS.build(spec.gripper, physics=spec.physics, cache_dir=spec.assets)) as world:
         world.reset(Pose((0.0, 0.0, 0.5)))
         for _ in range(240):
             world.step()
@@ -231,7 +233,7 @@ def test_a_found_rest_is_at_rest_and_the_same_for_every_run_seed() -> None:
         low, high = world.client.getAABB(world.object.body)
     assert math.dist(still.position, world.rest_pose.position) < 1e-4  # it stays where it was found
     assert height == pytest.approx(high[2] - low[2], abs=1e-4)  # it settles on by micrometres
-    found = rest_orientation(other_seed.physics, OBJECTS.build(other_seed.object))
+    found = rest_orientation(other_seed.physics, OBJECTS.build(other_seed.object, cache_dir=other_seed.assets))
     assert found == pytest.approx(world.rest_pose.rpy, abs=1e-9)
     upright = np.asarray(pb.getMatrixFromQuaternion(world.rest_pose.orientation)).reshape(3, 3)[:, 2]
     assert upright[2] > 0.99  # the mug rights itself: it stands on its bottom
@@ -239,13 +241,13 @@ def test_a_found_rest_is_at_rest_and_the_same_for_every_run_seed() -> None:
 
 def test_a_given_rest_is_kept() -> None:
     spec = spec_of(compose_config(["object=duck"]))
-    assert rest_orientation(spec.physics, OBJECTS.build(spec.object)) == pytest.approx((1.5707963, 0.0, 0.0))
+    assert rest_orientation(spec.physics, OBJECTS.build(spec.object, cache_dir=spec.assets)) == pytest.approx((1.5707963, 0.0, 0.0))
 
 
 @pytest.mark.parametrize("name, watertight, close", [("cube", True, True), ("duck", True, True), ("bunny", True, False),
                                                       ("random", True, False), ("mug", False, False)])
 def test_the_surface_mesh_is_the_object_s_surface(name: str, watertight: bool, close: bool) -> None:
-    obj = OBJECTS.build(spec_of(compose_config([f"object={name}"])).object)
+    obj = scene([f"object={name}"]).object
     surface = obj.surface_mesh()
     assert surface.is_watertight is watertight  # the mug's visual mesh is open at its rim; the others are closed
     if name == "cube":

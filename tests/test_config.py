@@ -19,16 +19,16 @@ from graspexp.sim.world import World
 from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
 
-
 SETS = ("random_set", "presets", "mesh_folder")  # object options that are sets: tests/test_object_sets.py
 ALONE = [option for option in options("object") if option not in ("mesh", *SETS)]  # mesh needs a file
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gripper", options("gripper"))
 @pytest.mark.parametrize("obj", ALONE)
 def test_every_gripper_and_object_builds_a_world(gripper: str, obj: str) -> None:
     spec = spec_of(compose_config([f"gripper={gripper}", f"object={obj}"]))
-    with World(spec.physics, OBJECTS.build(spec.object), GRIPPERS.build(spec.gripper, physics=spec.physics)) as world:
+    with World(spec.physics, OBJECTS.build(spec.object, cache_dir=spec.assets), GRIPPERS.build(spec.gripper, physics=spec.physics, cache_dir=spec.assets)) as world:
         tcp = Pose((0.0, 0.0, 0.4))
         world.reset(tcp)
         # The object rests on the ground, the TCP is where it was asked to be, every finger joint exists.
@@ -44,14 +44,15 @@ def test_every_sampler_builds_and_samples_unit_directions(sampler: str) -> None:
     import numpy as np
 
     cfg = compose_config([f"sampler={sampler}"])
-    obj = OBJECTS.build(cfg.object)  # a surface sampler takes the duck's surface, in its own frame here
-    built = build_sampler(plain(cfg.sampler), GRIPPERS.build(cfg.gripper).geometry,
+    obj = OBJECTS.build(cfg.object, cache_dir=cfg.paths.assets)  # a surface sampler takes the duck's surface, in its own frame here
+    built = build_sampler(plain(cfg.sampler), GRIPPERS.build(cfg.gripper, cache_dir=cfg.paths.assets).geometry,
                           lambda: RestingSurface.of(obj, sampler))
     candidate = built.sample(np.random.default_rng(0))
     assert np.linalg.norm(candidate.direction) == pytest.approx(1.0)
     assert candidate.direction[2] < 0  # approaches from above
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("classifier", options("classifier"))
 @pytest.mark.parametrize("features", options("features"))
 def test_every_classifier_builds_with_every_feature_set(classifier: str, features: str) -> None:

@@ -19,6 +19,8 @@ from graspexp.learn.training import TrainSettings, train_classifier
 from graspexp.reference import BLOCK, PAGES, reference, rewrite, summary
 from graspexp.stages.settings import COMPONENTS
 
+pytestmark = pytest.mark.slow  # processes of their own: run.py jobs, sweeps, servers, docs generated
+
 REFERENCE = ROOT / "docs" / "reference" / "config.md"
 GRASPS = ROOT / "tests" / "data" / "model_before_layout_rows.csv"  # 40 collected grasps, 17 held
 

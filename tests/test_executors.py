@@ -21,6 +21,7 @@ from graspexp.sim.simulator import COLLECT_STREAM
 SMALL = ["debug=small", "gripper=two", "object=cube"]
 
 
+@pytest.mark.slow
 def test_every_executor_worker_count_and_chunk_size_gives_the_same_rows(tmp_path: Path) -> None:
     spec, ids = spec_of(compose_config(SMALL)), list(range(14))
     ways = {"local, chunks of 10": LocalExecutor(), "local, chunks of 3": LocalExecutor(chunk_size=3),
@@ -58,3 +59,24 @@ def test_ray_not_installed_is_one_line_naming_the_extra(monkeypatch: pytest.Monk
 def test_local_runs_one_worker_and_says_what_runs_more() -> None:
     with pytest.raises(ConfigError, match=r"executor.workers=2 .*executor=processes or executor=ray"):
         scene(["executor=local", "executor.workers=2"]).executor  # noqa: B018 - built as the checks build it
+
+
+@pytest.mark.slow
+def test_a_grasp_its_sampler_finds_no_candidate_for_is_a_failed_row_saying_why_on_every_executor(
+        tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    # One antipodal pair per draw in a narrow cone: on this object the sampler gives up on grasps 0 and 2 and finds
+    # pairs for 1 and 3. Those two grasps are not run, whichever executor runs them; the others are, and the job
+    # is no config error and no dead worker.
+    spec = spec_of(compose_config([*SMALL[:-1], "object=random", "object.index=350", "sampler=antipodal",
+                                   "sampler.tries=1", "sampler.friction_coefficient=0.2", "seed=7771"]))
+    ids = [0, 1, 2, 3]
+    here = simulate_grasps(spec, ids, COLLECT_STREAM, ChunkStore(tmp_path / "here", "f"), LocalExecutor(chunk_size=2))
+    pooled = simulate_grasps(spec, ids, COLLECT_STREAM, ChunkStore(tmp_path / "pool", "f"),
+                             ProcessExecutor(workers=2, chunk_size=2))
+    pd.testing.assert_frame_equal(pooled, here, check_exact=True)
+    failed = here[here["outcome"] == "failed"]
+    assert failed["grasp_id"].tolist() == [0, 2]
+    assert all(reason.startswith("no candidate: sampler.friction_coefficient=0.2") for reason in failed["failure"])
+    assert set(here.loc[here["outcome"] != "failed", "grasp_id"]) == {1, 3}
+    assert "grasps 0: not run, recorded as failed (no candidate" in caplog.text
+    assert "worker died" not in caplog.text

@@ -23,6 +23,7 @@ def _figure(layout: str | None) -> plt.Figure:
     return fig
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("layout", ["constrained", "compressed", None])
 def test_a_saved_figure_is_byte_for_byte_what_savefig_writes(layout: str | None, tmp_path: Path) -> None:
     reference = _figure(layout)

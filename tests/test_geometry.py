@@ -97,6 +97,7 @@ def _geometry_model(tmp_path: Path) -> Path:
     return save_model(model, tmp_path / "model.skops")
 
 
+@pytest.mark.slow
 def test_a_saved_geometry_model_scores_grasps_on_given_points_without_pybullet(tmp_path: Path) -> None:
     path = _geometry_model(tmp_path)
     surface = _box((0.05, 0.03, 0.04), 1024, 9)
@@ -145,11 +146,21 @@ def test_bad_points_and_pose_models_are_one_line_errors(tmp_path: Path) -> None:
         score_grasps(pose, grasps, _box((0.05, 0.03, 0.04), 100, 1).points)
 
 
+def test_grasps_without_a_pose_get_no_score_but_an_error_naming_them(tmp_path: Path) -> None:
+    model = load_model(_geometry_model(tmp_path))
+    grasps = _grasps(4, seed=1)
+    grasps[2, 0] = np.nan
+    with pytest.raises(ConfigError, match=r"grasps='rows 2 \(NaN or infinity\)'") as caught:
+        score_grasps(model, grasps, _box((0.05, 0.03, 0.04), 100, 1).points)
+    assert "\n" not in str(caught.value).split("\n  hint")[0]
+
+
 SET_RUN = ["debug=small", "gripper=two", "tracking.enabled=false", "collect.num_grasps=12", "evaluate.num_grasps=6",
            "classifier.grid=[{n_estimators:[10]}]", "render.enabled=false", "features=geometry",
            "object=random_set", "object.split=train", "object.indices=[4,5,6]"]
 
 
+@pytest.mark.slow
 def test_one_command_trains_on_some_objects_and_evaluates_on_others_beside_a_pose_baseline(tmp_path: Path) -> None:
     metrics = run(compose_config([*SET_RUN, "evaluate.objects={split: test, indices: [40, 50]}",
                                   "evaluate.learning_curve=[1,3]"]), tmp_path / "run")
@@ -169,8 +180,12 @@ def test_one_command_trains_on_some_objects_and_evaluates_on_others_beside_a_pos
 
 def test_a_geometry_dataset_without_its_surfaces_is_a_one_line_error(tmp_path: Path) -> None:
     run(compose_config([*SET_RUN[:-1], "object.indices=[4,5]", "stage=collect"]), tmp_path / "collect")
-    for surface in (tmp_path / "collect" / "surfaces").iterdir():
+    train = [*SET_RUN[:-1], "object.indices=[4,5]", "stage=train", f"train.dataset={tmp_path / 'collect' / 'dataset.parquet'}"]
+    surfaces = sorted((tmp_path / "collect" / "surfaces").iterdir())
+    surfaces[0].write_bytes(surfaces[0].read_bytes()[:200])  # cut short: no longer a readable file
+    with pytest.raises(ConfigError, match=r"train\.dataset=.*random_4\.npz.*a readable surface file"):
+        run(compose_config(train), tmp_path / "damaged")
+    for surface in surfaces:
         surface.unlink()
     with pytest.raises(ConfigError, match=r"train\.dataset.*surfaces"):
-        run(compose_config([*SET_RUN[:-1], "object.indices=[4,5]", "stage=train",
-                            f"train.dataset={tmp_path / 'collect' / 'dataset.parquet'}"]), tmp_path / "train")
+        run(compose_config(train), tmp_path / "train")

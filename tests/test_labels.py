@@ -93,6 +93,7 @@ def test_training_on_the_robust_label(small_cfg, tmp_path: Path) -> None:
     assert "train/accuracy_mean" in metrics
 
 
+@pytest.mark.slow
 def test_audit_reexecutes_grasps_identically_in_fresh_processes(small_cfg, tmp_path: Path) -> None:
     run(small_cfg("stage=collect", "tracking.enabled=false", "collect.num_grasps=6"), tmp_path / "data")
     dataset = tmp_path / "data" / "dataset.parquet"

@@ -11,6 +11,7 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
 from hydra import compose, initialize_config_dir
 from hydra._internal.callbacks import Callbacks
 from hydra._internal.config_loader_impl import ConfigLoaderImpl
@@ -26,6 +27,8 @@ from graspexp.config import register_schemas
 from graspexp.core.settings import cores, process_count, share_cores
 from graspexp.launcher import JOB_MODULES, WARM_THREAD, WarmWorkers, jobs_at_once, sweep_size
 from graspexp.tracking.sweep import PARENT_FILE, varied_keys
+
+pytestmark = pytest.mark.slow  # processes of their own: run.py jobs, sweeps, servers, docs generated
 
 
 def hydra_config(*overrides: str) -> DictConfig:

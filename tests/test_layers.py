@@ -97,6 +97,7 @@ def test_only_the_simulation_imports_pybullet() -> None:
     assert users and all(layer(name) == "sim" for name in users), users
 
 
+@pytest.mark.slow
 def test_a_saved_model_loads_and_predicts_without_pybullet() -> None:
     # The model was saved by the code before the layers moved (tests/data/model_before_layout.skops): it names
     # graspexp.features.GraspFeatures, which now lives in graspexp.learn.features. Its predictions are stored.

@@ -20,14 +20,14 @@ from graspexp.core.errors import ConfigError
 from graspexp.core.geometry import quaternion_from_euler, rotation_matrices
 from graspexp.core.settings import plain
 from graspexp.dataset import MODEL_INPUT_COLUMNS, POSE_COLUMNS, QUATERNION_COLUMNS, usable_rows
+from graspexp.execution.chunks import ChunkStore, fingerprint
+from graspexp.execution.driver import simulate_grasps
 from graspexp.learn.evaluation import EvaluateSettings, evaluate_model, feature_importance, save_evaluation, score_rows
 from graspexp.learn.features import approach_angles, approach_directions, input_columns
 from graspexp.learn.metrics import planning_metrics, roc_auc, top_k_success
 from graspexp.learn.models import load_model, model_pipeline, save_model
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.learn.training import TrainSettings, balance_classes, train_classifier, tuned_params
-from graspexp.execution.chunks import ChunkStore, fingerprint
-from graspexp.execution.driver import simulate_grasps
 from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.pose import Pose
 from graspexp.sim.simulator import EVALUATE_STREAM
@@ -94,6 +94,7 @@ PAIRINGS = sorted({(name, "pose") for name in options("classifier")} |
                   {("random_forest", name) for name in options("features")})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("classifier, features", PAIRINGS)
 def test_every_classifier_and_feature_set_trains_saves_and_evaluates(classifier: str, features: str, grasps,
                                                                      tmp_path: Path) -> None:
@@ -154,6 +155,7 @@ def quaternions(rpy: list[tuple[float, float, float]]) -> pd.DataFrame:
     return frame.assign(rel_x=0.01, rel_y=-0.02, rel_z=0.03)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("classifier", options("classifier"))
 def test_the_first_candidate_of_every_shipped_grid_fits_and_saves(classifier: str, grasps, tmp_path: Path) -> None:
     # The grids as composed (OmegaConf lists inside): a value left as one in a model broke skops (mlp).
@@ -233,6 +235,7 @@ def test_quaternions_from_euler_angles_are_pybullet_s_to_the_bit() -> None:
         assert quaternion_from_euler(rpy) == tuple(pb.getQuaternionFromEuler(rpy))
 
 
+@pytest.mark.slow
 def test_a_tuned_decision_threshold_moves_the_labels_not_the_probabilities(grasps, tmp_path: Path) -> None:
     dataset, fresh = grasps
     plain = train_classifier(dataset, tunable("logistic_regression", "grasp"), FAST, seed=0)
@@ -293,6 +296,7 @@ def forests(seed: int = 0):
                              features=list(POSE_COLUMNS), seed=seed)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tuning", ["oob", "cv"])
 def test_a_seed_gives_one_model_and_one_estimate_for_any_number_of_processes(grasps, tuning: str) -> None:
     dataset, fresh = grasps
@@ -320,6 +324,7 @@ def test_inner_fold_tuning_picks_what_grid_search_picks(grasps) -> None:
     assert tuned_params(forests(), dataset, settings, seed=0) == search.best_params_
 
 
+@pytest.mark.slow
 def test_out_of_bag_tuning_picks_the_forest_whose_out_of_bag_votes_score_best(grasps) -> None:
     dataset = grasps[0]
     rows = balance_classes(dataset, dataset["success"], 0)
@@ -399,6 +404,7 @@ def test_evaluation_files_are_pngs_and_a_table(grasps, tmp_path: Path) -> None:
     assert "roc_curve_eval.png" not in names and "approach_map_eval.png" in names
 
 
+@pytest.mark.slow
 def test_a_richer_feature_set_runs_end_to_end_and_logs_its_figures(small_cfg, tmp_path: Path) -> None:
     import mlflow
 

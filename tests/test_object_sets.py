@@ -101,6 +101,7 @@ def test_an_object_set_runs_only_what_is_built_for_it(tmp_path: Path) -> None:
                             "tracking.enabled=false"]), tmp_path / "run")
 
 
+@pytest.mark.slow
 def test_a_model_of_training_objects_is_evaluated_on_objects_it_has_not_seen(tmp_path: Path) -> None:
     small = ["debug=small", "gripper=two", "tracking.enabled=false", "executor.workers=2", "evaluate.num_grasps=5",
              "classifier.grid=[{n_estimators:[10]}]", "train.outer_folds=2", "collect.num_grasps=12"]

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -107,6 +107,7 @@ def test_same_config_gives_the_same_dataset(small_cfg, tmp_path: Path) -> None:
     assert not collect("c", "seed=1")["rel_x"].equals(first["rel_x"])
 
 
+@pytest.mark.slow
 def test_fresh_grasps_simulated_while_the_model_trains_are_those_simulated_after(small_cfg, tmp_path: Path,
                                                                                caplog) -> None:
     # Two workers simulate the fresh grasps in the background during training; one runs them in this process after.
@@ -147,13 +148,35 @@ def test_the_collections_trials_run_while_the_mlflow_run_opens(small_cfg, tmp_pa
     assert metrics["collect/grasps"] == 16
 
 
+class _InterruptAtFirstMigration(logging.Handler):
+    """Sends this process Ctrl-C as the store's first migration step is logged: while the migrations run, whatever
+    the machine's speed (no timer racing them)."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.INFO)
+        self.sent = False
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if not self.sent:
+            self.sent = True
+            os.kill(os.getpid(), signal.SIGINT)
+
+
 def test_ctrl_c_while_a_fresh_store_is_created_waits_for_it(tmp_path: Path) -> None:
-    # Ctrl-C comes while the store's migrations run (they take seconds); it is raised once they are done, and the
-    # store opens: broken off halfway, no later run could open it.
+    # Ctrl-C comes while the store's migrations run; it is raised once they are done, and the store opens: broken
+    # off halfway, no later run could open it.
     uri = f"sqlite:///{tmp_path}/mlflow.db"
-    threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
-    with pytest.raises(KeyboardInterrupt):
-        Tracker(uri, "graspexp", None).experiment_id()
+    migrations = logging.getLogger("alembic.runtime.migration")
+    interrupt, level = _InterruptAtFirstMigration(), migrations.level
+    migrations.addHandler(interrupt)
+    migrations.setLevel(logging.INFO)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            Tracker(uri, "graspexp", None).experiment_id()
+    finally:
+        migrations.removeHandler(interrupt)
+        migrations.setLevel(level)
+    assert interrupt.sent  # it came during the migrations
     assert mlflow.MlflowClient(uri).get_experiment_by_name("graspexp") is not None
 
 
@@ -162,6 +185,7 @@ def test_ctrl_c_while_a_fresh_store_is_created_waits_for_it(tmp_path: Path) -> N
     # that takes a while
     ("waiting for the fresh grasps", []),  # a quick one: the evaluate stage waits for them
 ])
+@pytest.mark.slow
 def test_ctrl_c_stops_the_fresh_grasps_simulated_beside_the_training(tmp_path: Path, moment: str,
                                                                      overrides: list[str]) -> None:
     # Ctrl-C reaches the job while its fresh grasps are simulated in the background, by the workers that ran the

@@ -32,8 +32,8 @@ from netns import loopback_only
 ray = pytest.importorskip("ray", reason='the Ray tests need the extra: pip install -e ".[ray]"')
 from ray.cluster_utils import Cluster  # only once Ray is known to be there
 
-pytestmark = pytest.mark.skipif(not loopback_only(), reason="Ray runs only on loopback here: "
-                                "python tests/netns.py python -m pytest tests/test_ray.py")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not loopback_only(), reason="Ray runs only on loopback here: "
+                                "python tests/netns.py python -m pytest tests/test_ray.py")]
 
 SET = ["debug=small", "gripper=two", "stage=collect", "tracking.enabled=false", "object=random_set",
        "object.split=test", "object.limit=3", "collect.num_grasps=8", "executor.chunk_size=4"]

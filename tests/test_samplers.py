@@ -30,7 +30,7 @@ def sampler_for(gripper: str, obj: str, sampler: str, *overrides: str) -> tuple[
     """The sampler a job of this gripper, object and sampler builds, on the object's surface in its own frame."""
     settings = Settings.from_config(compose_config([f"gripper={gripper}", f"object={obj}", f"sampler={sampler}",
                                                     *overrides]))
-    hand, thing = GRIPPERS.build(settings.gripper), OBJECTS.build(settings.object)
+    hand, thing = GRIPPERS.build(settings.gripper, cache_dir=settings.paths.assets), OBJECTS.build(settings.object, cache_dir=settings.paths.assets)
     surface = RestingSurface.of(thing, sampler)
     return build_sampler(settings.sampler, hand.geometry, lambda: surface), surface, hand.geometry
 
@@ -80,8 +80,8 @@ def test_the_tilt_bound_keeps_steep_pairs_out() -> None:
     for tilt in (10, 90):
         settings = Settings.from_config(compose_config(["object=cube", "sampler=antipodal",
                                                         f"sampler.axis_tilt_max_deg={tilt}"]))
-        raised = RestingSurface.of(OBJECTS.build(settings.object), "antipodal", Pose((0.0, 0.0, 0.1)))
-        sampler = build_sampler(settings.sampler, GRIPPERS.build(settings.gripper).geometry,
+        raised = RestingSurface.of(OBJECTS.build(settings.object, cache_dir=settings.paths.assets), "antipodal", Pose((0.0, 0.0, 0.1)))
+        sampler = build_sampler(settings.sampler, GRIPPERS.build(settings.gripper, cache_dir=settings.paths.assets).geometry,
                                 lambda raised=raised: raised)
         draws = [sampler.pairs(np.random.default_rng([5, k])) for k in range(30)]
         rises.append(np.concatenate([np.abs(axes[kept, 2]) for _, _, axes, kept in draws]))
@@ -137,6 +137,7 @@ def dataset(run_dir: Path) -> pd.DataFrame:
     return pd.read_parquet(run_dir / "dataset.parquet")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sampler", ["antipodal", "surface_normal"])
 def test_a_collection_is_the_same_for_one_worker_or_two(sampler: str, small_cfg, tmp_path: Path) -> None:
     grasps = ["stage=collect", "tracking.enabled=false", f"sampler={sampler}", "collect.num_grasps=12",

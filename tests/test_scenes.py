@@ -102,6 +102,7 @@ def test_a_replay_is_foldered_after_the_grasps_scene(small_cfg, two_cube: Path, 
     assert not (tmp_path / "2026-01-01_00-00-00_three-duck").exists()
 
 
+@pytest.mark.slow
 def test_an_mlflow_models_scene_is_judged_once_the_run_downloads_it_and_a_report_has_a_folder_of_its_own(small_cfg, tmp_path: Path) -> None:
     run(small_cfg(), tmp_path / "two_cube")  # tracked: its model is logged to the store
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")

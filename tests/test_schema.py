@@ -6,7 +6,6 @@ config reference lists can be set as it shows, and a wrong-typed value is one li
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import re
 from collections.abc import Mapping
@@ -19,7 +18,6 @@ from omegaconf import OmegaConf
 from conftest import CONF, ROOT, compose_config, options
 from graspexp.config import check_keys, schema_defaults
 from graspexp.core.errors import ConfigError
-from graspexp.core.settings import declared_fields
 from graspexp.stages.settings import COMPONENTS, Settings, sections
 
 SECTIONS = sections()
@@ -43,6 +41,7 @@ OPTIONS = [(group, option) for group in [*COMPONENTS, *(name for name in SECTION
            for option in options(group)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("group", "option"), OPTIONS, ids=[f"{g}={o}" for g, o in OPTIONS])
 def test_every_key_an_option_sets_is_in_its_schema_and_differs_from_its_default(group: str, option: str) -> None:
     schema = _schema_of(group, option)
@@ -102,6 +101,7 @@ def _override_value(shown: str) -> str:
     return grammar(value)
 
 
+@pytest.mark.slow
 def test_every_key_in_the_reference_is_set_as_it_shows_without_plus() -> None:
     by_option: dict[str | None, list[str]] = {}
     for option, key, value in _reference_keys():

@@ -26,6 +26,8 @@ from graspexp.execution.executors import ExecutorParameters
 from graspexp.stages import run
 from graspexp.tracking.sweep import PARENT_FILE, MlflowSweep
 
+pytestmark = pytest.mark.slow  # processes of their own: run.py jobs, sweeps, servers, docs generated
+
 START_TIMEOUT = 120.0  # s; the first start creates the database, on a busy 2-core machine that takes a while
 CHUNKS_TIMEOUT = 60.0  # s for run.py to start and finish two chunks
 EXIT_TIMEOUT = 30.0  # s from losing the server to run.py's exit: a few requests of at most 5 s each, no retries

@@ -27,6 +27,8 @@ from graspexp.stages import run
 from graspexp.tracking.sweep import PARENT_FILE, MlflowSweep
 
 # 24 grasps: with 16 or 20 the two-finger gripper has fewer than the 4 failures on the duck that training needs.
+pytestmark = pytest.mark.slow  # processes of their own: run.py jobs, sweeps, servers, docs generated
+
 SWEEP_SMALL = [o for o in SMALL if not o.startswith(("gripper=", "object=", "collect.num_grasps="))]
 SWEEP_SMALL.append("collect.num_grasps=24")
 FOUR = [("two", "cube"), ("two", "duck"), ("three", "cube"), ("three", "duck")]  # Hydra's job order

@@ -3,6 +3,5 @@ defaults:
   - /schema/classifier/knn@_here_
   - _self_
 
-params: {}
 grid:                # one product grid (a list of them is searched as their union)
   - {n_neighbors: [5, 10, 20], weights: [uniform, distance]}

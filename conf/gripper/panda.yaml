@@ -4,7 +4,6 @@ defaults:
   - /schema/gripper/urdf_gripper@_here_
   - _self_
 
-name: panda
 urdf: grippers/panda_hand.urdf
 tcp_xyz: [0.0, 0.0, 0.1034]          # m from the hand frame (= the flange): franka_description's panda_hand_tcp,
                                      # the pad's centre (pybullet_data's panda.urdf puts its grasp target at 0.105)
@@ -17,4 +16,3 @@ finger_speed: 0.1                    # m/s
 max_opening: 0.08                    # m between the pads fully open
 finger_depth: 0.018                  # m: the rubber pad's length along the approach
 closing_axis: [0.0, 1.0, 0.0]
-cache_dir: ${paths.outputs}/assets   # the loadable copy with absolute mesh paths

@@ -4,7 +4,6 @@ defaults:
   - /schema/gripper/urdf_gripper@_here_
   - _self_
 
-name: three
 urdf: grippers/three_finger.urdf
 tcp_xyz: [0.0, 0.0, 0.09]            # m, between the distal links with the hand open
 tcp_rpy: [0.0, 0.0, 0.0]             # TCP z (approach) along the palm normal

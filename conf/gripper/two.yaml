@@ -4,7 +4,6 @@ defaults:
   - /schema/gripper/urdf_gripper@_here_
   - _self_
 
-name: two
 urdf: pr2_gripper.urdf
 tcp_xyz: [0.30, 0.0, 0.0]            # m, between the fingertip pads
 tcp_rpy: [0.0, 1.5707963, 0.0]       # rad: TCP z (approach) along base +x

@@ -4,7 +4,6 @@ defaults:
   - /schema/gripper/sdf_gripper@_here_
   - _self_
 
-name: wsg50
 sdf: gripper/wsg50_one_motor_gripper_new_free_base.sdf
 tcp_xyz: [0.0, 0.0, 0.24]            # m: between the pads, 2.2 cm short of the fingertips (at 0.262)
 tcp_rpy: [0.0, 0.0, 1.5707963]       # rad: turned so the fingers close along TCP y

@@ -2,6 +2,5 @@
 defaults:
   - mesh
   - _self_
-name: bunny
 mesh: bunny.obj
 scale: 0.04

@@ -3,6 +3,5 @@ defaults:
   - /schema/object/urdf_object@_here_
   - _self_
 
-name: cube
 urdf: cube_small.urdf
 symmetry: 4        # the same every 90 degrees about its vertical (features=symmetric folds grasp angles by it)

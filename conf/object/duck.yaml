@@ -3,7 +3,6 @@ defaults:
   - /schema/object/urdf_object@_here_
   - _self_
 
-name: duck
 urdf: duck_vhacd.urdf
 rest_rpy: [1.5707963, 0.0, 0.0]
 approach_depth: -0.025   # m past the centre where a grasp stops; 2.5 cm short: label flips under a 1 mm nudge fell from 16 % to 4 % for the PR2

@@ -4,7 +4,6 @@ defaults:
   - /schema/object/urdf_object@_here_
   - _self_
 
-name: lego
 urdf: lego/lego.urdf
 rest_rpy: null       # found: dropped in a random orientation from rest_seed, settled until at rest
 approach_depth: null # a fifth of its height at rest, short of the centre

@@ -5,4 +5,3 @@ defaults:
   - _self_
 
 folder: ???
-cache_dir: ${paths.outputs}/assets

@@ -8,4 +8,3 @@ defaults:
   - /object@members.lego: lego
   - _self_
 
-name: presets

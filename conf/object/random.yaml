@@ -5,4 +5,4 @@ defaults:
   - _self_
 
 index: 0             # 0 to 999; a sweep: python run.py -m object=random object.index=0,1,2,3,4
-name: random_${.index}
+name: random_${.index}      # procedural objects are named by their index, in sets too

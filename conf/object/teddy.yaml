@@ -4,7 +4,6 @@ defaults:
   - /schema/object/urdf_object@_here_
   - _self_
 
-name: teddy
 urdf: teddy_vhacd.urdf
 scale: 0.6
 rest_rpy: null       # found: dropped in a random orientation from rest_seed, settled until at rest

@@ -5,12 +5,3 @@
 defaults:
   - /schema/sampler/antipodal@_here_
   - _self_
-
-friction_coefficient: 0.5   # mu: a cone of atan(0.5) = 26.6 degrees half-angle
-axis_tilt_max_deg: 30.0     # deg of the contact axis from horizontal: steeper pinches put a finger under the object
-approach_min_deg: -60.0     # deg about the contact axis from the steepest downward approach
-approach_max_deg: 60.0
-polar_max_deg: 90.0         # no approach from under the ground
-distance: 0.15              # m, TCP start distance from the contacts' midpoint
-min_contact_height: 0.005   # m: contacts lower than this are under a finger's reach above the ground
-tries: 8                    # pairs per draw (a sixth kept on the duck, half on the mug); a draw that keeps none draws again

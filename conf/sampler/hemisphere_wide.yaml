@@ -4,6 +4,5 @@ defaults:
   - hemisphere
   - _self_
 
-name: hemisphere_wide     # runs and tags tell it from the hemisphere
 polar_max_deg: 75.0
 orientation_noise: 0.3

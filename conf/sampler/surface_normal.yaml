@@ -3,9 +3,3 @@
 defaults:
   - /schema/sampler/surface_normal@_here_
   - _self_
-
-depth_min: 0.0              # m past the surface point where the TCP stops
-depth_max: 0.03
-polar_max_deg: 90.0         # points whose approach would come from under the ground are drawn again
-distance: 0.15              # m, TCP start distance from the surface point
-tries: 16                   # points per draw

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from graspexp.core.errors import ConfigError
-from graspexp.core.settings import as_config, declared_fields
+from graspexp.core.settings import as_config, declared_fields, parsed_overrides
 
 if TYPE_CHECKING:
     from omegaconf import DictConfig
@@ -30,16 +30,35 @@ if TYPE_CHECKING:
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 ROOT_SCHEMA = "settings_schema"  # conf/config.yaml's first default
 SCHEMA_GROUP = "schema"  # schema/<group>/<type>: a component type's parameters, named by its options
+OPTION_NAME = "${hydra:runtime.choices.%s}"  # a component's name unless its option sets one: the option's own
 
 
 def compose(overrides: Sequence[str] = (), config_dir: Path = CONF_DIR) -> DictConfig:
-    """The composed config with these command-line overrides (Hydra's syntax), from the project's conf/."""
+    """The composed config with these command-line overrides (Hydra's syntax), from the project's conf/, each
+    component's name resolved as a run resolves it (the option's, unless set)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf, open_dict
 
     register_schemas()
     with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
-        return hydra_compose(config_name="config", overrides=list(overrides))
+        cfg = hydra_compose(config_name="config", overrides=list(overrides), return_hydra_config=True)
+    HydraConfig.instance().set_config(cfg)  # what `${hydra:runtime.choices.<group>}` reads, as in a run
+    with open_dict(cfg):
+        del cfg["hydra"]
+        for key in _option_names(OmegaConf.to_container(cfg, resolve=False)):  # resolved now: the next compose
+            OmegaConf.update(cfg, key, OmegaConf.select(cfg, key))  # sets another Hydra config
+    return cfg
+
+
+def _option_names(node: Any, prefix: str = "") -> Iterator[str]:
+    """The dotted keys of a composed config, read unresolved, whose value is a name left to its option."""
+    for key, value in node.items():
+        if isinstance(value, dict):
+            yield from _option_names(value, f"{prefix}{key}.")
+        elif isinstance(value, str) and value.startswith(OPTION_NAME.split("%")[0]):
+            yield f"{prefix}{key}"
 
 
 def scene(overrides: Sequence[str] = (), config_dir: Path = CONF_DIR) -> Scene:
@@ -51,22 +70,30 @@ def scene(overrides: Sequence[str] = (), config_dir: Path = CONF_DIR) -> Scene:
     return Scene(Settings.from_config(compose(overrides, config_dir)))
 
 
+_stored: list[tuple[Any, ...]] = []  # what the ConfigStore holds: the registered types and stages it was made of
+
+
 def register_schemas() -> None:
-    """Store the root schema and one per component type in Hydra's ConfigStore (again: the same nodes)."""
+    """Store the root schema and one per component type in Hydra's ConfigStore, once for the types and stages
+    registered (again when more are: a researcher's own, graspexp.core.registry)."""
     from hydra.core.config_store import ConfigStore
 
     from graspexp.stages.settings import COMPONENTS, OWN, Settings
-    from graspexp.stages.stage import stage_sections
+    from graspexp.stages.stage import STAGES, stage_sections
 
+    registered = (*((group, tuple(registry.names())) for group, registry in COMPONENTS.items()), tuple(STAGES.names()))
+    if _stored == [registered]:
+        return
     store = ConfigStore.instance()
     components = {name: dataclasses.field(default=None) for name in COMPONENTS}
     stages = {name: dataclasses.field(default_factory=_schema(name, kind)) for name, kind in stage_sections().items()}
     store.store(name=ROOT_SCHEMA, node=_schema("settings", Settings, skip=OWN, extra={**components, **stages}))
     for group, registry in COMPONENTS.items():
         for name in registry.names():
-            extra = {"type": dataclasses.field(default=name), "name": dataclasses.field(default=name)}
+            extra = {"type": dataclasses.field(default=name), "name": dataclasses.field(default=OPTION_NAME % group)}
             node = _schema(name, registry.get(name), skip=registry.runtime, extra=extra)
             store.store(group=f"{SCHEMA_GROUP}/{group}", name=name, node=node)
+    _stored[:] = [registered]
 
 
 def schema_defaults(target: Any, skip: Sequence[str] = ()) -> dict[str, Any]:
@@ -111,7 +138,7 @@ def check_keys(arguments: Sequence[str], config_dir: Path = CONF_DIR) -> None:
 
     given = [argument for argument in arguments if "=" in argument and argument[0] != "-"]
     try:
-        overrides = _parsed(given)
+        overrides = parsed_overrides(given)
         keys = [(o, argument.split("=", 1)[1] if o.is_sweep_override() else o.value())
                 for o, argument in zip(overrides, given)
                 if not o.key_or_group.startswith("hydra") and not (o.is_add() or o.is_delete() or o.is_force_add())
@@ -140,14 +167,8 @@ def set_sections(overrides: Sequence[str]) -> set[str]:
     Hydra's own and the keys that do not change a scene (where generated files go, whether a window shows it)."""
     from graspexp.stages.scene import NOT_SCENE
 
-    return {o.key_or_group.split(".")[0] for o in _parsed(overrides) if not o.key_or_group.startswith("hydra")
+    return {o.key_or_group.split(".")[0] for o in parsed_overrides(overrides) if not o.key_or_group.startswith("hydra")
             and o.key_or_group.rpartition(".")[2] not in NOT_SCENE}
-
-
-def _parsed(overrides: Sequence[str]) -> list[Any]:
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
-    return OverridesParser.create().parse_overrides(list(overrides))
 
 
 def _declared(cfg: Any, key: str) -> bool:

@@ -19,6 +19,7 @@ if TYPE_CHECKING:  # simulation workers import the names and outcomes here, and 
     import pandas as pd
 
 POSE_COLUMNS = ["rel_x", "rel_y", "rel_z", "roll", "pitch", "yaw"]  # the TCP in the object frame: m, rad
+POSITION_COLUMNS = POSE_COLUMNS[:3]  # the TCP's position in the object frame (m)
 QUATERNION_COLUMNS = ["qx", "qy", "qz", "qw"]  # the TCP orientation in the object frame (x, y, z, w)
 MODEL_INPUT_COLUMNS = [*POSE_COLUMNS, *QUATERNION_COLUMNS]  # every dataset column a feature set may read
 SURFACE_PREFIX = "surface_"  # columns a geometry model reads, computed from an object's surface (graspexp.learn.geometry)

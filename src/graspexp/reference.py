@@ -13,11 +13,14 @@ Tests compare the committed pages with fresh ones.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import inspect
 import json
 import re
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -28,18 +31,25 @@ from graspexp.config import CONF_DIR, compose
 from graspexp.core.registry import Registry
 from graspexp.core.settings import Field, allowed_text, declared_fields, describe
 from graspexp.stages.settings import COMPONENTS, OWN, Settings, sections
+from graspexp.stages.stage import STAGES, stage_named
 
 OTHER_GROUPS = ("debug", "experiment", "hydra/launcher")
 # The groups a newcomer picks options from, in the guides' order.
 OPTION_GROUPS = (*COMPONENTS, "protocol", "sim", "debug", "experiment")
 ROOT = CONF_DIR.parent
-PAGES = ("README.md", "docs/getting-started.md", "docs/how-to/extend.md")  # the guides with generated blocks
+PAGES = ("README.md", "docs/getting-started.md", "docs/how-to/extend.md", "docs/components.md",
+         "docs/reference/stages-and-files.md")  # the guides with generated blocks
 BLOCK = re.compile(r"(<!-- generated: (?P<name>[a-z]+) -->\n).*?(?=<!-- end generated -->)", re.DOTALL)
 
 
 def shipped(overrides: list[str]) -> dict[str, Any]:
     """The composed config as written in conf/ (interpolations kept), without Hydra's own node."""
-    values = OmegaConf.to_container(compose(overrides), resolve=False)
+    return copy.deepcopy(_shipped(tuple(overrides)))
+
+
+@functools.cache
+def _shipped(overrides: tuple[str, ...]) -> dict[str, Any]:
+    values = OmegaConf.to_container(compose(list(overrides)), resolve=False)
     values.pop("hydra", None)
     return values
 
@@ -184,7 +194,57 @@ def registries_table() -> str:
     return "\n".join(rows) + "\n"
 
 
-BLOCKS: dict[str, Callable[[], str]] = {"groups": groups_table, "options": options_table, "registries": registries_table}
+def _length(value: Any) -> str:
+    return "-" if value is None else f"{float(value):g} m"
+
+
+def grippers_table() -> str:
+    """Every gripper option: its type, what it is, and the hand geometry samplers read, as the built hand has it."""
+    rows = ["| option | type | what it is | opening | finger depth | closes along |", "|---|---|---|---|---|---|"]
+    for option in options("gripper"):
+        settings = Settings.from_config(compose([f"gripper={option}"]))
+        with tempfile.TemporaryDirectory() as folder:  # a generated hand's URDF, written and thrown away
+            geometry = COMPONENTS["gripper"].build(settings.gripper, physics=settings.sim, cache_dir=folder).geometry
+        axis = "none" if geometry.closing_axis is None else \
+            "TCP " + "xyz"[int(max(range(3), key=lambda i: abs(geometry.closing_axis[i])))]
+        rows.append(f"| `{option}` | `{settings.gripper['type']}` | {summary(CONF_DIR / 'gripper' / f'{option}.yaml')} "
+                    f"| {_length(geometry.max_opening)} | {_length(geometry.finger_depth)} | {axis} |")
+    return "\n".join(rows) + "\n"
+
+
+def objects_table() -> str:
+    """Every single-object option: its type, what it is, its scale, how it rests and where a grasp's TCP stops."""
+    rows = ["| option | type | what it is | scale | rest | approach depth |", "|---|---|---|---|---|---|"]
+    for option in options("object"):
+        values = shipped([f"object={option}"])["object"]
+        factory = COMPONENTS["object"].get(values["type"])
+        if "rest_rpy" not in declared_fields(factory) or "members" in values or "split" in values or "folder" in values:
+            continue  # a set: the sets' own table
+        rest = "found" if values.get("rest_rpy") is None else \
+            "given, (" + ", ".join(f"{float(angle):.4g}" for angle in values["rest_rpy"]) + ")"
+        depth = "a fifth of its height" if values.get("approach_depth") is None else _length(values["approach_depth"])
+        rows.append(f"| `{option}` | `{values['type']}` | {summary(CONF_DIR / 'object' / f'{option}.yaml')} | "
+                    f"{float(values['scale']):g} | {rest} | {depth} |")
+    return "\n".join(rows) + "\n"
+
+
+def stages_table() -> str:
+    """Every registered stage, from its declaration: what it does, the settings sections it reads, the files it reads
+    (named by a setting, or the run's own) and writes."""
+    rows = ["| stage | does | settings | reads | writes (in the run directory) |", "|---|---|---|---|---|"]
+    for name in STAGES.in_order():
+        stage = stage_named(name)
+        settings = ", ".join(f"`{section}`" for section in stage.sections) or "-"
+        reads = ", ".join(f"`{read.key}` (null: `{read.file}`)" for read in stage.reads) or \
+            (f"`{stage.source.input.key}`" if stage.source is not None else "-")
+        writes = ", ".join(f"`{file}`" for file in stage.writes) or "-"
+        does = stage.doc if not stage.parts else f"{stage.doc} ({', '.join(stage.parts)})"
+        rows.append(f"| `{name}` | {does} | {settings} | {reads} | {writes} |")
+    return "\n".join(rows) + "\n"
+
+
+BLOCKS: dict[str, Callable[[], str]] = {"groups": groups_table, "options": options_table, "registries": registries_table,
+                                       "grippers": grippers_table, "objects": objects_table, "stages": stages_table}
 
 
 def rewrite(text: str) -> str:

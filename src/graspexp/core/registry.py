@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import pkgutil
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -13,8 +14,8 @@ from graspexp.core.settings import Lookup, check_section, declared_fields, plain
 class Registry:
     """Maps short names to classes or factories for one config group.
 
-    The `locations` (module names) are imported on first lookup, so every component of the group is
-    registered before a name is resolved, whoever asks first.
+    The `locations` are imported on first lookup, a package with every module in it, so every component of the group
+    is registered before a name is resolved, whoever asks first: a new type is a module of its own in its package.
     """
 
     def __init__(self, group: str, locations: Sequence[str], runtime: Sequence[str] = (), key: str | None = None) -> None:
@@ -43,7 +44,9 @@ class Registry:
     def in_order(self) -> list[str]:
         """The registered names in the order they were registered (their modules', as `locations` lists them)."""
         for location in self._locations:
-            importlib.import_module(location)
+            module = importlib.import_module(location)
+            for found in pkgutil.iter_modules(getattr(module, "__path__", [])):
+                importlib.import_module(f"{location}.{found.name}")
         return list(self._entries)
 
     def get(self, name: str) -> Callable[..., Any]:

@@ -64,6 +64,13 @@ def plain(node: Any) -> Any:
     return node
 
 
+def parsed_overrides(overrides: Sequence[str]) -> list[Any]:
+    """Command-line overrides as Hydra's parser reads them (`key=value`, `group=a,b`, `+key=...`)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    return OverridesParser.create().parse_overrides(list(overrides))
+
+
 def as_config(value: Any) -> Any:
     """A declared value as plain config data: a dataclass as a mapping, a tuple as a list (what a YAML holds)."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
@@ -102,11 +109,11 @@ PROCESSES = f"an integer from 1 to {cores()} (this machine's cores) or 'auto'"
 
 
 def declared_fields(target: Any) -> dict[str, Field]:
-    """The settings a dataclass declares, or the keyword parameters a component takes: its constructor's, and the
-    fields of its `Parameters` dataclass if it has one (so a component type inherits a family's parameters,
-    declared once, and adds its own)."""
+    """The settings a dataclass declares, or the keyword parameters a component takes: the fields of its `Parameters`
+    dataclass (so a component type inherits a family's parameters, declared once, and adds its own), and those its
+    constructor or factory names itself (the runtime ones the code passes)."""
     parameters = getattr(target, "Parameters", None)
-    if isinstance(target, type) and dataclasses.is_dataclass(parameters):
+    if callable(target) and not dataclasses.is_dataclass(target) and dataclasses.is_dataclass(parameters):
         return {**declared_fields(parameters), **_signature_fields(target)}
     if dataclasses.is_dataclass(target):
         hints = get_type_hints(target, include_extras=True)

@@ -22,8 +22,10 @@ INDEX = "index.jsonl"  # one line per chunk file: its grasp ids and whether they
 
 
 def fingerprint(spec: SceneSpec, task: str) -> str:
-    """Identifies what a chunk folder holds: the scene, the seed and the task; any change makes a new one."""
-    text = json.dumps({"spec": dataclasses.asdict(spec), "task": task}, sort_keys=True, default=str)
+    """Identifies what a chunk folder holds: the scene, the seed and the task; any change makes a new one (but
+    where generated files go: the same trials)."""
+    scene = {key: value for key, value in dataclasses.asdict(spec).items() if key != "assets"}
+    text = json.dumps({"spec": scene, "task": task}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

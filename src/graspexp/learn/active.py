@@ -23,7 +23,6 @@ from typing import Annotated, Any
 
 import numpy as np
 import pandas as pd
-
 from sklearn.base import clone
 from sklearn.pipeline import Pipeline
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Annotated, Any
 
 from sklearn.base import BaseEstimator
@@ -61,18 +61,26 @@ def _tunable(estimator: BaseEstimator, features: Features, grid: Any, scale: boo
     return tunable
 
 
+@dataclass(frozen=True, kw_only=True)
+class ClassifierParameters:
+    """What every classifier takes: its estimator's keyword arguments and the grid it is tuned over."""
+
+    params: Annotated[Mapping[str, Any], Spec("keyword arguments of the scikit-learn estimator")] = \
+        field(default_factory=dict)
+    grid: Annotated[Grid, Spec("GridSearchCV candidates: a mapping of lists, or a list of them (one empty mapping: "
+                               "params alone)", allowed="a mapping of parameter names to lists of candidates, or a "
+                                                       "list of such mappings")] = field(default_factory=lambda: [{}])
+
+
 def _classifier(name: str, estimator: type[BaseEstimator], scale: bool,
                 fixed: Mapping[str, tuple[Any, str]] | None = None) -> Callable[..., TunableClassifier]:
     """Register `name` as `estimator`, scaled or not. `fixed`: parameters graspexp sets itself, with
     why; `random_state` is always one of them where the estimator has it, drawn from `seed`."""
 
-    def build(params: Annotated[Mapping[str, Any], Spec("keyword arguments of the scikit-learn estimator")],
-              grid: Annotated[Grid, Spec("GridSearchCV candidates: a mapping of lists, or a list of them",
-                                         allowed="a mapping of parameter names to lists of candidates, or a list "
-                                                 "of such mappings")],
-              features: Features, seed: int) -> TunableClassifier:
+    def build(features: Features, seed: int, **parameters: Any) -> TunableClassifier:
+        p = ClassifierParameters(**parameters)
         # Plain values: an OmegaConf list left in a model (mlp's hidden_layer_sizes) cannot be saved by skops.
-        params, grid = plain(params), plain(grid)
+        params, grid = plain(p.params), plain(p.grid)
         own = {"random_state": (seed, "from seed")} if "random_state" in estimator().get_params() else {}
         own.update(fixed or {})
         for key, (_, why) in own.items():
@@ -87,6 +95,7 @@ def _classifier(name: str, estimator: type[BaseEstimator], scale: bool,
         built = estimator(**{key: value for key, (value, _) in own.items()}, **params)
         return _tunable(built, features, grid, scale)
 
+    build.Parameters = ClassifierParameters  # type: ignore[attr-defined]
     build.__name__ = build.__qualname__ = name
     build.__doc__ = f"scikit-learn's {estimator.__name__}{' behind a StandardScaler' if scale else ''}; " \
                     "`params` are its keyword arguments."

@@ -13,9 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from graspexp.dataset import QUATERNION_COLUMNS
+from graspexp.dataset import POSITION_COLUMNS, QUATERNION_COLUMNS
 
-POSITION_COLUMNS = ["rel_x", "rel_y", "rel_z"]
 MM_PER_M = 1000.0  # 1 mm of translation weighs like 1 degree of rotation
 EPSILON = 15.0  # mm-or-degrees within which a sampled grasp covers a reference grasp
 

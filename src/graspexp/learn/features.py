@@ -17,6 +17,7 @@ sines and cosines of the plain angle.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Annotated, Any
 
 import numpy as np
@@ -137,12 +138,20 @@ def grasp(rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> ColumnTrans
     return select_columns(TCP_COLUMNS, GraspFeatures(geometry=True, rest_rpy=_angles(rest_rpy)))
 
 
+@dataclass(frozen=True, kw_only=True)
+class SymmetricParameters:
+    symmetry: Annotated[int, Spec("the object's n-fold symmetry about its vertical", ge=1)]
+
+
 @FEATURES.register("symmetric")
-def symmetric(symmetry: Annotated[int, Spec("the object's n-fold symmetry about its vertical", ge=1)],
-              rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> ColumnTransformer:
+def symmetric(rest_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0), **parameters: Any) -> ColumnTransformer:
     """`grasp` plus the grasp's directions folded by the object's `symmetry`-fold symmetry about its vertical."""
-    features = GraspFeatures(geometry=True, symmetry=symmetry, rest_rpy=_angles(rest_rpy))
+    p = SymmetricParameters(**parameters)
+    features = GraspFeatures(geometry=True, symmetry=p.symmetry, rest_rpy=_angles(rest_rpy))
     return select_columns(TCP_COLUMNS, features)
+
+
+symmetric.Parameters = SymmetricParameters  # type: ignore[attr-defined]
 
 
 def _angles(rpy: Sequence[float]) -> tuple[float, float, float]:

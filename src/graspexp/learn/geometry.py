@@ -22,6 +22,7 @@ imports the simulator, and a notebook scores grasps on a point cloud it brings w
 
 from __future__ import annotations
 
+import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -97,9 +98,16 @@ class Surface:
         return atomic_write(path, write)
 
     @classmethod
-    def load(cls, path: Path) -> Surface:
-        with np.load(path) as data:
-            return cls(data["points"], data["normals"], data["up"])
+    def load(cls, path: Path, key: str = "train.dataset") -> Surface:
+        """A surface file as `save` writes it; a damaged one is a ConfigError naming `key` (the input it came with)."""
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                return cls(np.asarray(data["points"], dtype=float), np.asarray(data["normals"], dtype=float),
+                           np.asarray(data["up"], dtype=float))
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as error:
+            raise ConfigError(key, str(path), "a readable surface file (points, normals and up, as a collection "
+                              f"writes it) beside the dataset ({type(error).__name__}: {error})",
+                              "collect the dataset again, or train with a pose feature set") from error
 
 
 def estimated_normals(points: np.ndarray) -> np.ndarray:
@@ -125,7 +133,7 @@ def load_surfaces(folder: Path, objects: Sequence[str], key: str) -> dict[str, S
     if missing:
         raise ConfigError(key, str(folder), f"a dataset with its objects' surfaces beside it ({SURFACES}/<object>.npz); "
                           f"missing for {sorted(missing)[:5]}", "collect it again, or use a pose feature set")
-    return {obj: Surface.load(surface_path(folder, obj)) for obj in objects}
+    return {obj: Surface.load(surface_path(folder, obj), key) for obj in objects}
 
 
 class SurfaceFeatures(TransformerMixin, BaseEstimator):
@@ -266,16 +274,30 @@ def score_grasps(model: Any, grasps: pd.DataFrame | np.ndarray, points: Any, nor
         raise ConfigError("model", type(model_pipeline(model)).__name__, "a model trained with features=geometry",
                           "a pose model scores the object it was trained on: give it dataset rows")
     surface = Surface.checked(points, normals, up)
-    columns = pd.DataFrame(step.describe(grasps, surface), columns=step.names())
+    poses = np.asarray(grasps[TCP_COLUMNS] if isinstance(grasps, pd.DataFrame) else grasps, dtype=float)
+    if poses.ndim == 2 and poses.shape[1] == len(TCP_COLUMNS) and not np.isfinite(poses).all():
+        rows = np.flatnonzero(~np.isfinite(poses).all(axis=1))
+        shown = ", ".join(map(str, rows[:5])) + (f" and {len(rows) - 5} more" if len(rows) > 5 else "")
+        raise ConfigError("grasps", f"rows {shown} (NaN or infinity)", "finite TCP poses: a grasp with no pose has "
+                          "no score", "drop those rows before scoring")
+    columns = pd.DataFrame(step.describe(poses, surface), columns=step.names())
     return success_probability(model, columns)
 
 
+@dataclass(frozen=True, kw_only=True)
+class GeometryParameters:
+    resolution: Annotated[int, Spec("cells a side of each of the three occupancy images", ge=2, le=16)] = 6
+    images: Annotated[bool, Spec("the occupancy images beside the scalars")] = True
+
+
 @FEATURES.register("geometry")
-def geometry(hand: Any,
-             resolution: Annotated[int, Spec("cells a side of each of the three occupancy images", ge=2, le=16)] = 6,
-             images: Annotated[bool, Spec("the occupancy images beside the scalars")] = True) -> ColumnTransformer:
+def geometry(hand: Any, **parameters: Any) -> ColumnTransformer:
     """The object's surface near the hand (the job gives its HandGeometry): scalars and occupancy images."""
+    p = GeometryParameters(**parameters)
     step = SurfaceFeatures(float(hand.max_opening), float(hand.finger_depth),
                            None if hand.closing_axis is None else tuple(map(float, hand.closing_axis)),
-                           int(resolution), bool(images))
+                           int(p.resolution), bool(p.images))
     return select_columns(step.names(), step)
+
+
+geometry.Parameters = GeometryParameters  # type: ignore[attr-defined]

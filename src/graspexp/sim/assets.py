@@ -26,7 +26,6 @@ from graspexp.core.errors import ConfigError, DiskFault
 ASSETS_DIR = Path(__file__).resolve().parents[3] / "assets"
 DATA_DIR = Path(pybullet_data.getDataPath())
 DATA_PREFIX = "package://pybullet_data/"
-DEFAULT_CACHE = "outputs/assets"  # the asset cache when a YAML sets none (shipped YAMLs: ${paths.outputs}/assets)
 _MESH_FILENAME = re.compile(r'(<mesh\b[^>]*?\bfilename\s*=\s*")([^"]+)(")')
 
 

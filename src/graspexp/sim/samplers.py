@@ -57,23 +57,35 @@ def perturb(candidate: GraspCandidate, rng: np.random.Generator, position_std: f
                    offset=tuple((np.asarray(candidate.offset) + offset).tolist()))
 
 
+Distance = Annotated[float, Spec("TCP start distance from the aim point (the standoff)", "m", gt=0)]
+PolarMax = Annotated[float, Spec("largest angle of an approach from straight down (90: from the side, never from "
+                                 "under the ground)", "deg", ge=0, le=180)]
+
+
+@dataclass(frozen=True, kw_only=True)
+class HemisphereParameters:
+    polar_min_deg: Annotated[float, Spec("smallest polar angle, 0 = straight down", "deg", ge=0,
+                                         le="sampler.polar_max_deg")] = 0.0
+    polar_max_deg: Annotated[float, Spec("largest polar angle (steeper side approaches put the lower finger into "
+                                         "the ground)", "deg", ge=0, le=90)] = 60.0
+    distance: Distance = 0.15
+    orientation_noise: Annotated[float, Spec("Gaussian std on roll, pitch and yaw (the report's value)", "rad",
+                                             ge=0)] = 0.1
+
+
 @SAMPLERS.register("hemisphere")
 class HemisphereSampler:
     """Approach directions uniform over a spherical cap above the object, polar angle measured from
     straight down; the TCP faces the centre, turned by a uniform roll about the approach axis, then
     perturbed by Gaussian noise on roll, pitch and yaw (rad)."""
 
-    def __init__(
-        self,
-        polar_min_deg: Annotated[float, Spec("smallest polar angle, 0 = straight down", "deg", ge=0,
-                                             le="sampler.polar_max_deg")],
-        polar_max_deg: Annotated[float, Spec("largest polar angle", "deg", ge=0, le=90)],
-        distance: Annotated[float, Spec("TCP start distance from the object centre", "m", gt=0)],
-        orientation_noise: Annotated[float, Spec("Gaussian std on roll, pitch and yaw", "rad", ge=0)],
-    ) -> None:
-        self.cos_range = (math.cos(math.radians(polar_max_deg)), math.cos(math.radians(polar_min_deg)))
-        self.distance = float(distance)
-        self.orientation_noise = float(orientation_noise)
+    Parameters = HemisphereParameters
+
+    def __init__(self, **parameters: Any) -> None:
+        p = HemisphereParameters(**parameters)
+        self.cos_range = (math.cos(math.radians(p.polar_max_deg)), math.cos(math.radians(p.polar_min_deg)))
+        self.distance = float(p.distance)
+        self.orientation_noise = float(p.orientation_noise)
 
     def sample(self, rng: np.random.Generator) -> GraspCandidate:
         cos_polar = rng.uniform(*self.cos_range)
@@ -209,6 +221,24 @@ def _checked_hand(hand: HandGeometry, sampler: str) -> tuple[float, float, float
     return hand.closing_axis
 
 
+@dataclass(frozen=True, kw_only=True)
+class AntipodalParameters:
+    friction_coefficient: Annotated[float, Spec("mu of the friction cone: half-angle atan(mu), 26.6 degrees at 0.5",
+                                                gt=0, le=2)] = 0.5
+    axis_tilt_max_deg: Annotated[float, Spec("largest angle of the contact axis from horizontal (90: any): steeper "
+                                             "pinches put a finger under the object", "deg", ge=0, le=90)] = 30.0
+    approach_min_deg: Annotated[float, Spec("smallest approach angle about the contact axis, 0 = the steepest "
+                                            "downward one", "deg", ge=-180, le="sampler.approach_max_deg")] = -60.0
+    approach_max_deg: Annotated[float, Spec("largest approach angle about the contact axis", "deg", ge=-180,
+                                            le=180)] = 60.0
+    polar_max_deg: PolarMax = 90.0
+    distance: Distance = 0.15
+    min_contact_height: Annotated[float, Spec("lowest contact height above the ground a finger can reach", "m",
+                                              ge=0)] = 0.005
+    tries: Annotated[int, Spec("pairs tried per draw (a sixth kept on the duck, half on the mug); a draw that keeps "
+                               "none draws again", ge=1)] = 8
+
+
 @SAMPLERS.register("antipodal")
 class AntipodalSampler:
     """Antipodal pairs on the collision hulls, the surface the fingers meet (the visual mesh can stand centimetres
@@ -223,34 +253,20 @@ class AntipodalSampler:
     axis (three fingers) takes a uniform roll about the approach. `tries` pairs are drawn at once; a draw that
     keeps none draws again from the same stream."""
 
-    def __init__(
-        self,
-        friction_coefficient: Annotated[float, Spec("mu of the friction cone: half-angle atan(mu)", gt=0, le=2)],
-        axis_tilt_max_deg: Annotated[float, Spec("largest angle of the contact axis from horizontal (90: any)",
-                                                 "deg", ge=0, le=90)],
-        approach_min_deg: Annotated[float, Spec("smallest approach angle about the contact axis, 0 = the steepest "
-                                                "downward one", "deg", ge=-180, le="sampler.approach_max_deg")],
-        approach_max_deg: Annotated[float, Spec("largest approach angle about the contact axis", "deg", ge=-180,
-                                                le=180)],
-        polar_max_deg: Annotated[float, Spec("largest angle of an approach from straight down (90: from the side, "
-                                             "never from under the ground)", "deg", ge=0, le=180)],
-        distance: Annotated[float, Spec("TCP start distance from the contacts' midpoint (the standoff)", "m", gt=0)],
-        min_contact_height: Annotated[float, Spec("lowest contact height above the ground a finger can reach",
-                                                  "m", ge=0)],
-        tries: Annotated[int, Spec("pairs tried per draw", ge=1)],
-        surface: RestingSurface,
-        hand: HandGeometry,
-    ) -> None:
+    Parameters = AntipodalParameters
+
+    def __init__(self, surface: RestingSurface, hand: HandGeometry, **parameters: Any) -> None:
+        p = AntipodalParameters(**parameters)
         self.closing_axis = _checked_hand(hand, "antipodal")
-        self.friction_coefficient = float(friction_coefficient)
-        self.half_angle = math.atan(friction_coefficient)
+        self.friction_coefficient = float(p.friction_coefficient)
+        self.half_angle = math.atan(p.friction_coefficient)
         self.cos_cone = math.cos(self.half_angle)
-        self.max_rise = math.sin(math.radians(axis_tilt_max_deg))  # an axis's |z| at most this
-        self.approach_range = (math.radians(approach_min_deg), math.radians(approach_max_deg))
-        self.min_down = math.cos(math.radians(polar_max_deg))  # an approach's -z component at least this
-        self.distance = float(distance)
-        self.min_height = float(min_contact_height)
-        self.tries = int(tries)
+        self.max_rise = math.sin(math.radians(p.axis_tilt_max_deg))  # an axis's |z| at most this
+        self.approach_range = (math.radians(p.approach_min_deg), math.radians(p.approach_max_deg))
+        self.min_down = math.cos(math.radians(p.polar_max_deg))  # an approach's -z component at least this
+        self.distance = float(p.distance)
+        self.min_height = float(p.min_contact_height)
+        self.tries = int(p.tries)
         self.surface, self.hulls = surface, surface.hulls
         self.max_opening = hand.max_opening
 
@@ -287,27 +303,30 @@ class AntipodalSampler:
                           "raise it, or use a gripper that opens wider")
 
 
+@dataclass(frozen=True, kw_only=True)
+class SurfaceNormalParameters:
+    depth_min: Annotated[float, Spec("smallest depth of the TCP past the surface point (negative: short of it)", "m",
+                                     le="sampler.depth_max")] = 0.0
+    depth_max: Annotated[float, Spec("largest depth of the TCP past the surface point", "m")] = 0.03
+    polar_max_deg: PolarMax = 90.0
+    distance: Distance = 0.15
+    tries: Annotated[int, Spec("surface points drawn at once", ge=1)] = 16
+
+
 @SAMPLERS.register("surface_normal")
 class SurfaceNormalSampler:
     """VGN-style approaches: a surface point uniform by area, approached along its inward normal with a uniform
     roll, the TCP stopping `depth_min` to `depth_max` past the point; points whose approach would come from more
     than `polar_max_deg` off straight down are drawn again."""
 
-    def __init__(
-        self,
-        depth_min: Annotated[float, Spec("smallest depth of the TCP past the surface point (negative: short of it)",
-                                         "m", le="sampler.depth_max")],
-        depth_max: Annotated[float, Spec("largest depth of the TCP past the surface point", "m")],
-        polar_max_deg: Annotated[float, Spec("largest angle of an approach from straight down (90: from the side, "
-                                             "never from under the ground)", "deg", ge=0, le=180)],
-        distance: Annotated[float, Spec("TCP start distance from the surface point (the standoff)", "m", gt=0)],
-        tries: Annotated[int, Spec("surface points drawn at once", ge=1)],
-        surface: RestingSurface,
-    ) -> None:
-        self.depths = (float(depth_min), float(depth_max))
-        self.min_down = math.cos(math.radians(polar_max_deg))
-        self.distance = float(distance)
-        self.tries = int(tries)
+    Parameters = SurfaceNormalParameters
+
+    def __init__(self, surface: RestingSurface, **parameters: Any) -> None:
+        p = SurfaceNormalParameters(**parameters)
+        self.depths = (float(p.depth_min), float(p.depth_max))
+        self.min_down = math.cos(math.radians(p.polar_max_deg))
+        self.distance = float(p.distance)
+        self.tries = int(p.tries)
         self.surface, self.faces = surface, _Faces(surface.mesh)
 
     def sample(self, rng: np.random.Generator) -> GraspCandidate:

@@ -14,13 +14,13 @@ from typing import Any
 import numpy as np
 
 from graspexp.dataset import FAILURE_COLUMN, FINAL_POSE_COLUMNS, POSE_COLUMNS, QUATERNION_COLUMNS, GraspOutcome
+from graspexp.sim.grippers.hand import Hand
+from graspexp.sim.objects.object_type import ObjectType
+from graspexp.sim.physics import PhysicsSettings
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import GraspCandidate, NoCandidate, RestingSurface, build_sampler, perturb
 from graspexp.sim.trial import GraspProtocol, TrialResult, expected_grasp, run_trial
-from graspexp.sim.grippers.hand import Hand
-from graspexp.sim.objects.object_type import ObjectType
-from graspexp.sim.physics import PhysicsSettings
 from graspexp.sim.world import World
 
 COLLECT_STREAM = 0
@@ -49,6 +49,7 @@ class SceneSpec:
     physics: PhysicsSettings
     protocol: GraspProtocol
     seed: int
+    assets: str  # where generated files go (paths.assets): not of the scene, the trials are the same
     robustness: Perturbations = Perturbations()
 
 
@@ -60,8 +61,9 @@ class Simulator:
     def __init__(self, spec: SceneSpec, gripper: Hand | None = None, obj: ObjectType | None = None,
                  sampler: Any = None) -> None:
         self.spec = spec
-        hand = gripper if gripper is not None else GRIPPERS.build(spec.gripper, physics=spec.physics)
-        self.object = obj if obj is not None else OBJECTS.build(spec.object)
+        hand = gripper if gripper is not None else \
+            GRIPPERS.build(spec.gripper, physics=spec.physics, cache_dir=spec.assets)
+        self.object = obj if obj is not None else OBJECTS.build(spec.object, cache_dir=spec.assets)
         self.world = World(spec.physics, self.object, hand)
         self.gripper = self.world.gripper  # the world's own, loaded
         self.sampler = sampler if sampler is not None else build_sampler(

@@ -15,7 +15,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from graspexp.core.errors import ConfigError
-from graspexp.learn.registries import FEATURES
 from graspexp.stages.scene import Scene
 from graspexp.stages.stage import Stage
 from graspexp.tracking.tracker import check_reachable
@@ -30,7 +29,7 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[Stage]) -> None:
             raise ConfigError("stage", settings.stage, f"a stage that runs on an object set (not {stage.name}: it "
                               "reads one object)", f"{stage.name} one object of it: object=<its option>")
     scene.gripper  # noqa: B018 - built now: its model file checked, a generated hand written
-    FEATURES.build(settings.features, hand=scene.gripper.geometry)
+    scene.features  # noqa: B018 - the feature set built, its parameters judged
     scene.executor  # noqa: B018 - built now: executor=ray without Ray installed fails before anything runs
     _check_output_dir(run_dir)
     for number, stage in enumerate(stages):

@@ -21,7 +21,7 @@ from graspexp.learn.active import SAMPLINGS, ActiveSampling, ChoosingModel, coll
 from graspexp.learn.classifiers import check_classifier
 from graspexp.learn.coverage import coverage
 from graspexp.learn.geometry import surface_step
-from graspexp.learn.registries import CLASSIFIERS, FEATURES
+from graspexp.learn.registries import CLASSIFIERS
 from graspexp.sim.simulator import COLLECT_STREAM, Perturbations
 from graspexp.stages.job import Job, expected_poses
 from graspexp.stages.scene import Scene
@@ -104,8 +104,7 @@ def reference_grasps(source: str, gripper: str | None = None, obj: str | None = 
 def _collect_actively(job: Job, simulate: Callable[[list[int]], pd.DataFrame]) -> pd.DataFrame:
     """collect.sampling=active: rounds that simulate the candidates the job's classifier is least sure of."""
     s = job.settings
-    tunable = CLASSIFIERS.build(s.classifier, features=FEATURES.build(s.features, rest_rpy=job.rest_rpy,
-                                                                 hand=job.scene.gripper.geometry), seed=s.seed)
+    tunable = CLASSIFIERS.build(s.classifier, features=job.scene.features, seed=s.seed)
     with job.scene.simulator() as simulator:  # one scene scores every round's pool
         return collect_actively(s.active, s.collect.num_grasps, simulate,
                                 partial(expected_poses, simulator, COLLECT_STREAM),
@@ -136,7 +135,7 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
         check_classifier(s.classifier, s.seed)  # the rounds choose with it
         if len(scene.library) > 1:
             raise ConfigError("collect.sampling", collect.sampling, "random for an object set")
-        if surface_step(FEATURES.build(s.features, hand=scene.gripper.geometry)) is not None:
+        if surface_step(scene.features) is not None:
             raise ConfigError("collect.sampling", "active", "random with features=geometry",
                               "active rounds rank candidates by their pose alone; use a pose feature set for them")
         if active.initial >= collect.num_grasps:

@@ -26,8 +26,8 @@ from graspexp.sim.samplers import NoCandidate
 from graspexp.sim.simulator import SceneSpec, Simulator
 from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
-from graspexp.tracking.report import HEADLINE, HEADLINE_SECTION
 from graspexp.tracking.naming import SWEPT_PARAMS, SweepJob, run_name, run_tags
+from graspexp.tracking.report import HEADLINE, HEADLINE_SECTION
 from graspexp.tracking.tracker import Tracker
 
 log = logging.getLogger("graspexp")

@@ -17,7 +17,7 @@ import pandas as pd
 
 from graspexp.core.errors import ReplayMismatch
 from graspexp.core.geometry import quaternion_from_euler
-from graspexp.dataset import POSE_COLUMNS, QUATERNION_COLUMNS
+from graspexp.dataset import POSE_COLUMNS, POSITION_COLUMNS, QUATERNION_COLUMNS
 from graspexp.sim.pictures import Picture, save_grasp_views, save_picture_grid
 from graspexp.sim.render import RenderSettings, mark_grasps, replay_grasp
 from graspexp.sim.simulator import Simulator
@@ -25,7 +25,6 @@ from graspexp.sim.simulator import Simulator
 if TYPE_CHECKING:
     from graspexp.stages.scene import Scene
 
-POSITION_COLUMNS = POSE_COLUMNS[:3]  # the TCP's position in the object frame (m)
 
 
 def scene_names(dataset: pd.DataFrame) -> set[tuple[str, str]]:

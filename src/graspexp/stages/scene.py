@@ -20,9 +20,11 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from graspexp.core.errors import ConfigError, GraspexpError
+from graspexp.core.settings import declared_fields
+from graspexp.execution.registries import EXECUTORS
+from graspexp.learn.registries import FEATURES
 from graspexp.sim.objects.library import ObjectLibrary, library_of
 from graspexp.sim.objects.object_type import ObjectType, Rest, rest_alone
-from graspexp.execution.registries import EXECUTORS
 from graspexp.sim.registries import GRIPPERS, OBJECTS
 from graspexp.sim.samplers import NoCandidate, RestingSurface, build_sampler
 from graspexp.sim.simulator import SceneSpec, Simulator
@@ -34,7 +36,8 @@ log = logging.getLogger("graspexp")
 
 SECTIONS = ("gripper", "object", "sampler", "protocol", "sim")  # what a scene is, as the run composed it
 RUN_CONFIG = Path(".hydra") / "config.yaml"  # where a run directory keeps its composed config
-NOT_SCENE = {"cache_dir", "gui"}  # where generated files go and whether a window shows it: the same trials either way
+NOT_SCENE = {"gui", "cache_dir"}  # whether a window shows it (and where files written before paths.assets went, which
+# older files' scenes name): the same trials either way
 
 
 @dataclass
@@ -50,11 +53,12 @@ class Scene:
         """The scene as plain data for worker processes."""
         s = self.settings
         return SceneSpec(gripper=s.gripper, object=s.object, sampler=s.sampler, physics=s.sim, protocol=s.protocol,
-                         seed=s.seed, robustness=s.collect.robustness)
+                         seed=s.seed, robustness=s.collect.robustness, assets=s.paths.assets)
 
     @cached_property
     def gripper(self) -> Any:
-        return GRIPPERS.build(self.settings.gripper, physics=self.settings.sim)  # its URDF checked, a made hand written
+        s = self.settings
+        return GRIPPERS.build(s.gripper, physics=s.sim, cache_dir=s.paths.assets)  # its URDF checked, a made hand written
 
     @cached_property
     def library(self) -> ObjectLibrary:
@@ -64,7 +68,16 @@ class Scene:
     @cached_property
     def object(self) -> ObjectType:
         """The object type of a member scene (one object: its settings' object is one type's config)."""
-        return OBJECTS.build(self.settings.object)
+        return OBJECTS.build(self.settings.object, cache_dir=self.settings.paths.assets)
+
+    @cached_property
+    def features(self) -> Any:
+        """The feature set, built once: on the hand's geometry, and on the object's rest where it reads one (of one
+        object: a set's members rest each their own way)."""
+        s = self.settings
+        reads_rest = "rest_rpy" in declared_fields(FEATURES.get(s.features["type"]))
+        rest = {"rest_rpy": self.rest_rpy} if reads_rest and len(self.library) == 1 else {}
+        return FEATURES.build(s.features, hand=self.gripper.geometry, **rest)
 
     @cached_property
     def executor(self) -> Any:
@@ -175,10 +188,23 @@ def carried_scene(source: str, read: Input | Source) -> dict[str, Any] | None:
     """The scene the file `source` of a stage's input carries, else the one of the run directory it sits in, else
     None."""
     scene = read.scene(source) if isinstance(read, Source) else None
-    run_config = Path(source).parent / RUN_CONFIG
-    if scene is None and run_config.is_file():
-        scene = _scene_of(OmegaConf.to_container(OmegaConf.load(run_config), resolve=True))
+    folder = Path(source).parent
+    if scene is None and (folder / RUN_CONFIG).is_file():
+        scene = _scene_of(OmegaConf.to_container(_run_config(folder), resolve=True))
     return scene
+
+
+def _run_config(folder: Path) -> Any:
+    """A run folder's composed config as Hydra saved it, each component named as the run named it: a name left to
+    its option (`${hydra:runtime.choices.<group>}`) is that option, which the folder's hydra.yaml records."""
+    config = OmegaConf.load(folder / RUN_CONFIG)
+    record = folder / RUN_CONFIG.with_name("hydra.yaml")
+    choices = OmegaConf.load(record).hydra.runtime.choices if record.is_file() else {}
+    for group, option in choices.items():
+        node = config.get(group) if group in config else None
+        if OmegaConf.is_dict(node) and "name" in node and OmegaConf.is_interpolation(node, "name"):
+            node.name = option
+    return config
 
 
 def _scene_of(config: Mapping[str, Any]) -> dict[str, Any]:
@@ -223,8 +249,9 @@ def _lookup(settings: Settings, key: str) -> Any:
 
 
 def _kept(theirs: Mapping[str, Any], ours: Mapping[str, Any]) -> dict[str, Any]:
-    """The file's section, with this job's keys that are not of the scene (its cache folder, its window)."""
-    return {**theirs, **{key: ours[key] for key in NOT_SCENE if key in ours}}
+    """The file's section, with this job's keys that are not of the scene (its window)."""
+    return {**{key: value for key, value in theirs.items() if key not in NOT_SCENE},
+            **{key: ours[key] for key in NOT_SCENE if key in ours}}
 
 
 def check_carried(source: Source, scene: Mapping[str, Any] | None, settings: Settings) -> None:

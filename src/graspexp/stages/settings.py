@@ -34,11 +34,14 @@ COMPONENTS: dict[str, Registry] = {"gripper": GRIPPERS, "object": OBJECTS, "samp
 
 @dataclass(frozen=True)
 class PathSettings:
-    """Every filesystem root graspexp writes under, relative to the directory run.py starts in."""
+    """Every filesystem root graspexp writes under, relative to the directory run.py starts in; their values are
+    conf/paths' alone."""
 
-    outputs: Annotated[str, Spec("runs, sweeps and the local MLflow store")] = "outputs"
-    runs: Annotated[str, Spec("single runs' directories")] = "outputs/runs"
-    multirun: Annotated[str, Spec("sweeps' directories")] = "outputs/multirun"
+    outputs: Annotated[str, Spec("runs, sweeps, generated files and the local MLflow store")]
+    runs: Annotated[str, Spec("single runs' directories")]
+    multirun: Annotated[str, Spec("sweeps' directories")]
+    assets: Annotated[str, Spec("files graspexp generates (loadable URDF copies, generated hands, mesh "
+                                "decompositions), shared by runs and workers")]
 
 
 @dataclass(frozen=True)

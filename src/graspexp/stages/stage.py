@@ -78,9 +78,8 @@ class Stage:
     ahead: Callable[[Job], Background[Any] | None] | None = None
 
 
-STAGES = Registry("stage", ["graspexp.stages.collect", "graspexp.stages.train", "graspexp.stages.evaluate",
-                            "graspexp.stages.audit", "graspexp.stages.report", "graspexp.stages.replay"], key="stage")
-STAGES.register("all")(Stage("all", "collect, train and evaluate, in one job", parts=("collect", "train", "evaluate")))
+STAGES = Registry("stage", ["graspexp.stages"], key="stage")
+STAGES.register("all")(Stage("all", "the whole run, in one job", parts=("collect", "train", "evaluate")))
 
 
 def stage_named(name: str) -> Stage:

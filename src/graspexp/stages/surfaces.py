@@ -7,16 +7,19 @@ the object at rest, all in the object's frame, the frame the dataset's grasp pos
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
+from graspexp.core.errors import ConfigError
 from graspexp.dataset import SURFACE_PREFIX
 from graspexp.learn.geometry import Surface, load_surfaces, surface_path, surface_step, with_surface_columns
 from graspexp.stages.scene import Scene
 
+log = logging.getLogger("graspexp")
 SURFACE_POINTS = 2048  # enough for 6 x 6 occupancy cells of a hand-sized box on a 5 cm object; 96 kB a file
 
 
@@ -26,8 +29,11 @@ def write_surfaces(scenes: Sequence[Scene], folder: Path) -> dict[str, Surface]:
     for scene in scenes:
         path = surface_path(folder, scene.object.name)
         if path.is_file():
-            surfaces[scene.object.name] = Surface.load(path)
-            continue
+            try:
+                surfaces[scene.object.name] = Surface.load(path, "hydra.run.dir")
+                continue
+            except ConfigError:  # the run's own file, damaged: made again below
+                log.warning("%s is damaged; written again", path)
         points, normals = scene.object.surface_points(SURFACE_POINTS, scene.settings.seed)
         surfaces[scene.object.name] = surface = Surface.at_rest(points, normals, scene.rest_rpy)
         path.parent.mkdir(parents=True, exist_ok=True)

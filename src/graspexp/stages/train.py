@@ -57,8 +57,7 @@ def train(job: Job) -> None:
     source = str(s.train.dataset or job.run_dir / "dataset.parquet")
     check_trainable(dataset, s.train, source)
     single = len(job.scene.library) == 1  # one object, one rest for features and maps (a set's rest each their own way)
-    features = FEATURES.build(s.features, hand=job.scene.gripper.geometry,
-                              **({"rest_rpy": job.rest_rpy} if single else {}))
+    features = job.scene.features
     dataset = described(dataset, features, Path(source).parent, "train.dataset")
     missing = [column for column in input_columns(features) if column not in dataset.columns]
     if missing:

@@ -11,7 +11,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-
 NAMED = ("gripper", "object", "sampler", "classifier")  # the config groups a run's name is made of
 # A job's varied overrides are also logged as params `Sweep.<key>`: MLflow's compare view lists params in code-point
 # order, so upper case puts them before every config key, first in the table and in its parallel-coordinates plot.
@@ -42,7 +41,7 @@ def configured_names(config: Mapping[str, Any]) -> dict[str, str]:
     """The names a composed config gives its components, for a job whose components were never built."""
     return {"gripper": str(config["gripper"]["name"]), "object": str(config["object"]["name"]),
             "sampler": sampler_name(config["sampler"]),
-            "classifier": str(config["classifier"]["type"])}
+            "classifier": str(config["classifier"].get("name", config["classifier"]["type"]))}
 
 
 def run_name(names: Mapping[str, str], sweep: SweepJob | None = None) -> str:

@@ -19,7 +19,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.override_parser.types import Override
 from hydra.experimental.callback import Callback
 from hydra.types import RunMode
@@ -27,7 +26,7 @@ from omegaconf import DictConfig
 
 from graspexp.core.clock import Clock
 from graspexp.core.errors import ConfigError, TrackingFault
-from graspexp.core.settings import plain, settings_from
+from graspexp.core.settings import parsed_overrides, plain, settings_from
 from graspexp.tracking.naming import SweepJob, configured_names, run_name, run_tags
 from graspexp.tracking.report import compared_rows, report_sweep, summarise_sweep
 from graspexp.tracking.tracker import Tracker, TrackingSettings
@@ -49,16 +48,12 @@ def sweep_dir(hydra_cfg: DictConfig) -> Path:
     return Path(hydra_cfg.runtime.cwd, hydra_cfg.sweep.dir)
 
 
-def _parsed(overrides: list[str]) -> list[Override]:
-    return OverridesParser.create().parse_overrides(overrides)
-
-
 def sweep_overrides(config: DictConfig) -> list[Override]:
     """A multirun's overrides as the basic sweeper combines them: its params (a preset's `hydra.sweeper.params`),
     then the command line's, each of which replaces the params' value for its key."""
     params = config.hydra.sweeper.get("params") or {}
     overrides = [*(f"{key}={value}" for key, value in params.items()), *config.hydra.overrides.task]
-    return list({o.key_or_group: o for o in _parsed(overrides)}.values())
+    return list({o.key_or_group: o for o in parsed_overrides(overrides)}.values())
 
 
 def varied_keys(config: DictConfig) -> list[str]:
@@ -74,7 +69,7 @@ def sweep_job(hydra_cfg: DictConfig) -> SweepJob | None:
     pointer, varied = sweep_dir(hydra_cfg) / PARENT_FILE, sweep_dir(hydra_cfg) / VARIED_FILE
     parent = pointer.read_text().strip() if pointer.is_file() else None
     keys = varied.read_text().split() if varied.is_file() else []
-    own = {o.key_or_group: o.get_value_element_as_str() for o in _parsed(list(hydra_cfg.overrides.task))}
+    own = {o.key_or_group: o.get_value_element_as_str() for o in parsed_overrides(list(hydra_cfg.overrides.task))}
     return SweepJob(int(hydra_cfg.job.num), tuple(hydra_cfg.overrides.task), parent,
                     tuple((key, own[key]) for key in keys if key in own))
 

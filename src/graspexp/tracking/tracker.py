@@ -72,9 +72,9 @@ def check_uri(uri: str) -> None:
 class TrackingSettings:
     """Where runs are logged. A local store is a SQLite file; a server is an http(s) URI."""
 
+    uri: Annotated[str, Spec("the tracking store: a SQLite file, a tracking server, a database (conf/config.yaml: "
+                             "the SQLite file under paths.outputs)", allowed=TRACKING_URIS)]
     enabled: Annotated[bool, Spec("log runs to MLflow")] = True
-    uri: Annotated[str, Spec("the tracking store: a SQLite file, a tracking server, a database",
-                             allowed=TRACKING_URIS)] = "sqlite:///outputs/mlflow.db"
     experiment: Annotated[str, Spec("the MLflow experiment runs are logged to")] = "graspexp"
     artifact_root: Annotated[str | None, Spec("where a new experiment on a local store keeps its artifacts")] = None
 

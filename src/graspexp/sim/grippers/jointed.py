@@ -17,7 +17,6 @@ from pybullet_utils.bullet_client import BulletClient
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
-from graspexp.sim.assets import DEFAULT_CACHE
 from graspexp.sim.grippers.hand import Hand, HandGeometry
 from graspexp.sim.physics import LateralFriction, SpinningFriction
 from graspexp.sim.pose import Pose
@@ -42,8 +41,6 @@ ContactDamping = Annotated[float | None, Spec(
     "damping of the fingers' contacts; null: Bullet's rigid contacts (set with contact_stiffness)", "N s/m", gt=0)]
 CoupleFingers = Annotated[bool, Spec("the two finger joints move as one, as a single motor drives a real parallel "
                                      "jaw (a gear constraint between them)")]
-CacheDir = Annotated[str, Spec("folder of generated files (loadable URDF copies, generated hands), shared by "
-                               "runs and workers; the YAML sets ${paths.outputs}/assets")]
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -19,11 +19,11 @@ from typing import Annotated, Any
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
-from graspexp.sim.assets import DEFAULT_CACHE, cached_file
-from graspexp.sim.grippers.jointed import CacheDir, JointedHand, HandParameters, Surfaces
+from graspexp.sim.assets import cached_file
 from graspexp.sim.grippers.hand import HandGeometry
-from graspexp.sim.registries import GRIPPERS
+from graspexp.sim.grippers.jointed import HandParameters, JointedHand, Surfaces
 from graspexp.sim.physics import PhysicsSettings
+from graspexp.sim.registries import GRIPPERS
 
 SATURATION = 0.95  # measured ratio of a position motor's force ceiling to iterations x mass x speed / time step
 MIN_FINGER_MASS = 0.02  # kg
@@ -52,13 +52,12 @@ class ParallelJawParameters(HandParameters):
     finger_speed: Annotated[float, Spec("motor velocity limit", "m/s", gt=0)] = 0.1
     tcp_from_tip: Annotated[float | None, Spec("TCP distance from the fingertips; null: half the finger length",
                                                "m", ge=0, le="gripper.finger_length")] = None
-    cache_dir: CacheDir = DEFAULT_CACHE
 
 
 @GRIPPERS.register("parallel_jaw")
 class ParallelJaw(JointedHand):
     """Two flat box fingers on a box palm, from dimensions in m, masses in kg, force in N and speed in m/s. The
-    generated URDF goes into `cache_dir` (named after its content) and the job keeps a copy as the run's
+    generated URDF goes into the asset cache (`cache_dir`, paths.assets; named after its content) and the job keeps a copy as the run's
     `gripper.urdf`. Its geometry for samplers: `max_opening`, the finger length as `finger_depth`, closing
     along TCP y.
 
@@ -66,7 +65,7 @@ class ParallelJaw(JointedHand):
 
     Parameters = ParallelJawParameters
 
-    def __init__(self, name: str = "parallel_jaw", physics: PhysicsSettings = PhysicsSettings(), **parameters: Any) -> None:
+    def __init__(self, name: str, cache_dir: str, physics: PhysicsSettings = PhysicsSettings(), **parameters: Any) -> None:
         p = ParallelJawParameters(**parameters)
         span = p.max_opening + 2.0 * p.finger_thickness
         palm = (p.finger_width + 0.01, span + 0.01, 0.03) if p.palm_size is None else tuple(map(float, p.palm_size))
@@ -78,7 +77,7 @@ class ParallelJaw(JointedHand):
         from_tip = p.finger_length / 2.0 if p.tcp_from_tip is None else float(p.tcp_from_tip)
         text = jaw_urdf(name, p.max_opening, (p.finger_width, p.finger_thickness, p.finger_length), palm,
                         p.palm_mass, mass)
-        self.generated = cached_file(Path(p.cache_dir).resolve(), name, ".urdf", text.encode())
+        self.generated = cached_file(Path(cache_dir).resolve(), name, ".urdf", text.encode())
         half = round(p.max_opening / 2.0, 9)
         joints = {"left_finger_joint": (half, 0.0), "right_finger_joint": (half, 0.0)}
         self.finger_mass = mass

@@ -159,11 +159,12 @@ class ObjectListParameters:
 
 @OBJECTS.register("object_list")
 class ObjectList(ObjectLibrary):
-    """Objects of any types as a set, each member's config its own option's."""
+    """Objects of any types as a set, each member's config its own option's, named by its key."""
 
     Parameters = ObjectListParameters
 
     def __init__(self, name: str, **parameters: Any) -> None:
         p = ObjectListParameters(**parameters)
-        chosen = list(p.members.values())[:p.limit] if p.limit is not None else list(p.members.values())
-        super().__init__(name, [dict(config) for config in chosen], "object.members", dict(p.members), "none given")
+        chosen = list(p.members.items())[:p.limit] if p.limit is not None else list(p.members.items())
+        super().__init__(name, [{**config, "name": key} for key, config in chosen], "object.members", dict(p.members),
+                         "none given")

@@ -11,15 +11,13 @@ import trimesh
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
-from graspexp.sim.assets import DEFAULT_CACHE, cached_file, resolve_asset
+from graspexp.sim.assets import cached_file, resolve_asset
 from graspexp.sim.meshes import DECOMPOSITIONS, decompose, mass_properties, mesh_urdf, read_mesh
 from graspexp.sim.objects.object_type import ObjectParameters
 from graspexp.sim.objects.urdf import UrdfBody
 from graspexp.sim.registries import OBJECTS
 
 MIN_SIDE, MAX_SIDE = 0.005, 1.0  # m: a graspable object's largest side, before any_size is needed
-CacheDir = Annotated[str, Spec("folder of generated files (decompositions, URDFs), shared by runs and workers; "
-                               "the YAML sets ${paths.outputs}/assets")]
 
 
 def check_size(mesh: trimesh.Trimesh, scale: float, any_size: bool) -> None:
@@ -44,7 +42,6 @@ class MeshParameters(ObjectParameters):
     decomposition_options: Annotated[dict[str, Any] | None, Spec(
         "keyword arguments of the method (coacd.run_coacd: threshold, ...; pybullet.vhacd: resolution, ...); "
         "null: coacd's threshold 0.1, vhacd's own defaults", allowed="a mapping or null")] = None
-    cache_dir: CacheDir = DEFAULT_CACHE
     any_size: Annotated[bool, Spec(f"take a mesh whose largest side after scale is under {MIN_SIDE * 1000:g} mm or "
                                    f"over {MAX_SIDE:g} m as it is (false: such a size is an error, as a mesh in mm "
                                    "read as metres would be)")] = False
@@ -60,16 +57,16 @@ class MeshObject(UrdfBody):
     """An object from a mesh file alone (OBJ, STL or PLY; in m before `scale`). It must bound a solid. The visual
     is the mesh as given; the collision shape is its convex decomposition (`coacd`, PyBullet's `vhacd`, or
     `hull`: one convex hull), with `decomposition_options` as the method's keyword arguments, cached in
-    `cache_dir` by the mesh's content hash; the inertia is the mesh's own at uniform density, not a box's."""
+    the asset cache (`cache_dir`, paths.assets) by the mesh's content hash; the inertia is the mesh's own at uniform density, not a box's."""
 
     Parameters = MeshObjectParameters
 
-    def __init__(self, name: str, **parameters: Any) -> None:
+    def __init__(self, name: str, cache_dir: str, **parameters: Any) -> None:
         p = MeshObjectParameters(**parameters)
         path = resolve_asset(p.mesh, "object.mesh", "mesh")
         self.mesh = read_mesh(path, "object.mesh", p.mesh)
         check_size(self.mesh, p.scale, p.any_size)
-        folder = Path(p.cache_dir).resolve()
+        folder = Path(cache_dir).resolve()
         self.collision, self.decomposed = decompose(self.mesh, path.read_bytes(), path.stem, p.decomposition,
                                                     p.decomposition_options, folder)
         visual = path if path.suffix.lower() in (".obj", ".stl") else \
