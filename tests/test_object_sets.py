@@ -121,3 +121,19 @@ def test_a_model_of_training_objects_is_evaluated_on_objects_it_has_not_seen(tmp
     with pytest.raises(ConfigError, match="random_5"):  # an evaluation object it was trained on
         run(compose_config([*small, "object=random_set", "object.indices=[5,50]", "stage=evaluate",
                             f"evaluate.model={model}"]), tmp_path / "overlap", chosen={"object"})
+
+
+def test_an_evaluation_prepares_only_the_objects_it_evaluates(tmp_path: Path) -> None:
+    # stage=evaluate with evaluate.objects simulates the evaluation's set alone: the job's own set (here the first
+    # 300 training objects) is named, not built, settled or sampled.
+    from graspexp.stages.checks import check
+    from graspexp.stages.stage import stage_named
+
+    cfg = compose_config(["object=random_set", "object.split=train", "object.limit=300", "features=geometry",
+                          "sampler=antipodal", "stage=evaluate", "evaluate.objects={split: test, limit: 2}",
+                          "tracking.enabled=false"])
+    (tmp_path / "model.skops").write_bytes(b"")  # the run's own model, as a train stage would have left it
+    scene = Scene(Settings.from_config(cfg))
+    check(scene, tmp_path, [stage_named("evaluate")])
+    assert [member.object.name for member in scene.evaluated.members] == ["random_0", "random_10"]
+    assert "members" not in vars(scene) and "member_scenes" not in vars(scene)  # the 300 were never prepared

@@ -12,14 +12,14 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from graspexp.core.background import Background
 from graspexp.core.registry import Registry
 
-if TYPE_CHECKING:
-    from graspexp.core.background import Background
-    from graspexp.stages.job import Job
-    from graspexp.stages.scene import Scene
+# What a stage is handed, named here by what it is: this module sits beneath the job and its scene, which read it.
+Job = Any  # graspexp.stages.job.Job
+Scene = Any  # graspexp.stages.scene.Scene
 
 
 @dataclass(frozen=True)
@@ -49,7 +49,7 @@ class Source:
     seed: bool = False
 
 
-Check = Callable[["Scene", Path, Sequence[str]], None]  # (the job's scene, its run folder, the stages it runs)
+Check = Callable[[Scene, Path, Sequence[str]], None]  # (the job's scene, its run folder, the stages it runs)
 
 
 @dataclass(frozen=True)
