@@ -17,7 +17,7 @@ from graspexp.sim.render import BACKDROP, FAR_AWAY, Camera, mark_grasps, render
 from graspexp.sim.simulator import Simulator
 from graspexp.stages import run
 
-SCENE = ["debug=small", "gripper=two", "object=cube", "tracking.enabled=false"]
+SCENE = ["debug=small", "sampler=hemisphere_wide", "gripper=two", "object=cube", "tracking.enabled=false"]
 
 
 def test_a_rendered_frame_shows_the_object_where_the_camera_projects_it() -> None:

@@ -7,7 +7,7 @@ permutation importance of each feature; the evaluate stage's figures are written
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
@@ -171,11 +171,13 @@ def per_object(scored: pd.DataFrame, top_k: int) -> tuple[dict[str, float], pd.D
 
 
 def learning_curve(models: Mapping[str, Any], rows: pd.DataFrame, label: pd.Series, fresh: pd.DataFrame,
-                   expected: pd.DataFrame, truth: pd.Series, sizes: Sequence[int], top_k: int,
-                   seed: int) -> pd.DataFrame:
+                   expected: pd.DataFrame, truth: pd.Series, sizes: Sequence[int], top_k: int, seed: int,
+                   training: Callable[[pd.DataFrame], tuple[pd.DataFrame, np.ndarray]]) -> pd.DataFrame:
     """How many objects a model needs: each of `models` (fitted pipelines, their tuned parameters kept) fitted
     again on the training `rows` of the first n objects of a seeded order, for each n of `sizes` up to the
-    objects there are, and scored on the `fresh` grasps of the held-out objects as evaluation scores them."""
+    objects there are, as the train stage fits its final model (`training(rows)`: the rows it fits to and their
+    labels, balanced if it balances), and scored on the `fresh` grasps of the held-out objects as evaluation scores
+    them: at all the objects, the run's own model and figures."""
     order = np.random.default_rng(seed).permutation(np.array(sorted(rows["object"].astype(str).unique())))
     label = np.asarray(label, dtype=bool)
     found = []
@@ -183,14 +185,15 @@ def learning_curve(models: Mapping[str, Any], rows: pd.DataFrame, label: pd.Seri
         chosen = rows["object"].astype(str).isin(order[:count]).to_numpy()
         if len(np.unique(label[chosen])) < 2:
             continue  # one label only: nothing to learn from
+        fitted_rows, fitted_label = training(rows[chosen])
         for name, model in models.items():
-            fitted = clone(model_pipeline(model)).fit(rows[chosen], label[chosen])
+            fitted = clone(model_pipeline(model)).fit(fitted_rows, fitted_label)
             probability = success_probability(fitted, fresh)
             scored = fresh[["object", "grasp_id"]].assign(label=np.asarray(truth, dtype=bool),
                                                            predicted_probability=probability,
                                                            expected_probability=success_probability(fitted, expected))
             planning, _ = per_object(scored, top_k)
-            found.append({"model": name, **planning, "training_objects": count, "grasps": int(chosen.sum()),
+            found.append({"model": name, **planning, "training_objects": count, "grasps": len(fitted_rows),
                           "roc_auc": roc_auc(scored["label"], probability)})
     return pd.DataFrame(found)
 

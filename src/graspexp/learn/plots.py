@@ -8,6 +8,7 @@ films of trials are graspexp.sim.pictures'.
 
 from __future__ import annotations
 
+import re
 import textwrap
 from pathlib import Path
 
@@ -91,8 +92,30 @@ def save_approach_map(scored: pd.DataFrame, rest_rpy: tuple[float, ...], title: 
     return save_figure(fig, path)
 
 
+CELL = re.compile(r"^(?P<image>.+)_\d+_\d+$")  # a cell of an image of features: <image>_<row>_<column>
+
+
+def grouped_importance(table: pd.DataFrame) -> pd.DataFrame:
+    """The importance table with each image's cells (a geometry model's occupancy images: 36 of them each) as one
+    row, the sum of its cells' drops (their stds added in quadrature), named `<image> (N cells)`; other features as
+    they are, largest first."""
+    image = table["feature"].str.extract(CELL)["image"]
+    if image.isna().all():
+        return table
+    cells = table[image.notna()].assign(image=image[image.notna()])
+    groups = cells.groupby("image", sort=False).agg(
+        importance_mean=("importance_mean", "sum"), importance_std=("importance_std", lambda std: float(np.sqrt((std ** 2).sum()))),
+        count=("feature", "size")).reset_index()
+    groups["feature"] = groups["image"] + " (" + groups["count"].astype(str) + " cells, summed)"
+    grouped = pd.concat([table[image.isna()], groups[["feature", "importance_mean", "importance_std"]]],
+                        ignore_index=True)
+    return grouped.sort_values("importance_mean", ascending=False, ignore_index=True)
+
+
 def save_importance(table: pd.DataFrame, title: str, path: Path) -> Path:
-    """Permutation importance per feature (drop in ROC AUC when shuffled), bars with their std."""
+    """Permutation importance per feature (drop in ROC AUC when shuffled), bars with their std; an image's cells as
+    one bar (grouped_importance: feature_importance.csv keeps every cell)."""
+    table = grouped_importance(table)
     fig, ax = plt.subplots(figsize=(6, 0.3 * len(table) + 1.5), layout="constrained")
     order = table.iloc[::-1]
     ax.barh(order["feature"], order["importance_mean"].fillna(0.0), xerr=order["importance_std"].fillna(0.0),
@@ -103,16 +126,29 @@ def save_importance(table: pd.DataFrame, title: str, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def save_learning_curve(curve: pd.DataFrame, title: str, path: Path) -> Path:
-    """Top-1 success (of all held-out objects, and of those the oracle grasps) and ROC AUC against the number of
-    training objects, one line per model; the random pick's top-1 for reference."""
-    fig, (top, auc) = plt.subplots(1, 2, figsize=(8, 3.4), layout="constrained")
-    for name, rows in curve.groupby("model", sort=False):
-        line = top.plot(rows["training_objects"], rows["top_1_success"], marker="o", label=f"{name}: all objects")[0]
-        top.plot(rows["training_objects"], rows["top_1_success_of_oracle"], marker="o", linestyle="--",
-                 color=line.get_color(), label=f"{name}: the oracle's objects")
-        auc.plot(rows["training_objects"], rows["roc_auc"], marker="o", color=line.get_color(), label=name)
-    top.axhline(float(curve["base_rate"].iloc[0]), color="grey", linestyle=":", label="random pick")
+SERIES = {  # how each of a model's two top-1 series is drawn, so they read apart where they meet or coincide
+    "top_1_success": dict(linestyle="-", marker="o", markersize=5, linewidth=1.8, label="all held-out objects"),
+    "top_1_success_of_oracle": dict(linestyle=(0, (4, 2)), marker="s", markersize=9, markerfacecolor="none",
+                                    linewidth=1.2, label="the objects the oracle grasps"),
+}
+
+
+def learning_curve_figure(curve: pd.DataFrame, title: str) -> plt.Figure:
+    """Top-1 success (of all held-out objects, solid with filled dots, and of those the oracle grasps, dashed with
+    hollow squares, drawn beneath, so a series that coincides with the other still shows) and ROC AUC against the
+    number of training objects, one colour per model; the random pick's top-1 dotted; the legend below both panels,
+    off every line and point."""
+    fig, (top, auc) = plt.subplots(1, 2, figsize=(9, 4.2), layout="constrained")
+    for number, (name, rows) in enumerate(curve.groupby("model", sort=False)):
+        colour = f"C{number}"
+        for column, z in (("top_1_success", 3), ("top_1_success_of_oracle", 2)):
+            style = dict(SERIES[column])
+            top.plot(rows["training_objects"], rows[column], color=colour, zorder=z,
+                     **{**style, "label": f"{name}: {style['label']}"})
+        auc.plot(rows["training_objects"], rows["roc_auc"], color=colour, marker="o", markersize=max(3, 8 - 3 * number),
+                 zorder=3 + number, label=None)  # later models smaller, on top: a coinciding one still shows
+    top.axhline(float(curve["base_rate"].iloc[0]), color="grey", linestyle=":", linewidth=1.5,
+                label="random pick (all held-out objects)")
     for ax, label in ((top, "top-1 success"), (auc, "ROC AUC")):
         ax.set_xscale("log")
         ax.set_xticks(sorted(curve["training_objects"].unique()), map(str, sorted(curve["training_objects"].unique())))
@@ -120,6 +156,11 @@ def save_learning_curve(curve: pd.DataFrame, title: str, path: Path) -> Path:
         ax.set_xlabel("training objects")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.suptitle(textwrap.fill(title, 80), fontsize=9)
-    return save_figure(fig, path)
+    auc.set_title("colours as in the legend", fontsize=8)
+    fig.legend(*top.get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=7, frameon=False)
+    fig.suptitle(textwrap.fill(title, 90), fontsize=9)
+    return fig
+
+
+def save_learning_curve(curve: pd.DataFrame, title: str, path: Path) -> Path:
+    return save_figure(learning_curve_figure(curve, title), path)

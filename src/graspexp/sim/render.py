@@ -27,7 +27,8 @@ FOV_DEG = 45.0  # vertical field of view
 FRAMING = 1.6  # a framing camera stands this many times the hand-object separation away, at least its distance
 SIDE_DEG = 90.0  # trial cameras look across the approach, so the hand does not hide the object
 ELEVATION_DEG = 25.0
-DISTANCE = 0.45  # m: a hand and a 5 to 10 cm object fill about half a frame
+CLOSE_UP = 5.0  # a trial camera stands at least this many of the object's bounding radii away: it fills half a frame
+NEAREST = 0.15  # m: no closer, whatever the object
 FAR_AWAY = Pose((0.0, 0.0, 50.0))  # where the hand waits while the object is pictured alone
 NEXT_PHASE = {"approach": "close", "close": "lift", "lift": "hold", "hold": "shake"}  # a film's captions
 
@@ -102,10 +103,11 @@ def render(client: Any, camera: Camera) -> Frame:
 
 
 def framing_camera(tcp: Sequence[float], object_position: Sequence[float], azimuth_deg: float,
-                   width: int, height: int) -> Camera:
-    """A camera on the hand and the object both: aimed between them, far enough to see both (a drop too)."""
+                   width: int, height: int, radius: float) -> Camera:
+    """A camera on the object and the hand both: aimed between them, near enough that the object (of bounding
+    `radius`, m) fills about half the frame, and far enough to see both when they are apart (a drop)."""
     tcp, obj = np.asarray(tcp, float), np.asarray(object_position, float)
-    distance = max(DISTANCE, FRAMING * float(np.linalg.norm(tcp - obj)))
+    distance = max(NEAREST, CLOSE_UP * radius, FRAMING * float(np.linalg.norm(tcp - obj)))
     return Camera.around((tcp + obj) / 2.0, azimuth_deg, ELEVATION_DEG, distance, width, height)
 
 
@@ -149,11 +151,12 @@ def replay_grasp(simulator: Simulator, stream: int, grasp_id: int, width: int, h
     azimuth = side_azimuth(candidate.direction)
     frames, captions = [], []
     phase = ["approach"]
+    radius = world.rest.radius
 
     def shoot(caption: str) -> None:
         tcp = world.gripper.tcp_pose().position
         obj = world.object.frame().position
-        frames.append(render(world.client, framing_camera(tcp, obj, azimuth, width, height)))
+        frames.append(render(world.client, framing_camera(tcp, obj, azimuth, width, height, radius)))
         captions.append(caption)
 
     def film(steps: int) -> None:

@@ -80,17 +80,19 @@ def save_grasp_snapshots(simulator: Simulator, scored: pd.DataFrame, stream: int
         closed, ended = [], []
         for row in rows.itertuples(index=False):
             shot = replayed[int(row.grasp_id)]
-            caption = f"grasp {row.grasp_id}: {row.outcome}, p {getattr(row, probability):.2f}"
+            caption = f"grasp {row.grasp_id}: {row.outcome}, predicted {getattr(row, probability):.2f}"
             closed.append(Picture(shot.frames[0].rgb if len(shot.frames) > 1 else None, caption))
             ended.append(Picture(shot.frames[-1].rgb, shot.captions[-1]))
         return closed, ended
 
     best_closed, best_ended = pictures(best, "expected_probability")
     wrong_closed, wrong_ended = pictures(wrong, "predicted_probability")
-    rows = [(f"the {k} ranked most likely to succeed (p of the expected pose): fingers closed", best_closed),
+    rows = [(f"the {k} ranked most likely to succeed (the predicted success of their expected pose): fingers closed",
+             best_closed),
             ("... when the trial ended", best_ended)]
     if len(wrong):
-        rows += [(f"the {len(wrong)} most confidently wrong (p of the recorded pose): fingers closed", wrong_closed),
+        rows += [(f"the {len(wrong)} most confidently wrong (the predicted success of their recorded pose): fingers "
+                  "closed", wrong_closed),
                  ("... when the trial ended", wrong_ended)]
     written = save_picture_grid(rows, f"{title}: {len(mistaken)} of {len(scored)} predicted wrong",
                                 path)
@@ -112,8 +114,8 @@ def save_first_ranked(members: Sequence[Scene], scored: pd.DataFrame, stream: in
             shot = replay_grasp(simulator, stream, int(row.grasp_id), render.width, render.height)
         check_replayed(row._asdict(), shot.row, f"the fresh grasps of {row.object}")
         closed.append(Picture(shot.frames[0].rgb if len(shot.frames) > 1 else None,
-                              f"{row.object}: {row.outcome}, p {row.expected_probability:.2f}"))
+                              f"{row.object}: {row.outcome}, predicted {row.expected_probability:.2f}"))
         ended.append(Picture(shot.frames[-1].rgb, shot.captions[-1]))
-    rows = [("each object's grasp ranked first (p of the expected pose): fingers closed", closed),
+    rows = [("each object's grasp ranked first (the predicted success of its expected pose): fingers closed", closed),
             ("... when the trial ended", ended)]
     return save_picture_grid(rows, f"{title}: the first-ranked grasp on {len(first)} held-out objects", path)
