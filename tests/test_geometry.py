@@ -146,6 +146,17 @@ def test_bad_points_and_pose_models_are_one_line_errors(tmp_path: Path) -> None:
         score_grasps(pose, grasps, _box((0.05, 0.03, 0.04), 100, 1).points)
 
 
+def test_a_model_file_is_taken_as_it_is_and_millimetres_are_named(tmp_path: Path) -> None:
+    path = _geometry_model(tmp_path)
+    grasps, points = _grasps(5, seed=2), _box((0.05, 0.03, 0.04), 400, 1).points
+    np.testing.assert_array_equal(score_grasps(path, grasps, points), score_grasps(load_model(path), grasps, points))
+    with pytest.raises(ConfigError, match=r"points='a cloud 50 across' is not valid: expected points in metres.*"
+                                          r"\n  hint: in millimetres\? divide them by 1000"):
+        score_grasps(path, grasps * [1000, 1000, 1000, 1, 1, 1, 1], points * 1000)
+    with pytest.raises(ConfigError, match=r"grasps='a TCP .* from the cloud'.*\n  hint: in millimetres"):
+        score_grasps(path, grasps * [1000, 1000, 1000, 1, 1, 1, 1], points)
+
+
 def test_grasps_without_a_pose_get_no_score_but_an_error_naming_them(tmp_path: Path) -> None:
     model = load_model(_geometry_model(tmp_path))
     grasps = _grasps(4, seed=1)
@@ -155,7 +166,7 @@ def test_grasps_without_a_pose_get_no_score_but_an_error_naming_them(tmp_path: P
     assert "\n" not in str(caught.value).split("\n  hint")[0]
 
 
-SET_RUN = ["debug=small", "gripper=two", "tracking.enabled=false", "collect.num_grasps=12", "evaluate.num_grasps=6",
+SET_RUN = ["debug=small", "sampler=hemisphere_wide", "gripper=two", "tracking.enabled=false", "collect.num_grasps=12", "evaluate.num_grasps=6",
            "classifier.grid=[{n_estimators:[10]}]", "render.enabled=false", "features=geometry",
            "object=random_set", "object.split=train", "object.indices=[4,5,6]"]
 
@@ -173,6 +184,11 @@ def test_one_command_trains_on_some_objects_and_evaluates_on_others_beside_a_pos
     curve = pd.read_csv(folder / "learning_curve.csv")
     assert set(curve["training_objects"]) <= {1, 3} and set(curve["model"]) == \
         {"features=geometry", "pose-only baseline (features=rotation)"}
+    # At all the training objects the curve's model is the run's own: the same figures as the run's metrics.
+    last = curve[curve["training_objects"] == 3].set_index("model")
+    for model, prefix in (("features=geometry", "eval"), ("pose-only baseline (features=rotation)", "eval_baseline")):
+        assert last.loc[model, "roc_auc"] == pytest.approx(metrics[f"{prefix}/roc_auc"], abs=1e-12)
+        assert last.loc[model, "top_1_success"] == pytest.approx(metrics[f"{prefix}/top_1_success"], abs=1e-12)
     assert (folder / "learning_curve.png").is_file()
     with pytest.raises(ConfigError, match="random_5"):  # evaluation objects among the training ones
         run(compose_config([*SET_RUN, "evaluate.objects={split: train, indices: [5, 7]}"]), tmp_path / "overlap")

@@ -261,14 +261,24 @@ def with_surface_columns(rows: pd.DataFrame, step: SurfaceFeatures, surfaces: Ma
     return pd.concat([rows.reset_index(drop=True), pd.DataFrame(features, columns=step.names())], axis=1)
 
 
+REACH = 20.0  # a cloud more than this many hand openings across, or a TCP that far off it: not metres, or not its frame
+MIN_REACH = 2.0  # m, whatever the hand
+
+
 def score_grasps(model: Any, grasps: pd.DataFrame | np.ndarray, points: Any, normals: Any = None,
                  up: Sequence[float] = (0.0, 0.0, 1.0)) -> np.ndarray:
-    """Success probabilities of `grasps` on a point cloud, by a saved geometry model (`load_model(path)`).
+    """Success probabilities of `grasps` on a point cloud, by a saved geometry model (a `load_model(path)`, or the
+    path itself).
 
     `grasps`: TCP poses, a DataFrame with rel_x, rel_y, rel_z, qx, qy, qz, qw or an (n, 7) array, in the frame
     of `points` ((m, 3), metres, on the object's surface). `normals` (m, 3) face outwards; None estimates them.
-    `up` is the world's vertical in that frame. No simulator is involved.
+    `up` is the world's vertical in that frame. No simulator is involved. A cloud or grasps far larger than the
+    hand reaches (in millimetres, say) are a ConfigError naming the unit.
     """
+    if isinstance(model, (str, Path)):
+        from graspexp.learn.models import load_model
+
+        model = load_model(model)
     step = surface_step(model)
     if step is None:
         raise ConfigError("model", type(model_pipeline(model)).__name__, "a model trained with features=geometry",
@@ -280,8 +290,25 @@ def score_grasps(model: Any, grasps: pd.DataFrame | np.ndarray, points: Any, nor
         shown = ", ".join(map(str, rows[:5])) + (f" and {len(rows) - 5} more" if len(rows) > 5 else "")
         raise ConfigError("grasps", f"rows {shown} (NaN or infinity)", "finite TCP poses: a grasp with no pose has "
                           "no score", "drop those rows before scoring")
+    _check_scale(surface.points, poses, step.max_opening)
     columns = pd.DataFrame(step.describe(poses, surface), columns=step.names())
     return success_probability(model, columns)
+
+
+def _check_scale(cloud: np.ndarray, poses: np.ndarray, opening: float) -> None:
+    """A ConfigError naming the unit unless the cloud and the grasps are of the hand's size, in metres: a cloud in
+    millimetres scores 0 everywhere, as no surface is ever between the fingers."""
+    reach = max(MIN_REACH, REACH * opening)
+    across = float(np.ptp(cloud, axis=0).max())
+    if across > reach:
+        raise ConfigError("points", f"a cloud {across:.4g} across", f"points in metres, at most {reach:g} m across "
+                          f"for a hand that opens {opening:g} m", "in millimetres? divide them by 1000")
+    if poses.ndim == 2 and len(poses):
+        low, high = cloud.min(axis=0), cloud.max(axis=0)
+        off = float(np.linalg.norm(np.maximum(low - poses[:, :3], 0) + np.maximum(poses[:, :3] - high, 0), axis=1).max())
+        if off > reach:
+            raise ConfigError("grasps", f"a TCP {off:.4g} from the cloud", f"TCP positions in metres, in the cloud's "
+                              f"frame, within {reach:g} m of it", "in millimetres? divide rel_x, rel_y, rel_z by 1000")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -60,10 +60,28 @@ def save_model(model: Pipeline | FixedThresholdClassifier, path: Path) -> Path:
     return atomic_write(path, lambda tmp: sio.dump(model, tmp))
 
 
-def with_scene(model: Pipeline | FixedThresholdClassifier, scene: Mapping[str, Any] | None) -> Any:
-    """The model, carrying the scene it was trained in (plain data: skops saves it with the model, and MLflow too)."""
+OBJECTS_ATTRIBUTE = "graspexp_objects_"  # the objects its training rows were of
+
+
+def with_scene(model: Pipeline | FixedThresholdClassifier, scene: Mapping[str, Any] | None,
+               objects: list[str] | None = None) -> Any:
+    """The model, carrying the scene it was trained in and the objects its rows were of (plain data: skops saves it
+    with the model, and MLflow too)."""
     setattr(model, SCENE_ATTRIBUTE, None if scene is None else dict(scene))
+    setattr(model, OBJECTS_ATTRIBUTE, None if objects is None else sorted(map(str, objects)))
     return model
+
+
+def model_objects(model: object) -> list[str] | None:
+    """The objects a model was trained on (None for one saved before models recorded them)."""
+    return getattr(model, OBJECTS_ATTRIBUTE, None)
+
+
+def generalises(model: object) -> bool:
+    """Whether a model may be asked of objects it never saw: one that reads their geometry (a surface feature set),
+    or one trained on several objects. A pose model of one object knows that object's frame alone."""
+    objects, features = model_objects(model), model_features(model) or []
+    return any(column.startswith(SURFACE_PREFIX) for column in features) or (objects is not None and len(objects) > 1)
 
 
 def model_scene(model: object) -> dict[str, Any] | None:
@@ -72,11 +90,11 @@ def model_scene(model: object) -> dict[str, Any] | None:
 
 
 def load_model(source: str | Path) -> Pipeline | FixedThresholdClassifier:
-    """A model from a .skops file or an MLflow model URI, made only of trusted types and reading only
-    the grasp features graspexp records (MODEL_INPUT_COLUMNS) or computes from a surface (SURFACE_PREFIX), so it
-    can score fresh grasps."""
+    """A model from a .skops file (`~` is the home folder) or an MLflow model URI, made only of trusted types and
+    reading only the grasp features graspexp records (MODEL_INPUT_COLUMNS) or computes from a surface
+    (SURFACE_PREFIX), so it can score fresh grasps."""
     if not is_model_uri(source):
-        return _load_file(Path(source), str(source))
+        return _load_file(Path(source).expanduser(), str(source))
     with tempfile.TemporaryDirectory() as folder:
         return _load_file(_download(str(source), Path(folder)), str(source))
 

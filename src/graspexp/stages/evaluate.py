@@ -20,9 +20,9 @@ from graspexp.core.settings import Spec
 from graspexp.dataset import check_finite, usable_rows, write_dataset
 from graspexp.execution.chunks import ChunkStore
 from graspexp.learn.evaluation import EvaluateSettings, evaluate_model, learning_curve, per_object, save_evaluation
-from graspexp.learn.models import is_model_uri, load_model, model_scene
+from graspexp.learn.models import generalises, is_model_uri, load_model, model_objects, model_scene
 from graspexp.learn.plots import save_learning_curve
-from graspexp.learn.training import labels_for
+from graspexp.learn.training import labels_for, training_rows
 from graspexp.sim.simulator import EVALUATE_STREAM
 from graspexp.stages.job import Job, expected_poses
 from graspexp.stages.pictures import save_first_ranked, save_grasp_snapshots, save_grasp_views_of
@@ -49,7 +49,8 @@ class EvaluateStageSettings(EvaluateSettings):
     objects: Annotated[dict[str, Any] | None, Spec("an object set's keys that evaluation changes, so one command "
                                                    "trains on some objects and evaluates on others, e.g. {split: "
                                                    "test}; they may share none (null: evaluate on the job's objects)",
-                                                   allowed="a mapping of object keys, or null")] = None
+                                                   allowed="a mapping of the object set's keys it changes, e.g. "
+                                                           "{split: test, limit: 20}, or null")] = None
     learning_curve: Annotated[tuple[int, ...], Spec("object sets: refit the model on the first n training objects "
                                                     "(seeded order) for each n, scored on the evaluation objects "
                                                     "(learning_curve.png); empty: none",
@@ -64,8 +65,13 @@ def _model(job: Job) -> Any:
         return job.model if job.model is not None else load_model(job.run_dir / "model.skops")
     model = load_model(source)
     if is_model_uri(source):
-        check_carried(STAGE.source, model_scene(model), job.settings)
+        check_carried(STAGE.source, model_scene(model), job.settings, trained_on(model))
     return model
+
+
+def trained_on(model: Any) -> list[str] | None:
+    """The objects a model was trained on, if it may be evaluated on others ([] where it does not say), else None."""
+    return (model_objects(model) or []) if generalises(model) else None
 
 
 def _baseline(job: Job) -> Any:
@@ -117,6 +123,9 @@ def evaluate(job: Job) -> None:
     s = job.settings
     model = _model(job)
     scene = job.scene.evaluated
+    trained, evaluated = set(model_objects(model) or []), {member.object.name for member in scene.members}
+    if trained and not trained & evaluated:  # said once, with the objects the model and the evaluation really have
+        log.info("a model of %d objects evaluated on %d objects it has not seen", len(trained), len(evaluated))
     if len(scene.library) > 1:
         evaluate_set(job, scene, model)
         return
@@ -213,7 +222,7 @@ def _learning_curve(job: Job, model: Any, fresh: pd.DataFrame, expected: pd.Data
     models = {f"features={s.features['type']}": model,
               **({f"pose-only baseline (features={s.train.baseline})": baseline} if baseline is not None else {})}
     curve = learning_curve(models, rows, labels_for(rows, s.train), fresh, expected, truth, s.evaluate.learning_curve,
-                           s.evaluate.top_k, s.seed)
+                           s.evaluate.top_k, s.seed, partial(training_rows, settings=s.train, seed=s.seed))
     table = atomic_write(job.run_dir / "learning_curve.csv", lambda tmp: curve.to_csv(tmp, index=False))
     return [table, save_learning_curve(curve, f"{job.name}: learning curve", job.run_dir / "learning_curve.png")]
 
@@ -243,5 +252,6 @@ STAGE = STAGES.register(NAME)(Stage(
             "confusion_matrix_eval.png", "roc_curve_eval.png", "calibration_eval.png", "approach_map_eval.png",
             "feature_importance_eval.png", "grasps_eval.png", "grasps_3d_eval.png", "learning_curve.png",
             f"chunks/{NAME}/"),
-    check=check, source=Source(MODEL, lambda value: model_scene(load_model(value)), allowed="evaluate.other_scene"),
+    check=check, source=Source(MODEL, lambda value: model_scene(load_model(value)), allowed="evaluate.other_scene",
+                               novel=lambda value: trained_on(load_model(value))),
     simulates=lambda scene: scene.evaluated, ahead=simulate_ahead))

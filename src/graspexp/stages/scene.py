@@ -53,7 +53,8 @@ class Scene:
         """The scene as plain data for worker processes."""
         s = self.settings
         return SceneSpec(gripper=s.gripper, object=s.object, sampler=s.sampler, physics=s.sim, protocol=s.protocol,
-                         seed=s.seed, robustness=s.collect.robustness, assets=s.paths.assets)
+                         seed=s.seed, robustness=s.collect.robustness, assets=s.paths.assets,
+                         plugins=tuple(s.plugins))
 
     @cached_property
     def gripper(self) -> Any:
@@ -232,7 +233,8 @@ def of_source(settings: Settings, stages: Sequence[Stage], chosen: Collection[st
         return settings
     differs = _differing(scene, values, source)
     asked = [section for section in differs if section in chosen]
-    _judge(source, str(value), scene, values, asked, settings)
+    _judge(source, str(value), scene, values, asked, settings,
+           source.novel(str(value)) if source.novel is not None and asked == ["object"] else None)
     taken = [section for section in differs if section not in asked]
     if not taken:
         return settings
@@ -254,29 +256,26 @@ def _kept(theirs: Mapping[str, Any], ours: Mapping[str, Any]) -> dict[str, Any]:
             **{key: ours[key] for key in NOT_SCENE if key in ours}}
 
 
-def check_carried(source: Source, scene: Mapping[str, Any] | None, settings: Settings) -> None:
+def check_carried(source: Source, scene: Mapping[str, Any] | None, settings: Settings,
+                  novel: list[str] | None = None) -> None:
     """An input reached once the job's run opened (an MLflow model URI) is of the job's scene, unless its Source
-    allows another: its scene could not be taken before the job chose its own."""
+    allows another, or (`novel`: its objects) it may be asked of others: its scene could not be taken before the job
+    chose its own."""
     if scene is not None:
         _judge(source, str(_lookup(settings, source.input.key)), scene, settings.config,
-               _differing(scene, settings.config, source), settings)
+               _differing(scene, settings.config, source), settings, novel)
 
 
-def _held_out(key: str, value: Any, trained_on: Mapping[str, Any], evaluated_on: Mapping[str, Any]) -> bool:
-    """Whether a model of several objects is evaluated on others (then sharing none of them, else a ConfigError
-    naming `key`, `value` and the shared objects)."""
-    trained, evaluated = library_of(trained_on).names(), library_of(evaluated_on).names()
-    if len(trained) < 2:
-        return False
+def _held_out(key: str, value: Any, trained: list[str], evaluated: list[str]) -> None:
+    """A ConfigError naming `key`, `value` and the shared objects unless a model of `trained` objects is evaluated on
+    `evaluated` ones it did not see."""
     shared = sorted(set(trained) & set(evaluated))
     if shared:
-        raise ConfigError(key, value, f"objects the model was not trained on; {len(shared)} of these {len(evaluated)} are among "
-                          f"its {len(trained)} training objects ({', '.join(shared[:5])}"
+        raise ConfigError(key, value, f"objects the model was not trained on; {len(shared)} of these {len(evaluated)} are "
+                          f"among its {len(trained)} training objects ({', '.join(shared[:5])}"
                           f"{' ...' if len(shared) > 5 else ''})",
                           "evaluate on held-out objects (e.g. object.split=test for a model of the train split), or "
                           "add evaluate.other_scene=true to evaluate on them on purpose")
-    log.info("a model of %d objects evaluated on %d objects it has not seen", len(trained), len(evaluated))
-    return True
 
 
 def evaluation_scene(scene: Scene) -> Scene:
@@ -287,9 +286,13 @@ def evaluation_scene(scene: Scene) -> Scene:
     if changes is None:
         return scene
     evaluated = {**settings.object, **changes}
-    OBJECTS.check(evaluated)
+    try:
+        OBJECTS.check(evaluated)
+        library_of(evaluated)  # the set it makes: its objects named, none missing
+    except ConfigError as error:
+        raise error.moved("object.", "evaluate.objects.") from None
     if not settings.evaluate.other_scene:
-        _held_out("evaluate.objects", changes, settings.object, evaluated)
+        _held_out("evaluate.objects", changes, library_of(settings.object).names(), library_of(evaluated).names())
     return Scene(replace(settings, object=evaluated, config={**settings.config, "object": evaluated}))
 
 
@@ -299,16 +302,18 @@ def _differing(scene: Mapping[str, Any], values: Mapping[str, Any], source: Sour
 
 
 def _judge(source: Source, value: str, scene: Mapping[str, Any], values: Mapping[str, Any], asked: list[str],
-           settings: Settings) -> None:
+           settings: Settings, novel: list[str] | None) -> None:
     """A ConfigError naming both scenes when the sections `asked` differ from the file's, unless the Source's
-    setting allows it (then a warning that says so), or the file is a model of several objects and only the objects
-    differ, none of them the model's: that is the novel-object study, which needs no flag."""
+    setting allows it (then a warning that says so), or only the objects differ and the file is a model that may be
+    asked of objects it never saw (Source.novel): evaluated on none of its own objects, that is the novel-object
+    study, which needs no flag."""
     if not asked:
         return
     key, what = source.input.key, source.input.what
     allowed = source.allowed is not None and bool(_lookup(settings, source.allowed))
-    if not allowed and source.allowed is not None and asked == ["object"] and \
-            _held_out("object", values["object"].get("name"), scene["object"], values["object"]):
+    if not allowed and novel is not None and asked == ["object"]:
+        trained = novel or library_of(scene["object"]).names()
+        _held_out("object", values["object"].get("name"), trained, library_of(values["object"]).names())
         return
     wanted = {**scene, **{section: values[section] for section in asked}}
     if not allowed:
