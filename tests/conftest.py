@@ -26,6 +26,7 @@ CONF = ROOT / "conf"
 # turn them on: re-executing and rendering grasps costs a small job about as much as the rest of its stages).
 SMALL = [
     "debug=small",
+    "sampler=hemisphere_wide",
     "gripper=two",
     "object=cube",
     "collect.num_grasps=16",

@@ -26,19 +26,31 @@ import trimesh
 import yaml
 from sklearn.ensemble import RandomForestClassifier
 
-from conftest import ROOT, SMALL, tracking_overrides
+from conftest import ROOT, SMALL, compose_config, tracking_overrides
 from graspexp.core.errors import ConfigError, DiskFault
 from graspexp.core.settings import cores
 from graspexp.dataset import POSE_COLUMNS
 from graspexp.learn.classifiers import random_forest
 from graspexp.learn.models import TRUSTED_TYPES, load_model
 from graspexp.stages import run
+from graspexp.stages.settings import Settings
 
 CORES = str(cores())
 
 # (overrides, words the message must contain). `{name}` is a file from the `files` fixture.
 CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["seed=-1"], ["seed", "-1", ">= 0"]),
+    # Known from the config before the first grasp (issue 38): folds against objects, limits against sets, labels.
+    (["object=random_set", "object.limit=4", "train.outer_folds=5"], ["train.outer_folds", "=5", "at most the 4 objects"]),
+    (["object=random_set", "object.split=test", "object.limit=400"],
+     ["object.limit", "400", "at most the 100 objects of split test"]),
+    (["collect.num_grasps=6"], ["collect.num_grasps", "6", "at least 10 grasps"]),
+    # The key the user typed, not the one it was checked as.
+    (["object=random_set", "object.limit=3", "train.outer_folds=2", "evaluate.objects={split: tst}"],
+     ["evaluate.objects.split=", "'tst'", "'test'"]),
+    (["object=random_set", "object.limit=3", "train.outer_folds=2", "evaluate.objects={splt: test}"],
+     ["evaluate.objects.splt=", "did you mean split"]),
+    (["evaluate.objects=duck"], ["evaluate.objects=", "'duck'", "e.g. {split: test"]),
     (["seed=abc"], ["seed", "'abc'", "an integer"]),
     (["stage=deploy"], ["stage", "deploy", "collect", "evaluate"]),
     (["collect.num_grasps=abc"], ["collect.num_grasps", "'abc'", "an integer"]),
@@ -313,6 +325,9 @@ CLI_CASES: list[tuple[list[str], list[str], bool]] = [
     (["collect.num_grasp=5"], ["collect.num_grasp=5", "did you mean collect.num_grasps"], False),
     (["protocol.hold_durtion=1.0"], ["protocol.hold_durtion", "did you mean protocol.hold_duration"], False),
     (["colect.num_grasps=5"], ["colect.num_grasps", "did you mean collect.num_grasps"], False),
+    (["object=mesh", "object.mesh=~/meshes/part.stl"],  # the shell leaves a ~ after '=': Hydra's parser refuses it
+     ["object.mesh=", "'~/meshes/part.stl'", "object.mesh=$HOME/meshes/part.stl", "\"object.mesh='~/meshes/part.stl'\""],
+     False),
 ]
 HYDRA_APPEND = ["classifier.params.max_depth=5"]  # a key of a free-form mapping: adding it with + is the answer
 
@@ -370,6 +385,14 @@ def test_a_mesh_of_any_size_is_taken_when_asked(files: dict, tmp_path: Path) -> 
     giant = OBJECTS.build({"type": "mesh_object", "mesh": fill("{box_mesh}", files), "scale": 1000.0,
                            "any_size": True, "decomposition": "hull"}, cache_dir=str(tmp_path))
     assert giant.scale == 1000.0
+
+
+def test_a_path_that_starts_with_a_tilde_is_under_the_home_folder(files: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("HOME", str(Path(files["box_mesh"]).parent))
+    settings = Settings.from_config(compose_config(["object=mesh", "object.mesh='~/box.obj'",
+                                                    "evaluate.model='~/model.skops'"]))
+    assert settings.object["mesh"] == files["box_mesh"]
+    assert settings.evaluate.model == files["model"]
 
 
 def test_unwritable_run_directory_fails_before_anything_runs(small_cfg, tmp_path: Path) -> None:

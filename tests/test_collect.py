@@ -190,3 +190,13 @@ def test_a_collection_whose_workers_keep_being_killed_is_a_failed_job(tmp_path: 
     assert not (run_dir / "dataset.parquet").exists()
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
     assert mlflow.search_runs(experiment_names=["graspexp"])["status"].tolist() == ["FAILED"]
+
+
+def test_a_run_ends_saying_where_its_files_and_its_mlflow_run_are(small_cfg, tmp_path: Path, caplog) -> None:
+    with caplog.at_level("INFO", logger="graspexp"):
+        run(small_cfg(*COLLECT, "collect.num_grasps=10", *tracking_overrides(tmp_path)), tmp_path / "run")
+    last = caplog.records[-1].getMessage()
+    said = f"done: this run's files are in {tmp_path / 'run'} (MLflow run "
+    assert last.startswith(said) and last.endswith(f" at sqlite:///{tmp_path}/mlflow.db)"), last
+    run_id = last.removeprefix(said).split()[0]
+    assert mlflow.MlflowClient(f"sqlite:///{tmp_path}/mlflow.db").get_run(run_id).info.status == "FINISHED"

@@ -34,7 +34,8 @@ NOT_RUN = {
 SERVERS = {("mlflow", "ui"), ("mkdocs", "serve")}
 # Appended unless the command sets the key itself: a run of seconds (16 grasps still give debug=small's 2 folds both
 # labels), with no pictures.
-SMALL = ["debug=small", "collect.num_grasps=16", "evaluate.num_grasps=4", "render.enabled=false"]
+SMALL = ["debug=small", "sampler=hemisphere_wide", "collect.num_grasps=16", "evaluate.num_grasps=4",
+         "render.enabled=false"]
 FENCE = re.compile(r"^```(?P<lang>\w+)\n(?P<body>.*?)^```", re.MULTILINE | re.DOTALL)
 
 

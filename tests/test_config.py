@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 import pytest
+from omegaconf import DictConfig
 
 from conftest import compose_config, options, spec_of, train_settings, validate
 from graspexp.core.errors import ConfigError
@@ -134,3 +135,20 @@ def test_a_tracking_uri_mlflow_cannot_open_is_one_line_naming_the_schemes(uri: s
                                  "databricks://profile"])
 def test_every_scheme_mlflow_stores_runs_in_is_accepted(uri: str) -> None:
     assert Settings.from_config(compose_config([f"tracking.uri={uri}"])).tracking.uri == uri
+
+
+@pytest.mark.parametrize(("overrides", "sampler"), [([], "hemisphere"), (["experiment=novel_objects"], "antipodal"),
+                                                    (["sampler=surface_normal"], "surface_normal")])
+def test_debug_small_makes_a_run_small_and_changes_nothing_studied(overrides: list[str], sampler: str) -> None:
+    full, small = compose_config(overrides), compose_config([*overrides, "debug=small"])
+    assert small.sampler == full.sampler and small.sampler.type == sampler
+    def studied(cfg: DictConfig) -> tuple:  # a set's limit is how many of its objects: the run's size
+        return cfg.gripper, {key: value for key, value in cfg.object.items() if key != "limit"}, cfg.features, \
+            cfg.protocol.approach_speed
+
+    assert studied(small) == studied(full)
+
+    def grasps(cfg: DictConfig) -> int:  # in all: per object times objects
+        return cfg.collect.num_grasps * (cfg.object.get("limit") or 1)
+
+    assert grasps(small) < grasps(full) and small.protocol.hold_duration < full.protocol.hold_duration

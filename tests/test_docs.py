@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import re
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -37,6 +39,16 @@ def test_the_guides_generated_tables_are_current(page: str) -> None:
     text = (ROOT / page).read_text()
     assert BLOCK.search(text), f"{page} has no generated block"
     assert rewrite(text) == text, "regenerate them: python -m graspexp.reference --pages"
+
+
+def test_the_reference_command_answers_help_and_writes_no_file_of_an_option(tmp_path: Path) -> None:
+    command = [sys.executable, "-m", "graspexp.reference"]
+    helped = subprocess.run([*command, "--help"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert helped.returncode == 0 and helped.stdout.startswith("usage: python -m graspexp.reference")
+    assert "--pages" in helped.stdout
+    wrong = subprocess.run([*command, "--pgs"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert wrong.returncode == 2 and "unrecognized arguments: --pgs" in wrong.stderr
+    assert not list(tmp_path.iterdir())
 
 
 def test_the_readme_is_a_guide() -> None:

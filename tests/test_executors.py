@@ -18,7 +18,7 @@ from graspexp.execution.driver import simulate_grasps
 from graspexp.execution.executors import LocalExecutor, ProcessExecutor
 from graspexp.sim.simulator import COLLECT_STREAM
 
-SMALL = ["debug=small", "gripper=two", "object=cube"]
+SMALL = ["debug=small", "sampler=hemisphere_wide", "gripper=two", "object=cube"]
 
 
 @pytest.mark.slow

@@ -23,6 +23,7 @@ from joblib.externals.loky import get_reusable_executor
 from omegaconf import DictConfig, open_dict
 
 from conftest import CONF, ROOT, alive, answers_ctrl_c, children, tracking_overrides
+from graspexp.cli import SWEEP_KEPT
 from graspexp.config import register_schemas
 from graspexp.core.settings import cores, process_count, share_cores
 from graspexp.launcher import JOB_MODULES, WARM_THREAD, WarmWorkers, jobs_at_once, sweep_size
@@ -127,3 +128,26 @@ def test_ctrl_c_while_a_side_by_side_sweep_starts_is_one_line_and_leaves_no_work
     while any(alive(pid) for pid in workers):
         assert time.monotonic() < deadline, "a worker outlived its sweep"
         time.sleep(0.05)
+
+
+def test_ctrl_c_while_side_by_side_jobs_collect_says_where_their_grasps_are_and_nothing_else(tmp_path: Path) -> None:
+    """Its launcher may end a worker before the job in it says what it kept, so the sweep says it too; nothing of
+    the workers is left for Python's resource tracker to warn about (a progress bar's lock was a named semaphore)."""
+    command = [sys.executable, "run.py", "-m", "hydra/launcher=side_by_side", "gripper=two", "object=cube,duck",
+               "stage=collect", "collect.num_grasps=200", "collect.progress=false", "protocol.hold_duration=0.5",
+               "executor.workers=1",
+               *tracking_overrides(tmp_path), f"hydra.sweep.dir={tmp_path / 'sweep'}"]
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=answers_ctrl_c, start_new_session=True)
+    chunks = [tmp_path / "sweep" / job / "chunks" for job in ("0_two-cube", "1_two-duck")]
+    deadline = time.monotonic() + 120
+    while not all(list((folder / "collect").glob("chunk_*.parquet")) for folder in chunks):
+        assert time.monotonic() < deadline and process.poll() is None, "the two jobs never both collected"
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    jobs = {f"interrupted: finished grasps are kept in {folder}; resume with the same command plus "
+            "collect.resume=true" for folder in chunks}
+    lines = err.splitlines()
+    assert lines[-1] == f"interrupted{SWEEP_KEPT}" and set(lines[:-1]) <= jobs, err

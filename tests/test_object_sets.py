@@ -18,7 +18,7 @@ from graspexp.stages import run
 from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
 
-TINY = ["debug=small", "gripper=two", "stage=collect", "collect.num_grasps=6", "tracking.enabled=false",
+TINY = ["debug=small", "sampler=hemisphere_wide", "gripper=two", "stage=collect", "collect.num_grasps=6", "tracking.enabled=false",
         "executor.workers=2"]
 
 
@@ -32,6 +32,19 @@ def test_a_members_rows_are_those_of_a_run_of_that_object_alone(tmp_path: Path) 
     pd.testing.assert_frame_equal(member, alone)  # every column, every float bit for bit
     assert sorted(path.name for path in (tmp_path / "set" / "chunks").iterdir()) == ["collect-random_0",
                                                                                       "collect-random_10"]
+
+
+def test_a_resumed_set_says_so_in_one_line_per_stage(tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    outputs = tmp_path / "outputs"
+    common = [*TINY, "object=random_set", "object.split=test", "object.limit=3", f"paths.outputs={outputs}",
+              "collect.resume=true"]
+    run(compose_config(common), outputs / "runs" / "first")
+    caplog.clear()
+    with caplog.at_level(logging.INFO, logger="graspexp"):
+        run(compose_config(common), outputs / "runs" / "second")
+    lines = [record.getMessage() for record in caplog.records if record.getMessage().startswith("resum")]
+    assert lines == [f"resume: 3 finished collect chunks of 3 of 3 objects taken from {outputs / 'runs' / 'first'}",
+                     "resuming: 18 of 18 grasps already done in 3 objects' chunk folders"]
 
 
 def test_the_random_split_is_pybullet_datas() -> None:
@@ -103,7 +116,7 @@ def test_an_object_set_runs_only_what_is_built_for_it(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_a_model_of_training_objects_is_evaluated_on_objects_it_has_not_seen(tmp_path: Path) -> None:
-    small = ["debug=small", "gripper=two", "tracking.enabled=false", "executor.workers=2", "evaluate.num_grasps=5",
+    small = ["debug=small", "sampler=hemisphere_wide", "gripper=two", "tracking.enabled=false", "executor.workers=2", "evaluate.num_grasps=5",
              "classifier.grid=[{n_estimators:[10]}]", "train.outer_folds=2", "collect.num_grasps=12"]
     train_objects = ["object=random_set", "object.split=train", "object.indices=[4,5]"]
     run(compose_config([*small, *train_objects, "stage=collect"]), tmp_path / "train")
@@ -121,6 +134,19 @@ def test_a_model_of_training_objects_is_evaluated_on_objects_it_has_not_seen(tmp
     with pytest.raises(ConfigError, match="random_5"):  # an evaluation object it was trained on
         run(compose_config([*small, "object=random_set", "object.indices=[5,50]", "stage=evaluate",
                             f"evaluate.model={model}"]), tmp_path / "overlap", chosen={"object"})
+    # One rule for a set and a single object it did not see: the duck is evaluated as the test set was (before, it
+    # was refused with the scene-mismatch error of a model evaluated elsewhere by mistake).
+    duck = run(compose_config([*small, "object=duck", "stage=evaluate", f"evaluate.model={model}"]), tmp_path / "duck",
+               chosen={"object"})
+    assert duck["eval/grasps"] > 0
+    # A pose model of one object knows that object's frame alone: on another it is still refused.
+    run(compose_config([*small, "object=duck", "stage=collect", "collect.num_grasps=40"]), tmp_path / "duck_grasps")
+    run(compose_config([*small, "object=duck", "stage=train", f"train.dataset={tmp_path / 'duck_grasps' / 'dataset.parquet'}"]),
+        tmp_path / "duck_model")
+    with pytest.raises(ConfigError, match=r"(?s)evaluate\.model=.*object\.name 'duck' vs 'cube'.*evaluate\.other_scene=true"):
+        run(compose_config([*small, "object=cube", "stage=evaluate",
+                            f"evaluate.model={tmp_path / 'duck_model' / 'model.skops'}"]), tmp_path / "cube",
+            chosen={"object"})
 
 
 def test_an_evaluation_prepares_only_the_objects_it_evaluates(tmp_path: Path) -> None:

@@ -35,9 +35,9 @@ from ray.cluster_utils import Cluster  # only once Ray is known to be there
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not loopback_only(), reason="Ray runs only on loopback here: "
                                 "python tests/netns.py python -m pytest tests/test_ray.py")]
 
-SET = ["debug=small", "gripper=two", "stage=collect", "tracking.enabled=false", "object=random_set",
+SET = ["debug=small", "sampler=hemisphere_wide", "gripper=two", "stage=collect", "tracking.enabled=false", "object=random_set",
        "object.split=test", "object.limit=3", "collect.num_grasps=8", "executor.chunk_size=4"]
-ONE = ["debug=small", "gripper=two", "object=cube", "stage=collect", "tracking.enabled=false",
+ONE = ["debug=small", "sampler=hemisphere_wide", "gripper=two", "object=cube", "stage=collect", "tracking.enabled=false",
        "collect.num_grasps=40", "executor.chunk_size=4"]
 
 

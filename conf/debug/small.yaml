@@ -1,13 +1,12 @@
 # @package _global_
-# A small run to try things, whatever the gripper, object and classifier: 40 grasps of the wide hemisphere, 10
-# fresh ones, a 0.5 s hold, one process, one tuning candidate, 2 folds x 1 repeat.
+# A small run to try things, whatever the gripper, object, sampler and classifier: 40 grasps, 10 fresh ones, a 0.5 s
+# hold, one process, one tuning candidate, 2 folds x 1 repeat.
 #   python run.py debug=small
-# The wide hemisphere's failures are common, so both labels occur (another sampler= replaces it). The one tuning
-# candidate is the classifier's own params. The held-out estimate is 2 stratified folds, once (train.outer_folds,
-# train.repeats: not the default 5 folds x 3 repeats; with one repeat the train/*_std metrics are 0), each training
-# part tuned on 2 inner folds (train.cv_folds). The tests start from it too.
-defaults:
-  - override /sampler: hemisphere_wide
+# It makes a run small and changes nothing of what is studied: the sampler is the run's own. A hand and object that
+# rarely fail (the PR2 on the duck: 1 failure in 40) give too few of one label to train on: the train stage says so;
+# sampler=hemisphere_wide fails often, and the tests take it. The one tuning candidate is the classifier's own params.
+# The held-out estimate is 2 stratified folds, once (train.outer_folds, train.repeats: not the default 5 folds x 3
+# repeats; with one repeat the train/*_std metrics are 0), each training part tuned on 2 inner folds (train.cv_folds).
 collect:
   num_grasps: 40
   progress: false

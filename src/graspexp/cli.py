@@ -26,6 +26,9 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("graspexp")
 INTERRUPTED = 130  # the shell's status for a process ended by SIGINT
+# A side-by-side sweep's launcher may end its workers before their jobs say what they kept: the sweep says it once.
+SWEEP_KEPT = ": each job's finished grasps are kept in its folder's chunks/; resume with the same command plus " \
+             "collect.resume=true"
 
 
 def _interrupt(signum: int, frame: object) -> None:
@@ -36,17 +39,19 @@ def entry(config_dir: Path) -> None:
     """run.py's body: Hydra parses the command line and composes `config_dir` over the settings' schemas."""
     import hydra
 
-    from graspexp.config import check_keys, register_schemas
+    from graspexp.config import check_keys, plugins_in, register_schemas
+    from graspexp.core.registry import import_plugins
 
     try:
+        import_plugins(plugins_in(sys.argv[1:]))  # their types' schemas, which their options name, before Hydra
         register_schemas()
         check_keys(sys.argv[1:], config_dir)
         hydra.main(version_base="1.3", config_path=str(config_dir), config_name="config")(main)()
     except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(error.exit_status)
-    except KeyboardInterrupt:  # before a job starts, or in a multirun's parent: each job says what it kept
-        print("interrupted", file=sys.stderr)
+    except KeyboardInterrupt:  # before a job starts, or in a multirun's parent
+        print(f"interrupted{SWEEP_KEPT if _multirun(sys.argv[1:]) else ''}", file=sys.stderr)
         sys.exit(INTERRUPTED)
     finally:
         _freeze_heap()  # a multirun's parent too
@@ -98,6 +103,11 @@ def main(cfg: DictConfig) -> float | None:
     finally:
         _freeze_heap()
     return None
+
+
+def _multirun(arguments: list[str]) -> bool:
+    return any(argument in ("-m", "--multirun") or argument.startswith("hydra.mode=MULTIRUN")
+               for argument in arguments)
 
 
 def _freeze_heap() -> None:

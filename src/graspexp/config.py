@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from graspexp.core.errors import ConfigError
+from graspexp.core.registry import import_plugins
 from graspexp.core.settings import as_config, declared_fields, parsed_overrides
 
 if TYPE_CHECKING:
@@ -41,6 +42,7 @@ def compose(overrides: Sequence[str] = (), config_dir: Path = CONF_DIR) -> DictC
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf, open_dict
 
+    import_plugins(plugins_in(overrides))  # their types' schemas, which options name, stored before composing
     register_schemas()
     with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
         cfg = hydra_compose(config_name="config", overrides=list(overrides), return_hydra_config=True)
@@ -50,6 +52,16 @@ def compose(overrides: Sequence[str] = (), config_dir: Path = CONF_DIR) -> DictC
         for key in _option_names(OmegaConf.to_container(cfg, resolve=False)):  # resolved now: the next compose
             OmegaConf.update(cfg, key, OmegaConf.select(cfg, key))  # sets another Hydra config
     return cfg
+
+
+def plugins_in(arguments: Sequence[str]) -> list[str]:
+    """The `plugins=[...]` a command line gives (any other way of setting them is read once composed)."""
+    given = [argument for argument in arguments if "=" in argument and argument.lstrip("+~").startswith("plugins=")]
+    found: list[str] = []
+    for override in parsed_overrides(given):
+        value = override.value()
+        found += [str(item) for item in (value if isinstance(value, list) else [value])]
+    return found
 
 
 def _option_names(node: Any, prefix: str = "") -> Iterator[str]:
@@ -137,6 +149,11 @@ def check_keys(arguments: Sequence[str], config_dir: Path = CONF_DIR) -> None:
     from omegaconf.errors import OmegaConfBaseException
 
     given = [argument for argument in arguments if "=" in argument and argument[0] != "-"]
+    for argument in given:
+        key, _, value = argument.partition("=")
+        if value.startswith("~") and not key.startswith("~"):  # the shell leaves it; Hydra's parser refuses it
+            raise ConfigError(key.lstrip("+"), value, f"a path Hydra's command line can read: {key}=$HOME"
+                              f"{value[1:]}, or \"{key}='{value}'\" (quoted for the shell and for Hydra)")
     try:
         overrides = parsed_overrides(given)
         keys = [(o, argument.split("=", 1)[1] if o.is_sweep_override() else o.value())

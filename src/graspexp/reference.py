@@ -13,6 +13,7 @@ Tests compare the committed pages with fresh ones.
 
 from __future__ import annotations
 
+import argparse
 import copy
 import dataclasses
 import functools
@@ -288,11 +289,23 @@ def reference() -> str:
     return "\n".join(out).rstrip() + "\n"
 
 
-if __name__ == "__main__":
-    if sys.argv[1:] == ["--pages"]:
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m graspexp.reference",
+                                     description="Write the config reference, or the guides' generated blocks.")
+    what = parser.add_mutually_exclusive_group()
+    what.add_argument("output", nargs="?", type=Path,
+                      help="the file to write the config reference to (default: standard output)")
+    what.add_argument("--pages", action="store_true",
+                      help="rewrite the generated blocks of " + ", ".join(PAGES) + " in place")
+    arguments = parser.parse_args(argv)
+    if arguments.pages:
         for page in PAGES:
             (ROOT / page).write_text(rewrite((ROOT / page).read_text()))
-    elif len(sys.argv) > 1:
-        Path(sys.argv[1]).write_text(reference())
+    elif arguments.output is not None:
+        arguments.output.write_text(reference())
     else:
         sys.stdout.write(reference())
+
+
+if __name__ == "__main__":
+    main()

@@ -31,6 +31,13 @@ class ConfigError(GraspexpError):
     def __reduce__(self) -> tuple[Any, ...]:  # raised in a worker process, read in the driver's: pickled with its args
         return type(self), (self.key, self.value, self.allowed, self.hint)
 
+    def moved(self, prefix: str, to: str) -> ConfigError:
+        """The same error for a key the user set as `to...`, where the code checked it as `prefix...` (the object
+        keys evaluate.objects changes are checked as object keys)."""
+        if not self.key.startswith(prefix):
+            return self
+        return ConfigError(to + self.key.removeprefix(prefix), self.value, self.allowed, self.hint)
+
 
 class RunFault(GraspexpError):
     """The run could not go on for a reason outside its config (the disk, the tracking server, the

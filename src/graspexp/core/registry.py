@@ -2,13 +2,57 @@
 
 from __future__ import annotations
 
+import hashlib
 import importlib
+import importlib.util
 import pkgutil
+import sys
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Lookup, check_section, declared_fields, plain
+
+_plugins: dict[str, str] = {}  # each plugin imported in this process -> the module it became
+
+
+def import_plugins(entries: Sequence[str], key: str = "plugins") -> None:
+    """Import a researcher's own modules, so the types and stages they register are found like graspexp's own: a
+    dotted module name importable here, a `.py` file, or a folder of them (`~` expanded, relative to the working
+    directory). Each is imported once per process; one that does not import is a ConfigError naming it."""
+    for entry in entries:
+        if str(entry) in _plugins:
+            continue
+        path = Path(str(entry)).expanduser()
+        files = sorted(path.glob("*.py")) if path.is_dir() else [path] if path.suffix == ".py" else []
+        if path.suffix == ".py" and not path.is_file():
+            raise ConfigError(key, str(entry), "a module name, or an existing .py file or folder of them", "not found")
+        try:
+            if not files:
+                _plugins[str(entry)] = importlib.import_module(str(entry)).__name__
+            for file in files:
+                _plugins[str(entry)] = _import_file(file.resolve())
+        except ConfigError:
+            raise
+        except Exception as error:  # noqa: BLE001 - whatever the researcher's module raises: named, in one line
+            raise ConfigError(key, str(entry), "a module of one's own that imports",
+                              f"{type(error).__name__}: {error}") from error
+
+
+def _import_file(path: Path) -> str:
+    """A .py file imported as a module named after its path, the same name in every process (a worker's too)."""
+    name = f"graspexp_plugin_{path.stem}_{hashlib.sha256(str(path).encode()).hexdigest()[:8]}"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[name]
+            raise
+    return name
 
 
 class Registry:

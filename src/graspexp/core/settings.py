@@ -9,6 +9,7 @@ what is allowed; the config reference in the docs is generated from the same dec
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import inspect
 import operator
 import os
@@ -146,7 +147,9 @@ def check_section(section: str, target: Any, values: Mapping[str, Any], lookup: 
     fields = {name: field for name, field in declared_fields(target).items() if name not in runtime}
     for name, value in values.items():
         if name not in fields:
-            raise ConfigError(f"{section}.{name}", value, f"one of the keys {', '.join(sorted(fields))}")
+            close = difflib.get_close_matches(name, sorted(fields), n=1, cutoff=0.6)
+            raise ConfigError(f"{section}.{name}", value, f"one of the keys {', '.join(sorted(fields))}"
+                              + (f" (did you mean {close[0]}?)" if close else ""))
         check_value(f"{section}.{name}", value, fields[name].kind, fields[name].spec, lookup)
     for name, field in fields.items():
         if field.default is inspect.Parameter.empty and name not in values:

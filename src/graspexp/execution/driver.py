@@ -58,6 +58,14 @@ def run_chunked(spec: SceneSpec, task: Task, grasp_ids: list[int], store: ChunkS
     return run_parts([Part(spec, grasp_ids, store)], task, executor, progress, fresh_processes, stop)[0]
 
 
+class _Bar(tqdm):
+    """A progress bar locked by a thread lock only. tqdm's default lock also holds a multiprocessing lock, a named
+    semaphore, which a sweep's joblib worker, ended by its launcher at Ctrl-C, leaves behind: Python then warns of
+    leaked semaphores. A bar is written by one process here, so it needs no lock across processes."""
+
+    _lock = threading.RLock()
+
+
 def _chunks(parts: list[Part], size: int) -> list[Chunk]:
     """The chunks still to run, part by part, once the failed grasps of earlier runs are forgotten; one log line for
     what a resume takes over."""
@@ -92,7 +100,7 @@ def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, p
     def described() -> str:
         return "grasps" if len(parts) == 1 else f"{len(parts) - len(+left)}/{len(parts)} objects, grasps"
 
-    bar = tqdm(total=total, initial=total - sum(len(chunk) for _, chunk in chunks), unit="grasp", leave=False,
+    bar = _Bar(total=total, initial=total - sum(len(chunk) for _, chunk in chunks), unit="grasp", leave=False,
                desc=described(), disable=not progress)
     specs = [part.spec for part in parts]
     started, before = time.perf_counter(), executor.tally.grasps

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 from threadpoolctl import threadpool_limits
 
+from graspexp.core.registry import import_plugins
 from graspexp.sim.simulator import SceneSpec, Simulator
 
 if TYPE_CHECKING:
@@ -34,6 +35,7 @@ def prepare(specs: list[SceneSpec], worlds: int) -> None:
     pools would only oversubscribe the cores."""
     global _worlds
     threadpool_limits(1)
+    import_plugins([plugin for spec in specs for plugin in spec.plugins])  # a researcher's own types, as the job's
     while _simulators:
         _simulators.popitem()[1].close()
     _specs[:] = specs

@@ -146,7 +146,28 @@ def check_trainable(dataset: pd.DataFrame, settings: TrainSettings, source: str)
         found = ", ".join(f"{int(n)} {'positives' if label else 'negatives'}" for label, n in counts.items())
         raise ConfigError("train.dataset", f"{source} ({found or 'no usable rows'})",
                           f"at least {needed} grasps of each label for train.cv_folds={settings.cv_folds}",
-                          "collect more grasps (collect.num_grasps) or change the sampler so both outcomes occur")
+                          "collect more grasps (collect.num_grasps), or take a sampler whose grasps fail more often "
+                          "(sampler=hemisphere_wide does) so both outcomes occur")
+
+
+def check_planned(objects: int, rows: int, settings: TrainSettings, inner_folds: bool) -> None:
+    """What can be known of a training before its grasps are collected, from how many `objects` and `rows` it will
+    have: folds split by object need that many objects in every part, and each label needs `min_per_label` rows."""
+    if objects > 1 and settings.scheme == "repeated_kfold" and settings.outer_folds > objects:
+        raise ConfigError("train.outer_folds", settings.outer_folds, f"at most the {objects} objects of the dataset "
+                          "(its folds are split by object)", "lower it, or collect on more objects")
+    if objects > 1 and inner_folds:
+        held_out = math.ceil(objects * settings.test_size) if settings.scheme == "splits" else \
+            math.ceil(objects / settings.outer_folds)
+        if settings.cv_folds > objects - held_out:
+            raise ConfigError("train.cv_folds", settings.cv_folds, f"at most the {objects - held_out} objects of a "
+                              f"training part of {objects} objects (its inner folds are split by object)",
+                              "lower it, or collect on more objects")
+    if rows < 2 * min_per_label(settings):
+        raise ConfigError("collect.num_grasps", rows if objects == 1 else f"{rows // objects} x {objects} objects",
+                          f"at least {2 * min_per_label(settings)} grasps in all: {min_per_label(settings)} of each "
+                          f"label for train.cv_folds={settings.cv_folds}, whatever the outcomes",
+                          "collect more grasps, or lower train.cv_folds")
 
 
 def out_of_bag(tunable: TunableClassifier, settings: TrainSettings) -> bool:

@@ -51,6 +51,7 @@ class SceneSpec:
     seed: int
     assets: str  # where generated files go (paths.assets): not of the scene, the trials are the same
     robustness: Perturbations = Perturbations()
+    plugins: tuple[str, ...] = ()  # the researcher's own modules its components come from, for a worker to import
 
 
 class Simulator:

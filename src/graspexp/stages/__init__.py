@@ -70,6 +70,8 @@ def _run_stages(job: Job, stages: tuple[Stage, ...]) -> None:
             stage.run(job)
             job.log_metrics("time", clock.stop().metrics(stage.name))
             job.write_metrics()
+        tracked = f" (MLflow run {job.tracker.run_id} at {job.tracker.uri})" if job.tracker.run_id else ""
+        log.info("done: this run's files are in %s%s", job.run_dir, tracked)
 
 
 def _start(job: Job, stage: Stage, *ahead_of: Stage | None) -> Clock:

@@ -108,24 +108,38 @@ class Job:
     def member_stores(self, name: str, stream: int, scene: Scene | None = None) -> list[tuple[Scene, ChunkStore]]:
         """Each object's scene (the job's, or `scene`'s) and resumed store, named as its library names it."""
         scene = scene or self.scene
-        return [(member, self.resumed_store(scene.library.store_name(name, member.object.name), stream, member.spec))
-                for member in scene.members]
+        members = [(member, self.chunk_store(scene.library.store_name(name, member.object.name), stream, member.spec))
+                   for member in scene.members]
+        self._resume(name, [store for _, store in members])
+        return members
 
     def resumed_store(self, name: str, stream: int, spec: SceneSpec | None = None) -> ChunkStore:
-        """This job's chunk store for `name`; with `collect.resume`, holding the finished chunks of an earlier
-        run with the same scene (the latest under outputs/, or the run directory given), so only the missing
-        grasps are simulated. Evaluation's fresh grasps resume the same way: comparing classifiers on one
-        dataset then simulates its fresh grasps once."""
+        """This job's chunk store for `name`, resumed (`_resume`)."""
         store = self.chunk_store(name, stream, spec)
-        resume, paths = self.settings.collect.resume, self.settings.paths
-        if resume:
-            earlier = Path(str(resume)) / "chunks" / name if resume is not True else \
-                find_resumable([Path(paths.runs), Path(paths.multirun)], store)
-            if earlier is None:
-                log.warning("resume: no earlier %s chunks with this config under %s", name, paths.outputs)
-            elif earlier.resolve() != store.folder.resolve():
-                log.info("resume: %d finished %s chunks taken from %s", store.adopt(earlier), name, earlier)
+        self._resume(name, [store])
         return store
+
+    def _resume(self, stage: str, stores: list[ChunkStore]) -> None:
+        """With `collect.resume`, each store takes the finished chunks of an earlier run with the same scene (the
+        latest under outputs/, or in the run directory given), so only the missing grasps are simulated; one log line
+        for the stage's stores. Evaluation's fresh grasps resume the same way: comparing classifiers on one dataset
+        then simulates its fresh grasps once."""
+        resume, paths = self.settings.collect.resume, self.settings.paths
+        if not resume:
+            return
+        adopted, found, sources = 0, 0, set()
+        for store in stores:
+            earlier = Path(str(resume)) / "chunks" / store.folder.name if resume is not True else \
+                find_resumable([Path(paths.runs), Path(paths.multirun)], store)
+            if earlier is not None and earlier.is_dir() and earlier.resolve() != store.folder.resolve():
+                adopted, found = adopted + store.adopt(earlier), found + 1
+                sources.add(earlier.parent.parent)
+        if not sources:
+            log.warning("resume: no earlier %s chunks with this config under %s", stage, paths.outputs)
+            return
+        objects = f" of {found} of {len(stores)} objects" if len(stores) > 1 else ""
+        where = next(iter(sources)) if len(sources) == 1 else f"{len(sources)} earlier runs"
+        log.info("resume: %d finished %s chunks%s taken from %s", adopted, stage, objects, where)
 
     def simulated(self, members: list[tuple[Scene, ChunkStore]], stream: int, ids: list[int],
                   stop: threading.Event | None = None) -> list[pd.DataFrame]:

@@ -9,6 +9,7 @@ declared constructor. A bad value fails here, before anything is simulated, writ
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, is_dataclass
 from typing import Annotated, Any
@@ -17,8 +18,8 @@ from omegaconf import DictConfig
 from omegaconf.errors import OmegaConfBaseException
 
 from graspexp.core.errors import ConfigError
-from graspexp.core.registry import Registry
-from graspexp.core.settings import Spec, check_value, declared_fields, plain, settings_from
+from graspexp.core.registry import Registry, import_plugins
+from graspexp.core.settings import NO_SPEC, Spec, check_value, declared_fields, plain, settings_from
 from graspexp.execution.registries import EXECUTORS
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.sim.physics import PhysicsSettings
@@ -63,6 +64,10 @@ class Settings:
     render: RenderSettings
     tracking: TrackingSettings
     paths: PathSettings
+    plugins: Annotated[tuple[str, ...], Spec(
+        "modules of your own that register component types or stages, imported before anything else is read: "
+        "dotted module names, .py files or folders of them (docs/how-to/extend.md)",
+        allowed="a list of module names or paths")] = ()
     stages: dict[str, Any] = field(default_factory=dict, repr=False)  # each stage's sections, by name (`collect`)
     config: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
@@ -78,6 +83,9 @@ class Settings:
         """Check every key of the composed config and build the settings; the first bad value is a ConfigError."""
         values = _resolved(cfg)
         lookup = _lookup(values)
+        plugins = values.get("plugins") or []
+        check_value("plugins", plugins, tuple[str, ...], NO_SPEC, lookup)
+        import_plugins(plugins)  # before any type or stage is looked up
         stages = stage_sections()
         known = {*(name for name in declared_fields(cls) if name not in OWN), *stages}
         for key, value in values.items():
@@ -112,9 +120,21 @@ def sections() -> dict[str, type]:
 
 def _resolved(cfg: DictConfig | Mapping[str, Any]) -> dict[str, Any]:
     try:
-        return {key: value for key, value in plain(cfg).items() if key != "hydra"}
+        return {key: _home_expanded(value) for key, value in plain(cfg).items() if key != "hydra"}
     except OmegaConfBaseException as error:  # e.g. an interpolation naming a key that does not exist
         raise ConfigError(error.full_key or "config", str(error).splitlines()[0], "a value that resolves") from error
+
+
+def _home_expanded(value: Any) -> Any:
+    """`value` with every path that starts with `~` (a folder of meshes, a model, a run to resume) under the home
+    folder it names, as a shell would have written it."""
+    if isinstance(value, str) and value.startswith("~"):
+        return os.path.expanduser(value)
+    if isinstance(value, Mapping):
+        return {key: _home_expanded(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_home_expanded(item) for item in value]
+    return value
 
 
 def _lookup(values: Mapping[str, Any]) -> Any:

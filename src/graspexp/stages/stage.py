@@ -41,12 +41,14 @@ class Source:
     """The input whose scene the stage takes when it runs alone: the scene its file carries (`scene(value)`; None
     for a file that carries none) replaces the configured one where the command line does not set it. `allowed`, a
     settings key (`evaluate.other_scene`) that lets the command line set another on purpose; `seed`: the seed too (a
-    replayed grasp is drawn from its file's)."""
+    replayed grasp is drawn from its file's); `novel`: for a model that may be evaluated on objects it never saw,
+    the objects it was trained on ([] where it does not say), else None."""
 
     input: Input
     scene: Callable[[str], Mapping[str, Any] | None]
     allowed: str | None = None
     seed: bool = False
+    novel: Callable[[str], list[str] | None] | None = None  # a model's objects, if it may be asked of others
 
 
 Check = Callable[[Scene, Path, Sequence[str]], None]  # (the job's scene, its run folder, the stages it runs)

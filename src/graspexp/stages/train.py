@@ -23,7 +23,14 @@ from graspexp.learn.geometry import surface_step
 from graspexp.learn.models import model_features, save_model, with_scene
 from graspexp.learn.plots import save_approach_map, save_confusion_matrix
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
-from graspexp.learn.training import TrainResult, TrainSettings, check_trainable, out_of_bag, train_classifier
+from graspexp.learn.training import (
+    TrainResult,
+    TrainSettings,
+    check_planned,
+    check_trainable,
+    out_of_bag,
+    train_classifier,
+)
 from graspexp.stages.job import Job
 from graspexp.stages.pictures import of_scene, save_grasp_views_of
 from graspexp.stages.scene import Scene
@@ -100,19 +107,29 @@ def _trained(job: Job, dataset: pd.DataFrame, features: Any, stage: str) -> Trai
     if job.ahead and scheme.n_jobs == "auto":  # the fresh grasps' workers have their cores: fit on those left
         scheme = replace(scheme, n_jobs=max(1, scheme.processes - job.executor.workers))
     result = train_classifier(dataset, CLASSIFIERS.build(s.classifier, features=features, seed=s.seed), scheme, s.seed)
-    with_scene(result.model, job.scene.record)
+    objects = sorted(dataset["object"].astype(str).unique()) if "object" in dataset else None
+    with_scene(result.model, job.scene.record, objects)
     job.log_metrics(stage, result.metrics)
     return result
 
 
 def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     """scikit-learn judges the classifier's values; train.tuning=oob needs a classifier that bags; a dataset given
-    can be trained on; a feature set that reads the object's rest needs one object."""
+    can be trained on, and so can the one the job will collect, as far as its objects and grasps tell before the
+    first grasp (folds split by object, a label's fewest grasps); a feature set that reads the object's rest needs
+    one object."""
     s = scene.settings
     check_classifier(s.classifier, s.seed)
-    out_of_bag(CLASSIFIERS.build(s.classifier, features=list(POSE_COLUMNS), seed=s.seed), s.train)
+    bagged = out_of_bag(CLASSIFIERS.build(s.classifier, features=list(POSE_COLUMNS), seed=s.seed), s.train)
+    inner_folds = not bagged or s.train.decision_threshold == "tuned"
     if s.train.dataset is not None:
-        check_trainable(load_dataset(s.train.dataset, KEY), s.train, str(s.train.dataset))
+        dataset = load_dataset(s.train.dataset, KEY)
+        check_trainable(dataset, s.train, str(s.train.dataset))
+        objects = int(dataset["object"].nunique()) if "object" in dataset else 1
+        check_planned(objects, len(dataset), s.train, inner_folds)
+    elif "collect" in stages:  # the objects it will collect on, prepared by now, and its grasps per object
+        objects = len(scene.members)
+        check_planned(objects, objects * s.collect.num_grasps, s.train, inner_folds)
     if len(scene.library) > 1 and "rest_rpy" in declared_fields(FEATURES.get(s.features["type"])):
         raise ConfigError("features", s.features["type"], "a feature set that reads no object's rest for an object "
                           "set (pose or rotation): its members rest each their own way")

@@ -66,7 +66,7 @@ class ParallelJaw(JointedHand):
     Parameters = ParallelJawParameters
 
     def __init__(self, name: str, cache_dir: str, physics: PhysicsSettings = PhysicsSettings(), **parameters: Any) -> None:
-        p = ParallelJawParameters(**parameters)
+        p = self.Parameters(**parameters)
         span = p.max_opening + 2.0 * p.finger_thickness
         palm = (p.finger_width + 0.01, span + 0.01, 0.03) if p.palm_size is None else tuple(map(float, p.palm_size))
         if min(palm) <= 0 or palm[1] < span - 1e-9:

@@ -27,6 +27,13 @@ from graspexp.sim.registries import OBJECTS
 Limit = Annotated[int | None, Spec("the first N members only, for a quick try; null: all", ge=1)]
 
 
+def _first(members: list[Any], limit: int | None, where: str) -> list[Any]:
+    """The first `limit` members (all for null); a limit beyond them is a mistake, not a smaller set."""
+    if limit is not None and limit > len(members):
+        raise ConfigError("object.limit", limit, f"at most the {len(members)} objects {where}, or null for all")
+    return members[:limit] if limit is not None else members
+
+
 class ObjectLibrary:
     """Object types by name, in order: each `entry` the config of one type (its `name` the one its rows record),
     and the library's own `name`, which runs use."""
@@ -112,7 +119,7 @@ class RandomSet(ObjectLibrary):
                                   f"{outside} are out of range")
             wanted = set(map(int, p.indices))
             chosen = [i for i in chosen if i in wanted]
-        chosen = chosen[:p.limit] if p.limit is not None else chosen
+        chosen = _first(chosen, p.limit, f"of split {p.split}" + (" among object.indices" if p.indices else ""))
         shared = _shared(p, ObjectParameters)
         members = [{**_member("random_urdf", RandomObjectParameters(**shared, index=i)), "name": random_object_name(i)}
                    for i in chosen]
@@ -142,7 +149,7 @@ class MeshFolder(ObjectLibrary):
         if not folder.is_dir():
             raise ConfigError("object.folder", p.folder, "an existing folder of OBJ, STL or PLY files", "not found")
         files = sorted(path for path in folder.iterdir() if path.suffix.lower() in MESH_SUFFIXES)
-        files = files[:p.limit] if p.limit is not None else files
+        files = _first(files, p.limit, f"in {p.folder}") if files else files
         shared = _shared(p, MeshParameters)
         members = [{**_member("mesh_object", MeshObjectParameters(**shared, mesh=str(path))), "name": path.stem}
                    for path in files]
@@ -165,6 +172,6 @@ class ObjectList(ObjectLibrary):
 
     def __init__(self, name: str, **parameters: Any) -> None:
         p = ObjectListParameters(**parameters)
-        chosen = list(p.members.items())[:p.limit] if p.limit is not None else list(p.members.items())
+        chosen = _first(list(p.members.items()), p.limit, "of object.members")
         super().__init__(name, [{**config, "name": key} for key, config in chosen], "object.members", dict(p.members),
                          "none given")

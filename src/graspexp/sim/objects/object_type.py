@@ -180,6 +180,7 @@ class Rest:
     state: BodyState
     centre_local: tuple[float, float, float]
     approach_depth: float
+    radius: float  # m: half the diagonal of its bounding box at rest, for pictures
 
     @property
     def pose(self) -> Pose:
@@ -223,7 +224,8 @@ def settle(client: BulletClient, physics: PhysicsSettings, kind: ObjectType) -> 
     linear, angular = client.getBaseVelocity(body)
     pose = obj.frame()
     centre = tuple((a + b) / 2.0 for a, b in zip(low, high))
-    return Rest(BodyState(pose, tuple(linear), tuple(angular)), (pose.inverse() * Pose(centre)).position, depth)
+    radius = math.dist(low, high) / 2.0
+    return Rest(BodyState(pose, tuple(linear), tuple(angular)), (pose.inverse() * Pose(centre)).position, depth, radius)
 
 
 def rest_alone(physics: PhysicsSettings, kind: ObjectType) -> Rest:
