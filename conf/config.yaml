@@ -7,6 +7,7 @@ defaults:
   - gripper: three
   - object: duck
   - sampler: hemisphere
+  - camera: none
   - features: pose
   - classifier: random_forest
   - executor: processes

@@ -48,7 +48,7 @@ def main() -> None:
         for grasp_id in outcomes.index:
             candidate = simulator.candidate(COLLECT_STREAM, int(grasp_id))
             first, second, axes, _ = draws[-1]
-            aim = np.asarray(sampler.surface.centre) + np.asarray(candidate.offset)
+            aim = sampler.centre + np.asarray(candidate.offset)
             k = int(np.argmin(np.linalg.norm((first + second) / 2.0 - aim, axis=1)))
             starts = [first[k] - REACH * axes[k], second[k] + REACH * axes[k]]
             hits = client.rayTestBatch([p.tolist() for p in starts], [first[k].tolist(), second[k].tolist()])

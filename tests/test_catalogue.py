@@ -51,6 +51,12 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["object=random_set", "object.limit=3", "train.outer_folds=2", "evaluate.objects={splt: test}"],
      ["evaluate.objects.splt=", "did you mean split"]),
     (["evaluate.objects=duck"], ["evaluate.objects=", "'duck'", "e.g. {split: test"]),
+    # A camera's mistakes (issue 39): what a planner reads of a camera there is not, the camera's own keys.
+    (["features=geometry", "features.source=view"], ["features.source", "view", "camera=none sees nothing",
+                                                      "camera=side"]),
+    (["sampler=view_antipodal", "gripper=panda"], ["camera=", "'none'", "a depth camera", "sampler=view_antipodal"]),
+    (["camera=side", "camera.noise=dexx"], ["camera.noise", "dexx", "none", "gaussian", "dex"]),
+    (["camera=side", "camera.distance=0.05"], ["camera.distance", "0.05", "camera.near"]),
     (["seed=abc"], ["seed", "'abc'", "an integer"]),
     (["stage=deploy"], ["stage", "deploy", "collect", "evaluate"]),
     (["collect.num_grasps=abc"], ["collect.num_grasps", "'abc'", "an integer"]),

@@ -46,8 +46,11 @@ def test_every_sampler_builds_and_samples_unit_directions(sampler: str) -> None:
 
     cfg = compose_config([f"sampler={sampler}"])
     obj = OBJECTS.build(cfg.object, cache_dir=cfg.paths.assets)  # a surface sampler takes the duck's surface, in its own frame here
-    built = build_sampler(plain(cfg.sampler), GRIPPERS.build(cfg.gripper, cache_dir=cfg.paths.assets).geometry,
-                          lambda: RestingSurface.of(obj, sampler))
+    if sampler.startswith("view_"):  # the duck as a side camera sees it at rest
+        built = Scene(Settings.from_config(compose_config([f"sampler={sampler}", "camera=side"]))).sampler
+    else:
+        built = build_sampler(plain(cfg.sampler), GRIPPERS.build(cfg.gripper, cache_dir=cfg.paths.assets).geometry,
+                              lambda: RestingSurface.of(obj, sampler), lambda: None)
     candidate = built.sample(np.random.default_rng(0))
     assert np.linalg.norm(candidate.direction) == pytest.approx(1.0)
     assert candidate.direction[2] < 0  # approaches from above

@@ -32,7 +32,7 @@ def sampler_for(gripper: str, obj: str, sampler: str, *overrides: str) -> tuple[
                                                     *overrides]))
     hand, thing = GRIPPERS.build(settings.gripper, cache_dir=settings.paths.assets), OBJECTS.build(settings.object, cache_dir=settings.paths.assets)
     surface = RestingSurface.of(thing, sampler)
-    return build_sampler(settings.sampler, hand.geometry, lambda: surface), surface, hand.geometry
+    return build_sampler(settings.sampler, hand.geometry, lambda: surface, lambda: None), surface, hand.geometry
 
 
 def hull_normals(hulls: ConvexHulls, points: np.ndarray) -> np.ndarray:
@@ -82,7 +82,7 @@ def test_the_tilt_bound_keeps_steep_pairs_out() -> None:
                                                         f"sampler.axis_tilt_max_deg={tilt}"]))
         raised = RestingSurface.of(OBJECTS.build(settings.object, cache_dir=settings.paths.assets), "antipodal", Pose((0.0, 0.0, 0.1)))
         sampler = build_sampler(settings.sampler, GRIPPERS.build(settings.gripper, cache_dir=settings.paths.assets).geometry,
-                                lambda raised=raised: raised)
+                                lambda raised=raised: raised, lambda: None)
         draws = [sampler.pairs(np.random.default_rng([5, k])) for k in range(30)]
         rises.append(np.concatenate([np.abs(axes[kept, 2]) for _, _, axes, kept in draws]))
     assert rises[0].max() <= math.sin(math.radians(10.0)) + 1e-12 and rises[1].max() > 0.9

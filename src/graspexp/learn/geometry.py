@@ -16,8 +16,10 @@ which the fingers close (TCP x for a hand without one), and their cross product.
 
 Everything is measured relative to the hand, or to `up` (the world's vertical in the object's frame as it
 rests), so it does not change when the object and the hand move together, and it changes with the object.
-An object's surface travels with its dataset (`surfaces/<object>.npz` beside dataset.parquet): learning never
-imports the simulator, and a notebook scores grasps on a point cloud it brings with `score_grasps`.
+An object's surface travels with its dataset (`surfaces/<object>.npz` beside dataset.parquet), and with a camera
+(`camera=side`, graspexp.sim.camera) what the camera saw of it (`views/<object>.npz`): `source` says which of the
+two clouds the features read, the whole surface (knowledge no robot has) or the view. Learning never imports the
+simulator, and a notebook scores grasps on a point cloud it brings, a real sensor's, with `score_grasps`.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ import pandas as pd
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.compose import ColumnTransformer
 
+from graspexp.core.clouds import NORMAL_NEIGHBOURS, estimated_normals
 from graspexp.core.errors import ConfigError
 from graspexp.core.files import atomic_write
 from graspexp.core.geometry import quaternion_from_euler, rotation_matrices
@@ -43,13 +46,14 @@ from graspexp.learn.features import TCP_COLUMNS, select_columns
 from graspexp.learn.models import model_pipeline
 from graspexp.learn.registries import FEATURES
 
-SURFACES = "surfaces"  # the folder beside a dataset holding one `<object>.npz` per object
+SURFACES = "surfaces"  # the folder beside a dataset holding one `<object>.npz` per object: its full surface
+VIEWS = "views"  # the same for what the camera saw of each object
+SOURCES = {"surface": SURFACES, "view": VIEWS}  # features.source -> the folder its clouds are in
 SCALARS = ["width", "centring", "between", "finger_plus", "finger_minus", "facing_plus", "facing_minus", "nearest",
            "tcp_height", "approach_angle", "closing_tilt"]
 IMAGES = ("closing_approach", "closing_across", "across_approach")
 BATCH = 64  # grasps transformed at once: (BATCH, points, 3) floats stay small for large clouds
 CONTACT_BAND = 0.003  # m: the points this close to a side's outermost one are that side's contact
-NORMAL_NEIGHBOURS = 12  # points whose spread gives an estimated normal
 
 
 @dataclass(frozen=True)
@@ -90,10 +94,20 @@ class Surface:
         rotation = rotation_matrices(np.array([quaternion_from_euler(tuple(rest_rpy))]))[0]
         return cls(np.asarray(points, dtype=float), np.asarray(normals, dtype=float), rotation[2].copy())
 
-    def save(self, path: Path) -> Path:
+    @classmethod
+    def in_frame(cls, points: np.ndarray, normals: np.ndarray, position: Sequence[float],
+                 orientation: Sequence[float]) -> Surface:
+        """World points and normals expressed in the frame at `position` and `orientation` (x, y, z, w): an
+        object's, as its grasps are recorded."""
+        rotation = rotation_matrices(np.array([orientation], dtype=float))[0]
+        return cls((np.asarray(points, float) - np.asarray(position, float)) @ rotation,
+                   np.asarray(normals, float) @ rotation, rotation[2].copy())
+
+    def save(self, path: Path, **extra: np.ndarray) -> Path:
+        """The surface as an .npz file, with `extra` arrays beside it (a view's depth images) that `load` skips."""
         def write(tmp: Path) -> None:
             with tmp.open("wb") as file:
-                np.savez(file, points=self.points, normals=self.normals, up=self.up)
+                np.savez_compressed(file, points=self.points, normals=self.normals, up=self.up, **extra)
 
         return atomic_write(path, write)
 
@@ -110,46 +124,38 @@ class Surface:
                               "collect the dataset again, or train with a pose feature set") from error
 
 
-def estimated_normals(points: np.ndarray) -> np.ndarray:
-    """Unit normals of a point cloud: each point's least-spread direction among its neighbours, turned away from
-    the cloud's centre (right for the convex and nearly convex objects one grasps)."""
-    from sklearn.neighbors import NearestNeighbors
-
-    _, neighbours = NearestNeighbors(n_neighbors=NORMAL_NEIGHBOURS).fit(points).kneighbors(points)
-    local = points[neighbours] - points[neighbours].mean(axis=1, keepdims=True)
-    normals = np.linalg.svd(local, full_matrices=False)[2][:, -1]
-    outward = np.einsum("ij,ij->i", normals, points - points.mean(axis=0)) < 0
-    normals[outward] *= -1.0
-    return normals
+def surface_path(folder: Path, obj: str, source: str = "surface") -> Path:
+    """Where the cloud of `obj` that features of `source` read lies beside a dataset in `folder`."""
+    return folder / SOURCES[source] / f"{obj}.npz"
 
 
-def surface_path(folder: Path, obj: str) -> Path:
-    return folder / SURFACES / f"{obj}.npz"
-
-
-def load_surfaces(folder: Path, objects: Sequence[str], key: str) -> dict[str, Surface]:
-    """The surfaces of `objects` from the `surfaces/` folder beside a dataset; a missing one is a ConfigError."""
-    missing = [obj for obj in objects if not surface_path(folder, obj).is_file()]
+def load_surfaces(folder: Path, objects: Sequence[str], key: str, source: str = "surface") -> dict[str, Surface]:
+    """The clouds of `objects` (`source`: their surfaces, or the camera's views) beside a dataset; a missing one is
+    a ConfigError."""
+    missing = [obj for obj in objects if not surface_path(folder, obj, source).is_file()]
     if missing:
-        raise ConfigError(key, str(folder), f"a dataset with its objects' surfaces beside it ({SURFACES}/<object>.npz); "
-                          f"missing for {sorted(missing)[:5]}", "collect it again, or use a pose feature set")
-    return {obj: Surface.load(surface_path(folder, obj), key) for obj in objects}
+        hint = "collect it with a camera (e.g. camera=side)" if source == "view" else \
+            "collect it again, or use a pose feature set"
+        raise ConfigError(key, str(folder), f"a dataset with its objects' {source} clouds beside it "
+                          f"({SOURCES[source]}/<object>.npz); missing for {sorted(missing)[:5]}", hint)
+    return {obj: Surface.load(surface_path(folder, obj, source), key) for obj in objects}
 
 
 class SurfaceFeatures(TransformerMixin, BaseEstimator):
     """The geometry feature set's first step. It passes on the `surface_*` columns (`with_surface_columns` computes
     them from a surface before the model sees the rows, once, not in every fold) and holds how they are made: the
-    hand's `max_opening` (m), `finger_depth` (m) and `closing_axis`, the images' `resolution`, and whether to
-    make the `images` at all."""
+    hand's `max_opening` (m), `finger_depth` (m) and `closing_axis`, the images' `resolution`, whether to make the
+    `images` at all, and the `source` of the cloud they are computed from (`surface` or `view`)."""
 
     def __init__(self, max_opening: float = 0.08, finger_depth: float = 0.04,
                  closing_axis: tuple[float, float, float] | None = (0.0, 1.0, 0.0), resolution: int = 6,
-                 images: bool = True) -> None:
+                 images: bool = True, source: str = "surface") -> None:
         self.max_opening = max_opening
         self.finger_depth = finger_depth
         self.closing_axis = closing_axis
         self.resolution = resolution
         self.images = images
+        self.source = source
 
     def names(self) -> list[str]:
         """The columns, in order: the scalars, then each image's cells row by row."""
@@ -243,6 +249,12 @@ def _occupancy(first: np.ndarray, second: np.ndarray, first_half: float, second_
     return cells
 
 
+def cloud_source(step: SurfaceFeatures, override: str | None = None) -> str:
+    """The cloud a geometry step reads: `override` (evaluate.source), else the one it was trained on (a model saved
+    before cameras: the surface)."""
+    return override or getattr(step, "source", "surface")
+
+
 def surface_step(model_or_features: Any) -> SurfaceFeatures | None:
     """The SurfaceFeatures a geometry model or feature set holds (None for a pose one)."""
     pipeline = model_pipeline(model_or_features)
@@ -315,6 +327,9 @@ def _check_scale(cloud: np.ndarray, poses: np.ndarray, opening: float) -> None:
 class GeometryParameters:
     resolution: Annotated[int, Spec("cells a side of each of the three occupancy images", ge=2, le=16)] = 6
     images: Annotated[bool, Spec("the occupancy images beside the scalars")] = True
+    source: Annotated[str, Spec("the cloud the features are computed from: surface (the object's whole surface) or "
+                                "view (what the camera saw: needs a camera, e.g. camera=side)",
+                                choices=tuple(SOURCES))] = "surface"
 
 
 @FEATURES.register("geometry")
@@ -323,7 +338,7 @@ def geometry(hand: Any, **parameters: Any) -> ColumnTransformer:
     p = GeometryParameters(**parameters)
     step = SurfaceFeatures(float(hand.max_opening), float(hand.finger_depth),
                            None if hand.closing_axis is None else tuple(map(float, hand.closing_axis)),
-                           int(p.resolution), bool(p.images))
+                           int(p.resolution), bool(p.images), str(p.source))
     return select_columns(step.names(), step)
 
 

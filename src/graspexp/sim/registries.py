@@ -8,5 +8,8 @@ from graspexp.core.registry import Registry
 # Every hand and object type may take the folder files it generates go to (cache_dir: paths.assets, one for every run).
 GRIPPERS = Registry("gripper", ["graspexp.sim.grippers"], runtime=("physics", "cache_dir"))
 OBJECTS = Registry("object", ["graspexp.sim.objects"], runtime=("cache_dir",))
-# A sampler may take the hand's geometry and the object's surface at rest (graspexp.sim.samplers.build_sampler).
-SAMPLERS = Registry("sampler", ["graspexp.sim.samplers"], runtime=("surface", "hand"))
+# A sampler may take the hand's geometry, the object's surface at rest and the camera's view of it
+# (graspexp.sim.samplers.build_sampler).
+SAMPLERS = Registry("sampler", ["graspexp.sim.samplers"], runtime=("surface", "hand", "view"))
+# A camera renders what a planner sees of the object (graspexp.sim.camera); `none` is no camera, the full surface.
+CAMERAS = Registry("camera", ["graspexp.sim.camera"])

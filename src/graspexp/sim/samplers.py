@@ -22,6 +22,7 @@ import trimesh
 from graspexp.core.errors import ConfigError
 from graspexp.core.geometry import matrix_to_quaternion, quaternion_facing, quaternion_product, rotation_matrices
 from graspexp.core.settings import Spec, declared_fields
+from graspexp.sim.camera import Observation
 from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.meshes import ConvexHulls, area_points
 from graspexp.sim.objects.object_type import ObjectType
@@ -134,15 +135,19 @@ class RestingSurface:
                    transform)
 
 
-def build_sampler(cfg: Mapping[str, Any], hand: HandGeometry, surface: Callable[[], RestingSurface]) -> Any:
-    """The sampler `cfg` names, given the runtime inputs it declares: the hand's geometry, and the object's surface
-    at rest (made only for a sampler that takes it: hemisphere never loads a mesh)."""
+def build_sampler(cfg: Mapping[str, Any], hand: HandGeometry, surface: Callable[[], RestingSurface],
+                  view: Callable[[], Observation]) -> Any:
+    """The sampler `cfg` names, given the runtime inputs it declares: the hand's geometry, the object's surface
+    at rest and the camera's view of it (each made only for a sampler that takes it: hemisphere never loads a
+    mesh, the mesh samplers never render)."""
     declared = declared_fields(SAMPLERS.check(cfg))
     inputs: dict[str, Any] = {}
     if "hand" in declared:
         inputs["hand"] = hand
     if "surface" in declared:
         inputs["surface"] = surface()
+    if "view" in declared:
+        inputs["view"] = view()
     return SAMPLERS.build(cfg, **inputs)
 
 
@@ -256,8 +261,14 @@ class AntipodalSampler:
     Parameters = AntipodalParameters
 
     def __init__(self, surface: RestingSurface, hand: HandGeometry, **parameters: Any) -> None:
-        p = AntipodalParameters(**parameters)
-        self.closing_axis = _checked_hand(hand, "antipodal")
+        self._rules(AntipodalParameters(**parameters), hand, "antipodal", surface.centre)
+        self.surface, self.hulls = surface, surface.hulls
+
+    def _rules(self, p: AntipodalParameters, hand: HandGeometry, sampler: str,
+               centre: tuple[float, float, float]) -> None:
+        """What every antipodal sampler keeps and how it turns a pair into a candidate; offsets from `centre`."""
+        self.closing_axis = _checked_hand(hand, sampler)
+        self.centre = np.asarray(centre, float)
         self.friction_coefficient = float(p.friction_coefficient)
         self.half_angle = math.atan(p.friction_coefficient)
         self.cos_cone = math.cos(self.half_angle)
@@ -267,7 +278,6 @@ class AntipodalSampler:
         self.distance = float(p.distance)
         self.min_height = float(p.min_contact_height)
         self.tries = int(p.tries)
-        self.surface, self.hulls = surface, surface.hulls
         self.max_opening = hand.max_opening
 
     def pairs(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -297,7 +307,7 @@ class AntipodalSampler:
                     _facing_with_axis(directions[k], axes[k], self.closing_axis)
                 midpoint = (first[k] + second[k]) / 2.0
                 return GraspCandidate(tuple(directions[k].tolist()), orientation, self.distance,
-                                      tuple((midpoint - np.asarray(self.surface.centre)).tolist()), 0.0)
+                                      tuple((midpoint - self.centre).tolist()), 0.0)
         raise NoCandidate("sampler.friction_coefficient", self.friction_coefficient, "a sampler that finds an "
                           f"antipodal pair on this object ({MAX_DRAWS * self.tries} tried)",
                           "raise it, or use a gripper that opens wider")
@@ -322,16 +332,23 @@ class SurfaceNormalSampler:
     Parameters = SurfaceNormalParameters
 
     def __init__(self, surface: RestingSurface, **parameters: Any) -> None:
-        p = SurfaceNormalParameters(**parameters)
+        self._rules(SurfaceNormalParameters(**parameters), surface.centre)
+        self.faces = _Faces(surface.mesh)
+
+    def _rules(self, p: SurfaceNormalParameters, centre: tuple[float, float, float]) -> None:
         self.depths = (float(p.depth_min), float(p.depth_max))
         self.min_down = math.cos(math.radians(p.polar_max_deg))
         self.distance = float(p.distance)
         self.tries = int(p.tries)
-        self.surface, self.faces = surface, _Faces(surface.mesh)
+        self.centre = np.asarray(centre, float)
+
+    def points(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """`tries` surface points uniform by area and their outward normals."""
+        return self.faces.points(rng, self.tries)
 
     def sample(self, rng: np.random.Generator) -> GraspCandidate:
         for _ in range(MAX_DRAWS):
-            points, normals = self.faces.points(rng, self.tries)
+            points, normals = self.points(rng)
             rolls = rng.uniform(-math.pi, math.pi, size=self.tries)
             depths = rng.uniform(*self.depths, size=self.tries)
             kept = normals[:, 2] >= self.min_down - 1e-12  # the approach -normal points down at least this much
@@ -339,6 +356,70 @@ class SurfaceNormalSampler:
                 k = int(np.argmax(kept))
                 direction = -normals[k]
                 return GraspCandidate(tuple(direction.tolist()), quaternion_facing(direction, rolls[k]), self.distance,
-                                      tuple((points[k] - np.asarray(self.surface.centre)).tolist()), float(depths[k]))
+                                      tuple((points[k] - self.centre).tolist()), float(depths[k]))
         raise NoCandidate("sampler.polar_max_deg", math.degrees(math.acos(self.min_down)),
                           "an angle some of the object's surface faces", "raise it")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ViewAntipodalParameters(AntipodalParameters):
+    contact_radius: Annotated[float, Spec("how near a ray a cloud point must lie to be its second contact (about "
+                                          "the camera's voxel size)", "m", gt=0)] = 0.003
+
+
+@SAMPLERS.register("view_antipodal")
+class ViewAntipodalSampler(AntipodalSampler):
+    """The antipodal rule on what the camera saw (GPD samples so): a point of the view's cloud, a ray from it into
+    the object inside the friction cone about its inward normal, and as second contact the nearest cloud point
+    within `contact_radius` of the ray whose normal lies in the cone about it; the pair is kept and turned into a
+    candidate as `antipodal` keeps and turns its pairs. A pair whose far side the camera did not see is never
+    drawn: nothing the camera did not see picks a grasp."""
+
+    Parameters = ViewAntipodalParameters
+
+    def __init__(self, view: Observation, hand: HandGeometry, **parameters: Any) -> None:
+        p = ViewAntipodalParameters(**parameters)
+        self._rules(p, hand, "view_antipodal", view.target)
+        self.radius = float(p.contact_radius)
+        self.cloud, self.normals = _checked_cloud(view, "view_antipodal")
+
+    def pairs(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        picked = rng.integers(0, len(self.cloud), size=self.tries)
+        points, normals = self.cloud[picked], self.normals[picked]
+        rays = _in_cone(-normals, self.half_angle, rng)
+        relative = self.cloud[None] - points[:, None]  # (tries, n, 3)
+        along = np.einsum("tnj,tj->tn", relative, rays)
+        off = np.linalg.norm(relative - along[..., None] * rays[:, None], axis=2)
+        facing = np.einsum("nj,tj->tn", self.normals, rays) >= self.cos_cone
+        hits = (off <= self.radius) & (along > 2.0 * self.radius) & (along < self.max_opening) & facing
+        width = np.where(hits, along, np.inf).min(axis=1)
+        found = np.isfinite(width)
+        width = np.where(found, width, 0.0)
+        exits = points + width[:, None] * rays
+        level = np.abs(rays[:, 2]) <= self.max_rise + 1e-12
+        kept = found & level & (np.minimum(points[:, 2], exits[:, 2]) >= self.min_height)
+        return points, exits, rays, kept
+
+
+@SAMPLERS.register("view_normal")
+class ViewNormalSampler(SurfaceNormalSampler):
+    """VGN-style approaches on what the camera saw: a point of the view's cloud (the cloud is thinned to a voxel
+    grid, so about uniform by visible area), approached along its inward normal as `surface_normal` approaches."""
+
+    Parameters = SurfaceNormalParameters
+
+    def __init__(self, view: Observation, **parameters: Any) -> None:
+        self._rules(SurfaceNormalParameters(**parameters), view.target)
+        self.cloud, self.normals = _checked_cloud(view, "view_normal")
+
+    def points(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        picked = rng.integers(0, len(self.cloud), size=self.tries)
+        return self.cloud[picked], self.normals[picked]
+
+
+def _checked_cloud(view: Observation, sampler: str) -> tuple[np.ndarray, np.ndarray]:
+    """The view's points and normals, if the camera saw the object at all."""
+    if len(view.points) == 0:
+        raise NoCandidate("camera", "its views", f"views that see the object for sampler={sampler}",
+                          "no point of it is in the cropped views: aim the camera at it, or widen camera.workspace")
+    return view.points, view.normals

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from graspexp.dataset import FAILURE_COLUMN, FINAL_POSE_COLUMNS, POSE_COLUMNS, QUATERNION_COLUMNS, GraspOutcome
+from graspexp.sim.camera import observed
 from graspexp.sim.grippers.hand import Hand
 from graspexp.sim.objects.object_type import ObjectType
 from graspexp.sim.physics import PhysicsSettings
@@ -52,6 +53,7 @@ class SceneSpec:
     assets: str  # where generated files go (paths.assets): not of the scene, the trials are the same
     robustness: Perturbations = Perturbations()
     plugins: tuple[str, ...] = ()  # the researcher's own modules its components come from, for a worker to import
+    camera: Mapping[str, Any] = field(default_factory=lambda: {"type": "none"})  # what a view sampler sees
 
 
 class Simulator:
@@ -69,7 +71,9 @@ class Simulator:
         self.gripper = self.world.gripper  # the world's own, loaded
         self.sampler = sampler if sampler is not None else build_sampler(
             spec.sampler, self.gripper.geometry, lambda: RestingSurface.of(
-                self.object, spec.sampler["type"], self.world.rest_pose, self.world.object_centre))
+                self.object, spec.sampler["type"], self.world.rest_pose, self.world.object_centre),
+            lambda: observed(spec.camera, spec.physics, self.object, self.world.rest, spec.seed,
+                             f"sampler={spec.sampler['type']}"))
 
     def rng(self, stream: int, grasp_id: int, *keys: int) -> np.random.Generator:
         return np.random.default_rng([self.spec.seed, stream, grasp_id, *keys])

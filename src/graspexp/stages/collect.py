@@ -26,7 +26,7 @@ from graspexp.sim.simulator import COLLECT_STREAM, Perturbations
 from graspexp.stages.job import Job, expected_poses
 from graspexp.stages.scene import Scene
 from graspexp.stages.stage import STAGES, Stage
-from graspexp.stages.surfaces import write_surfaces
+from graspexp.stages.surfaces import write_clouds
 
 log = logging.getLogger("graspexp")
 
@@ -60,7 +60,7 @@ class CollectSettings:
 
 def collect(job: Job) -> None:
     settings = job.settings.collect
-    write_surfaces(job.scene.members, job.run_dir)  # what a geometry model reads of each object
+    write_clouds(job.scene.members, job.run_dir)  # what a geometry model reads of each object
     if settings.sampling == "active":
         store = job.resumed_store(NAME, COLLECT_STREAM)
         df = _collect_actively(job, lambda ids: job.simulated([(job.scene, store)], COLLECT_STREAM, ids)[0])
@@ -156,5 +156,5 @@ NAME = "collect"
 STAGE = STAGES.register(NAME)(Stage(
     NAME, "collect.num_grasps trials of random candidates (or active rounds), run by the executor",
     collect, sections={"collect": CollectSettings, "active": ActiveSampling},
-    writes=("dataset.parquet", "dataset.csv", "surfaces/", f"chunks/{NAME}/"), check=check,
+    writes=("dataset.parquet", "dataset.csv", "surfaces/", "views/", f"chunks/{NAME}/"), check=check,
     simulates=lambda scene: scene, ahead=simulate_ahead))

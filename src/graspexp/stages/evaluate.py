@@ -20,6 +20,7 @@ from graspexp.core.settings import Spec
 from graspexp.dataset import check_finite, usable_rows, write_dataset
 from graspexp.execution.chunks import ChunkStore
 from graspexp.learn.evaluation import EvaluateSettings, evaluate_model, learning_curve, per_object, save_evaluation
+from graspexp.learn.geometry import SOURCES
 from graspexp.learn.models import generalises, is_model_uri, load_model, model_objects, model_scene
 from graspexp.learn.plots import save_learning_curve
 from graspexp.learn.training import labels_for, training_rows
@@ -28,7 +29,7 @@ from graspexp.stages.job import Job, expected_poses
 from graspexp.stages.pictures import save_first_ranked, save_grasp_snapshots, save_grasp_views_of
 from graspexp.stages.scene import Scene, check_carried
 from graspexp.stages.stage import STAGES, Input, Source, Stage
-from graspexp.stages.surfaces import described, without_surface_columns, write_surfaces
+from graspexp.stages.surfaces import check_source, described, without_surface_columns, write_clouds
 from graspexp.stages.train import BASELINE_FILE
 
 log = logging.getLogger("graspexp")
@@ -51,6 +52,10 @@ class EvaluateStageSettings(EvaluateSettings):
                                                    "test}; they may share none (null: evaluate on the job's objects)",
                                                    allowed="a mapping of the object set's keys it changes, e.g. "
                                                            "{split: test, limit: 20}, or null")] = None
+    source: Annotated[str | None, Spec("the cloud a geometry model's features read of the evaluated objects: "
+                                       "surface, view (needs a camera) or null, the one it was trained on; e.g. a "
+                                       "model trained on surfaces scored from the camera's view",
+                                       choices=(None, *SOURCES))] = None
     learning_curve: Annotated[tuple[int, ...], Spec("object sets: refit the model on the first n training objects "
                                                     "(seeded order) for each n, scored on the evaluation objects "
                                                     "(learning_curve.png); empty: none",
@@ -131,12 +136,12 @@ def evaluate(job: Job) -> None:
         return
     [(_, fresh)] = _fresh(job, scene)
     truth = labels_for(fresh, s.train)
-    surfaces = write_surfaces(scene.members, job.run_dir)
+    clouds = write_clouds(scene.members, job.run_dir)
     with scene.simulator() as simulator:
         expected = expected_poses(simulator, EVALUATE_STREAM, fresh["grasp_id"].tolist()).assign(
             object=fresh["object"].to_numpy())
-        evaluation = evaluate_model(model, described(fresh, model, surfaces, KEY), truth,
-                                    described(expected, model, surfaces, KEY), s.evaluate, s.seed)
+        evaluation = evaluate_model(model, described(fresh, model, clouds, KEY, s.evaluate.source), truth,
+                                    described(expected, model, clouds, KEY, s.evaluate.source), s.evaluate, s.seed)
         path = write_dataset(without_surface_columns(evaluation.scored), job.run_dir, "evaluation", scene=job.scene.record)
         job.log_metrics("eval", evaluation.metrics)
         title = f"{job.name}: fresh grasps"
@@ -178,7 +183,7 @@ def evaluate_set(job: Job, scene: Scene, model: Any) -> None:
     object, all simulated, scored and ranked; the pooled figures, and planning per object (objects.csv), beside
     a geometry model's pose-only baseline."""
     s = job.settings
-    surfaces = write_surfaces(scene.members, job.run_dir)
+    clouds = write_clouds(scene.members, job.run_dir)
     fresh, expected = [], []
     for member, rows in _fresh(job, scene):
         with member.simulator() as simulator:
@@ -187,7 +192,8 @@ def evaluate_set(job: Job, scene: Scene, model: Any) -> None:
         fresh.append(rows)
     fresh_rows, expected_rows = pd.concat(fresh, ignore_index=True), pd.concat(expected, ignore_index=True)
     truth = labels_for(fresh_rows, s.train)
-    fresh_rows, expected_rows = (described(rows, model, surfaces, KEY) for rows in (fresh_rows, expected_rows))
+    fresh_rows, expected_rows = (described(rows, model, clouds, KEY, s.evaluate.source)
+                                 for rows in (fresh_rows, expected_rows))
     evaluation = evaluate_model(model, fresh_rows, truth, expected_rows, s.evaluate, s.seed)
     found, table = per_object(evaluation.scored, s.evaluate.top_k)
     evaluation.metrics.update(found)
@@ -240,6 +246,9 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     if s.train.target == "robust" and s.collect.perturbations == 0:
         raise ConfigError("train.target", "robust", "grasps with robustness scores",
                           "collect them with collect.perturbations=K (K > 0)")
+    model = s.evaluate.model
+    check_source(scene, load_model(model) if model is not None and Path(model).is_file() else scene.features,
+                 s.evaluate.source)
 
 
 KEY = "evaluate.model"

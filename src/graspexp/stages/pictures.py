@@ -16,9 +16,12 @@ import numpy as np
 import pandas as pd
 
 from graspexp.core.errors import ReplayMismatch
-from graspexp.core.geometry import quaternion_from_euler
+from graspexp.core.figures import plt
+from graspexp.core.geometry import quaternion_from_euler, rotation_matrices
 from graspexp.dataset import POSE_COLUMNS, POSITION_COLUMNS, QUATERNION_COLUMNS
+from graspexp.sim.camera import DepthCamera
 from graspexp.sim.pictures import Picture, save_grasp_views, save_picture_grid
+from graspexp.sim.registries import CAMERAS
 from graspexp.sim.render import RenderSettings, mark_grasps, replay_grasp
 from graspexp.sim.simulator import Simulator
 
@@ -104,12 +107,18 @@ def save_grasp_snapshots(simulator: Simulator, scored: pd.DataFrame, stream: int
 def save_first_ranked(members: Sequence[Scene], scored: pd.DataFrame, stream: int, render: RenderSettings,
                       title: str, path: Path, count: int = 8) -> Path:
     """grasps_eval.png of an object set: on each of the first `count` objects (by name), the grasp the model ranks
-    first among its candidates, executed again and pictured when the fingers have closed and when the trial ends."""
+    first among its candidates, executed again and pictured when the fingers have closed and when the trial ends;
+    with a camera, first what it saw: the depth image and the cloud with that grasp drawn into it."""
     first = scored.sort_values(["expected_probability", "grasp_id"], ascending=[False, True]) \
         .groupby("object", sort=True).head(1).sort_values("object").head(count)
     scenes = {member.object.name: member for member in members}
-    closed, ended = [], []
+    closed, ended, depths, clouds = [], [], [], []
+    camera = CAMERAS.build(members[0].settings.camera) if members else None
     for row in first.itertuples(index=False):
+        if camera is not None:
+            depth, cloud = seen(camera, scenes[str(row.object)], row._asdict(), (render.height, render.width))
+            depths.append(Picture(depth, f"{row.object}: depth"))
+            clouds.append(Picture(cloud, f"predicted {row.expected_probability:.2f}"))
         with scenes[str(row.object)].simulator() as simulator:
             shot = replay_grasp(simulator, stream, int(row.grasp_id), render.width, render.height)
         check_replayed(row._asdict(), shot.row, f"the fresh grasps of {row.object}")
@@ -118,4 +127,75 @@ def save_first_ranked(members: Sequence[Scene], scored: pd.DataFrame, stream: in
         ended.append(Picture(shot.frames[-1].rgb, shot.captions[-1]))
     rows = [("each object's grasp ranked first (the predicted success of its expected pose): fingers closed", closed),
             ("... when the trial ended", ended)]
+    if camera is not None:
+        rows = [("what the camera saw: depth (near: light)", depths),
+                ("its cloud from the camera, the first-ranked grasp drawn (fingers red, approach blue)", clouds), *rows]
     return save_picture_grid(rows, f"{title}: the first-ranked grasp on {len(first)} held-out objects", path)
+
+
+CROP_MARGIN = 0.5  # of the object's size in the image, around it
+
+
+def seen(camera: DepthCamera, member: Scene, row: Mapping[str, Any], size: tuple[int, int]) \
+        -> tuple[np.ndarray, np.ndarray]:
+    """The first view's depth image of a member's object and its cloud drawn from that view with the grasp of `row`
+    (its TCP pose in the object frame) into it: fingers along the closing axis, the approach behind the TCP;
+    both cropped to the object and scaled to `size` (h, w)."""
+    seen_now = member.observation("pictures")
+    eye, target = seen_now.eyes[0], seen_now.target
+    depth, mask = seen_now.depth[0].astype(float), seen_now.mask[0]
+    rest = member.rest.pose
+    turn = rotation_matrices(np.asarray([rest.orientation]))[0]
+    tcp_axes = rotation_matrices(np.asarray([[row[c] for c in QUATERNION_COLUMNS]], float))[0]
+    tcp = turn @ np.asarray([row[c] for c in POSITION_COLUMNS], float) + np.asarray(rest.position)
+    hand = member.gripper.geometry
+    closing = turn @ tcp_axes @ np.asarray(hand.closing_axis or (1.0, 0.0, 0.0))
+    approach = turn @ tcp_axes[:, 2]
+    half = hand.max_opening / 2.0
+    fingers = np.linspace(tcp - half * closing, tcp + half * closing, 60)
+    behind = np.linspace(tcp, tcp - 2.0 * hand.finger_depth * approach, 60)
+    rows_, columns = np.nonzero(mask)
+    if len(rows_) == 0:
+        blank = np.full((*size, 3), 255, np.uint8)
+        return blank, blank
+    box = _crop(rows_, columns, mask.shape)
+    near, far = depth[mask].min(), depth[mask].max()
+    shade = np.where(mask, 1.0 - (depth - near) / max(far - near, 1e-6), 0.0)
+    depth_image = (plt.get_cmap("viridis")(shade)[..., :3] * 255).astype(np.uint8)
+    depth_image[~mask] = 255
+    cloud_image = np.full((*mask.shape, 3), 255, np.uint8)
+    points = camera.pixels(seen_now.points, eye, target)
+    heights = seen_now.points[:, 2]
+    colours = (plt.get_cmap("Greys")(0.35 + 0.6 * (heights - heights.min()) / max(np.ptp(heights), 1e-6))[:, :3]
+               * 255).astype(np.uint8)
+    _paint(cloud_image, points, colours, 1)
+    _paint(cloud_image, camera.pixels(behind, eye, target), np.array([[40, 90, 220]], np.uint8), 1)
+    _paint(cloud_image, camera.pixels(fingers, eye, target), np.array([[220, 40, 40]], np.uint8), 1)
+    return _scaled(depth_image[box], size), _scaled(cloud_image[box], size)
+
+
+def _crop(rows: np.ndarray, columns: np.ndarray, shape: tuple[int, ...]) -> tuple[slice, slice]:
+    """A square around the pixels (rows, columns), with CROP_MARGIN of their extent on each side."""
+    middle = np.array([rows.min() + rows.max(), columns.min() + columns.max()]) / 2.0
+    half = max(np.ptp(rows), np.ptp(columns), 8) * (0.5 + CROP_MARGIN)
+    low = np.maximum(middle - half, 0).astype(int)
+    high = np.minimum(middle + half, np.asarray(shape[:2]) - 1).astype(int) + 1
+    return slice(low[0], high[0]), slice(low[1], high[1])
+
+
+def _paint(image: np.ndarray, pixels: np.ndarray, colours: np.ndarray, radius: int = 0) -> None:
+    """Set the pixels (n, 2: column, row) inside `image` to `colours` ((n, 3) or one), `radius` px around each."""
+    colours = np.broadcast_to(colours, (len(pixels), 3))
+    for dr in range(-radius, radius + 1):
+        for dc in range(-radius, radius + 1):
+            column, row = pixels[:, 0].astype(int) + dc, pixels[:, 1].astype(int) + dr
+            inside = (row >= 0) & (row < image.shape[0]) & (column >= 0) & (column < image.shape[1])
+            image[row[inside], column[inside]] = colours[inside]
+
+
+def _scaled(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """`image` scaled (nearest pixel) to fit `size` (h, w), keeping its shape."""
+    factor = min(size[0] / image.shape[0], size[1] / image.shape[1])
+    rows = np.minimum((np.arange(int(image.shape[0] * factor)) / factor).astype(int), image.shape[0] - 1)
+    columns = np.minimum((np.arange(int(image.shape[1] * factor)) / factor).astype(int), image.shape[1] - 1)
+    return image[rows][:, columns]

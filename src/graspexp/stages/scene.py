@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Collection, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -23,6 +23,7 @@ from graspexp.core.errors import ConfigError, GraspexpError
 from graspexp.core.settings import declared_fields
 from graspexp.execution.registries import EXECUTORS
 from graspexp.learn.registries import FEATURES
+from graspexp.sim.camera import Observation, observed
 from graspexp.sim.objects.library import ObjectLibrary, library_of
 from graspexp.sim.objects.object_type import ObjectType, Rest, rest_alone
 from graspexp.sim.registries import GRIPPERS, OBJECTS
@@ -47,6 +48,7 @@ class Scene:
     object type or many, each a member scene of its own, exactly the scene of a run of that object alone."""
 
     settings: Settings
+    _observation: Observation | None = field(default=None, init=False, repr=False)
 
     @cached_property
     def spec(self) -> SceneSpec:
@@ -54,7 +56,7 @@ class Scene:
         s = self.settings
         return SceneSpec(gripper=s.gripper, object=s.object, sampler=s.sampler, physics=s.sim, protocol=s.protocol,
                          seed=s.seed, robustness=s.collect.robustness, assets=s.paths.assets,
-                         plugins=tuple(s.plugins))
+                         plugins=tuple(s.plugins), camera=s.camera)
 
     @cached_property
     def gripper(self) -> Any:
@@ -141,7 +143,16 @@ class Scene:
         the member draw from, built once (a worker builds its own, the same)."""
         obj, cfg = self.object, self.settings.sampler
         return build_sampler(cfg, self.gripper.geometry,
-                             lambda: RestingSurface.of(obj, cfg["type"], self.rest.pose, self.rest.centre))
+                             lambda: RestingSurface.of(obj, cfg["type"], self.rest.pose, self.rest.centre),
+                             lambda: self.observation(f"sampler={cfg['type']}"))
+
+    def observation(self, wanted_by: str) -> Observation:
+        """A member's views by the job's camera, made once in this process (`wanted_by`: what needs them, for the
+        error of a job without a camera)."""
+        if self._observation is None:
+            s = self.settings
+            self._observation = observed(s.camera, s.sim, self.object, self.rest, s.seed, wanted_by)
+        return self._observation
 
     def check_candidates(self) -> None:
         """A ConfigError unless the sampler draws a candidate on the object at rest: a set's member it cannot sample

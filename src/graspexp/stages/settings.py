@@ -2,8 +2,8 @@
 
 Each section is a dataclass declared by the layer that uses it (the protocol by the trial, the training
 scheme by the train stage), its bounds beside its fields; a stage's sections are those it declares
-(graspexp.stages.stage), read as `settings.<section>`. The component sections (gripper, object, sampler, features,
-classifier, executor) stay mappings of a registered `type` and its parameters, checked against that component's
+(graspexp.stages.stage), read as `settings.<section>`. The component sections (gripper, object, sampler, camera,
+features, classifier, executor) stay mappings of a registered `type` and its parameters, checked against that component's
 declared constructor. A bad value fails here, before anything is simulated, written or logged.
 """
 
@@ -23,14 +23,14 @@ from graspexp.core.settings import NO_SPEC, Spec, check_value, declared_fields, 
 from graspexp.execution.registries import EXECUTORS
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.sim.physics import PhysicsSettings
-from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
+from graspexp.sim.registries import CAMERAS, GRIPPERS, OBJECTS, SAMPLERS
 from graspexp.sim.render import RenderSettings
 from graspexp.sim.trial import GraspProtocol
 from graspexp.stages.stage import stage_sections
 from graspexp.tracking.tracker import TrackingSettings
 
-COMPONENTS: dict[str, Registry] = {"gripper": GRIPPERS, "object": OBJECTS, "sampler": SAMPLERS, "features": FEATURES,
-                                   "classifier": CLASSIFIERS, "executor": EXECUTORS}
+COMPONENTS: dict[str, Registry] = {"gripper": GRIPPERS, "object": OBJECTS, "sampler": SAMPLERS, "camera": CAMERAS,
+                                   "features": FEATURES, "classifier": CLASSIFIERS, "executor": EXECUTORS}
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,8 @@ class Settings:
     gripper: Annotated[dict[str, Any], Spec("a registered gripper type and its parameters")]
     object: Annotated[dict[str, Any], Spec("a registered object type and its parameters")]
     sampler: Annotated[dict[str, Any], Spec("a registered sampler type and its parameters")]
+    camera: Annotated[dict[str, Any], Spec("what the planner sees of the object: depth views and their noise, or "
+                                           "none (its full surface)")]
     features: Annotated[dict[str, Any], Spec("a registered feature set and its parameters")]
     classifier: Annotated[dict[str, Any], Spec("a registered classifier, its params and grid")]
     executor: Annotated[dict[str, Any], Spec("how every stage that simulates runs its trials: here, in a process "

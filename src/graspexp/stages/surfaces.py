@@ -1,56 +1,104 @@
-"""Objects' surfaces beside the grasps simulated on them, so a geometry model learns and scores without the simulator.
+"""Objects' clouds beside the grasps simulated on them, so a geometry model learns and scores without the simulator.
 
 Each object a stage simulates gets `surfaces/<object>.npz` in the run directory: SURFACE_POINTS points uniform
 over the outer surface of what the hand touches (its collision geometry), their normals and the vertical of
-the object at rest, all in the object's frame, the frame the dataset's grasp poses are recorded in.
+the object at rest, all in the object's frame, the frame the dataset's grasp poses are recorded in. With a camera
+(camera=side, top, circle) it also gets `views/<object>.npz`: the cloud the camera's views gave, in that frame too,
+with the depth images (float16, metres; 0 where the object is not) and the cameras' positions in the world.
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from graspexp.core.errors import ConfigError
 from graspexp.dataset import SURFACE_PREFIX
-from graspexp.learn.geometry import Surface, load_surfaces, surface_path, surface_step, with_surface_columns
+from graspexp.learn.geometry import (
+    SOURCES,
+    Surface,
+    cloud_source,
+    load_surfaces,
+    surface_path,
+    surface_step,
+    with_surface_columns,
+)
 from graspexp.stages.scene import Scene
 
 log = logging.getLogger("graspexp")
 SURFACE_POINTS = 2048  # enough for 6 x 6 occupancy cells of a hand-sized box on a 5 cm object; 96 kB a file
+Clouds = Mapping[str, Mapping[str, Surface]]  # source (surface, view) -> object -> its cloud
 
 
-def write_surfaces(scenes: Sequence[Scene], folder: Path) -> dict[str, Surface]:
-    """Each scene's object's surface, written under `folder` (once: a resumed run keeps its file)."""
-    surfaces = {}
+def write_clouds(scenes: Sequence[Scene], folder: Path) -> dict[str, dict[str, Surface]]:
+    """Each scene's object's surface, and with a camera its view, written under `folder` (once: a resumed run keeps
+    its files)."""
+    clouds: dict[str, dict[str, Surface]] = {"surface": {}}
+    camera = scenes[0].settings.camera["type"] != "none" if scenes else False
+    if camera:
+        clouds["view"] = {}
     for scene in scenes:
-        path = surface_path(folder, scene.object.name)
-        if path.is_file():
-            try:
-                surfaces[scene.object.name] = Surface.load(path, "hydra.run.dir")
-                continue
-            except ConfigError:  # the run's own file, damaged: made again below
-                log.warning("%s is damaged; written again", path)
+        for source in clouds:
+            name = scene.object.name
+            path = surface_path(folder, name, source)
+            if path.is_file():
+                try:
+                    clouds[source][name] = Surface.load(path, "hydra.run.dir")
+                    continue
+                except ConfigError:  # the run's own file, damaged: made again below
+                    log.warning("%s is damaged; written again", path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            clouds[source][name] = _made(scene, source, path)
+    return clouds
+
+
+def _made(scene: Scene, source: str, path: Path) -> Surface:
+    """The `source` cloud of a scene's object, saved at `path`."""
+    if source == "surface":
         points, normals = scene.object.surface_points(SURFACE_POINTS, scene.settings.seed)
-        surfaces[scene.object.name] = surface = Surface.at_rest(points, normals, scene.rest_rpy)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        surface = Surface.at_rest(points, normals, scene.rest_rpy)
         surface.save(path)
-    return surfaces
+        return surface
+    seen = scene.observation("features.source=view")
+    rest = scene.rest.pose
+    surface = Surface.in_frame(seen.points, seen.normals, rest.position, rest.orientation)
+    surface.save(path, depth=seen.depth.astype(np.float16), eyes=seen.eyes, target=np.asarray(seen.target))
+    return surface
 
 
-def described(rows: pd.DataFrame, model_or_features: Any, surfaces: dict[str, Surface] | Path, key: str) \
-        -> pd.DataFrame:
-    """`rows` as a model reads them: with the `surface_*` columns for a geometry model (from `surfaces`, or the
-    files in that folder), unchanged for a pose one."""
+def described(rows: pd.DataFrame, model_or_features: Any, clouds: Clouds | Path, key: str,
+              source: str | None = None) -> pd.DataFrame:
+    """`rows` as a model reads them: with the `surface_*` columns for a geometry model, from the clouds it reads
+    (its own source, or `source`: evaluate.source), given or in the files in that folder; unchanged for a pose
+    one."""
     step = surface_step(model_or_features)
     if step is None:
         return rows
-    if isinstance(surfaces, Path):
-        surfaces = load_surfaces(surfaces, [str(obj) for obj in rows["object"].unique()], key)
+    source = cloud_source(step, source)
+    objects = [str(obj) for obj in rows["object"].unique()]
+    if isinstance(clouds, Path):
+        surfaces = load_surfaces(clouds, objects, key, source)
+    elif source not in clouds:
+        raise ConfigError("camera", "none", f"a depth camera (camera=side, top or circle) for a model whose features "
+                          f"read the {source} cloud", "or evaluate.source=surface to score it on the full surface")
+    else:
+        surfaces = clouds[source]
     return with_surface_columns(rows, step, surfaces)
+
+
+def check_source(scene: Scene, features_or_model: Any, override: str | None = None) -> None:
+    """A ConfigError before anything is simulated when geometry features would read views the job has no camera
+    for."""
+    step = surface_step(features_or_model)
+    if step is not None and cloud_source(step, override) == "view" and scene.settings.camera["type"] == "none":
+        key = "evaluate.source" if override else "features.source"
+        raise ConfigError(key, "view", f"a job with a depth camera: camera=none sees nothing (one of "
+                          f"{', '.join(SOURCES)})", "add camera=side (or top, circle)")
 
 
 def without_surface_columns(rows: pd.DataFrame) -> pd.DataFrame:

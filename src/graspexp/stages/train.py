@@ -35,7 +35,7 @@ from graspexp.stages.job import Job
 from graspexp.stages.pictures import of_scene, save_grasp_views_of
 from graspexp.stages.scene import Scene
 from graspexp.stages.stage import STAGES, Input, Source, Stage
-from graspexp.stages.surfaces import described
+from graspexp.stages.surfaces import check_source, described
 
 BASELINE_FILE = "baseline.skops"  # a geometry model's pose-only baseline, beside model.skops
 POSE_FEATURES = ("pose", "rotation")  # the feature sets that read only the grasp's pose: a geometry model's baseline
@@ -130,6 +130,7 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     elif "collect" in stages:  # the objects it will collect on, prepared by now, and its grasps per object
         objects = len(scene.members)
         check_planned(objects, objects * s.collect.num_grasps, s.train, inner_folds)
+    check_source(scene, scene.features)
     if len(scene.library) > 1 and "rest_rpy" in declared_fields(FEATURES.get(s.features["type"])):
         raise ConfigError("features", s.features["type"], "a feature set that reads no object's rest for an object "
                           "set (pose or rotation): its members rest each their own way")

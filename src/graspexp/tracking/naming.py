@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 NAMED = ("gripper", "object", "sampler", "classifier")  # the config groups a run's name is made of
+TAGGED = (*NAMED, "features", "camera")  # and the groups its tags name: what a study of held-out objects varies
 # A job's varied overrides are also logged as params `Sweep.<key>`: MLflow's compare view lists params in code-point
 # order, so upper case puts them before every config key, first in the table and in its parallel-coordinates plot.
 SWEPT_PARAMS = "Sweep"
@@ -41,7 +42,17 @@ def configured_names(config: Mapping[str, Any]) -> dict[str, str]:
     """The names a composed config gives its components, for a job whose components were never built."""
     return {"gripper": str(config["gripper"]["name"]), "object": str(config["object"]["name"]),
             "sampler": sampler_name(config["sampler"]),
-            "classifier": str(config["classifier"].get("name", config["classifier"]["type"]))}
+            "classifier": str(config["classifier"].get("name", config["classifier"]["type"])),
+            **{group: _option(config.get(group)) for group in ("features", "camera")}}
+
+
+def _option(section: Any) -> str:
+    """A component section's name (its option's), its type for one written before components had names, or n/a."""
+    if not isinstance(section, Mapping):
+        return "n/a"
+    source = section.get("source")  # a geometry feature set's cloud: its own word in the tag
+    name = str(section.get("name", section.get("type", "n/a")))
+    return f"{name} ({source})" if source else name
 
 
 def run_name(names: Mapping[str, str], sweep: SweepJob | None = None) -> str:
@@ -53,5 +64,7 @@ def run_name(names: Mapping[str, str], sweep: SweepJob | None = None) -> str:
 
 
 def run_tags(names: Mapping[str, str], stage: str, sweep: SweepJob | None = None) -> dict[str, str]:
-    """The job's components' names and stage, and in a sweep its job number and overrides."""
-    return {**{key: str(names[key]) for key in NAMED}, "stage": str(stage), **(sweep.tags() if sweep else {})}
+    """The job's components' names (feature set and camera too) and stage, and in a sweep its job number and
+    overrides."""
+    return {**{key: str(names[key]) for key in TAGGED if key in names}, "stage": str(stage),
+            **(sweep.tags() if sweep else {})}

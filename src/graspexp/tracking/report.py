@@ -40,8 +40,12 @@ MISSING = "n/a"
 # compare view's plot takes a run's first logged metric), and a sweep's parent their means over its finished jobs.
 # MLflow's chart view orders its sections by code point, upper case first: this section opens it, for the jobs and
 # (folded or not) for the sweep.
+# A study of held-out objects logs its planning figures (top-1 against the oracle, the random pick and the pose-only
+# baseline) beside them.
 HEADLINE = ("collect/success_rate", "train/accuracy_mean", "eval/balanced_accuracy", "eval/accuracy",
-            "eval/majority_baseline", "eval/roc_auc", "eval/top_k_success")
+            "eval/majority_baseline", "eval/roc_auc", "eval/top_k_success", "eval/top_1_success",
+            "eval/top_1_success_of_oracle", "eval/base_rate", "eval_baseline/top_1_success",
+            "eval_baseline/top_1_success_of_oracle")
 HEADLINE_SECTION = "Headline"
 NOTE_TAG = "mlflow.note.content"  # a run's description on its page in the MLflow UI
 
