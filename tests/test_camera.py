@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -39,7 +41,7 @@ def world_mesh(scene: Scene) -> trimesh.Trimesh:
 def test_a_clean_view_lies_on_the_surface_it_sees_and_its_normals_face_the_camera(polar: float, count: int) -> None:
     scene = scene_of("object=duck")
     camera = DepthCamera(polar_deg=polar, count=count, voxel_size=0.0, **SMALL_VIEW)
-    seen = observe_alone(camera, scene.settings.sim, scene.object, scene.rest, view_rng(0, "duck"))
+    seen = observe_alone(camera, scene.object, scene.rest, view_rng(0, "duck"))
     assert len(seen.points) > 100
     _, distance, _ = trimesh.proximity.closest_point(world_mesh(scene), seen.points)
     assert distance.max() < 1e-5  # each pixel back-projected where the renderer sampled it
@@ -49,11 +51,31 @@ def test_a_clean_view_lies_on_the_surface_it_sees_and_its_normals_face_the_camer
         assert seen.points[:, 2].min() > 0.003
 
 
+def test_the_ground_left_out_of_a_view_of_one_object_changes_none_of_its_pixels() -> None:
+    import pybullet_data
+
+    from graspexp.sim.engine import connect
+    from graspexp.sim.objects.object_type import ObjectInstance
+    from graspexp.sim.physics import build_ground
+
+    scene = scene_of("object=mug")
+    camera = DepthCamera(noise="dex", **SMALL_VIEW)
+    client = connect()
+    client.setAdditionalSearchPath(pybullet_data.getDataPath())
+    build_ground(client, scene.settings.sim)
+    body = ObjectInstance.load(scene.object, client, scene.rest.pose).body
+    grounded = camera.observe(client, scene.rest.centre, [body], view_rng(0, "mug"))
+    client.disconnect()
+    alone = observe_alone(camera, scene.object, scene.rest, view_rng(0, "mug"))
+    np.testing.assert_array_equal(grounded.depth, alone.depth)
+    np.testing.assert_array_equal(grounded.points, alone.points)
+
+
 def test_the_noise_comes_from_the_seed_and_the_object_and_dex_moves_the_cloud_as_giga_s_does() -> None:
     scene = scene_of("object=duck")
     clean = DepthCamera(**SMALL_VIEW)
     noisy = DepthCamera(noise="dex", field_probability=0.0, **SMALL_VIEW)
-    see = lambda camera, seed: observe_alone(camera, scene.settings.sim, scene.object, scene.rest,  # noqa: E731
+    see = lambda camera, seed: observe_alone(camera, scene.object, scene.rest,  # noqa: E731
                                              view_rng(seed, "duck"))
     first, again, other = see(noisy, 0), see(noisy, 0), see(noisy, 1)
     np.testing.assert_array_equal(first.points, again.points)
@@ -68,12 +90,14 @@ def test_the_noise_comes_from_the_seed_and_the_object_and_dex_moves_the_cloud_as
     assert 0.0015 < spread.std() < 0.0025
 
 
-def test_a_camera_changes_what_the_planner_knows_never_the_labels(tmp_path) -> None:
+def test_a_camera_changes_what_the_planner_knows_never_the_labels(tmp_path, caplog) -> None:
     rows = {}
-    for camera in ("none", "side"):
-        run(compose_config([*SMALL, "tracking.enabled=false", "stage=collect", "collect.num_grasps=6",
-                            f"camera={camera}"]), tmp_path / camera)
+    for camera, resume in (("none", "false"), ("side", str(tmp_path / "none"))):  # the camera's run resumes the other
+        with caplog.at_level(logging.INFO, logger="graspexp"):
+            run(compose_config([*SMALL, "tracking.enabled=false", "stage=collect", "collect.num_grasps=6",
+                                f"camera={camera}", f"collect.resume={resume}"]), tmp_path / camera)
         rows[camera] = pd.read_parquet(tmp_path / camera / "dataset.parquet")
+    assert "resume: 1 finished collect chunks" in caplog.text  # no trial ran again: they are the same trials
     pd.testing.assert_frame_equal(rows["none"], rows["side"])
     assert not (tmp_path / "none" / "views").exists()
     view = Surface.load(tmp_path / "side" / "views" / "cube.npz")
@@ -105,3 +129,44 @@ def test_a_view_that_misses_the_object_gives_no_candidate_and_says_why() -> None
                      "camera.workspace=0.001")  # cropped to a millimetre: nothing of the duck is left
     with pytest.raises(NoCandidate, match="views that see the object.*widen camera.workspace"):
         scene.sampler.sample(np.random.default_rng(0))
+
+
+def test_a_sensor_cloud_s_normals_face_the_sensor_given_its_position() -> None:
+    scene = scene_of("object=cube")
+    seen = observe_alone(DepthCamera(polar_deg=0.0, **SMALL_VIEW), scene.object, scene.rest,
+                         view_rng(0, "cube"))
+    surface = Surface.checked(seen.points, viewpoint=seen.eyes[0])  # as score_grasps(..., viewpoint=) takes it
+    top = seen.points[:, 2] > seen.points[:, 2].max() - 1e-3
+    assert top.mean() > 0.9 and (surface.normals[top] @ [0.0, 0.0, 1.0] > 0.99).all()
+
+
+def test_a_study_from_views_is_tagged_and_headlined_as_one(tmp_path) -> None:
+    """Planned from one view, end to end: views beside the dataset, the run's tags name the feature set with its
+    cloud and the camera, its Headline section shows top-1 against the random pick and the pose-only baseline."""
+    import mlflow
+
+    from conftest import tracking_overrides
+
+    run(compose_config(["experiment=novel_objects", "hydra.mode=RUN", "debug=small", "gripper=panda", "camera=side",
+                        "features.source=view", "sampler=view_normal", "object.limit=4", "collect.num_grasps=10",
+                        "evaluate.num_grasps=6", "evaluate.objects={split: test, limit: 2}", "evaluate.learning_curve=[]",
+                        "train.outer_folds=2", "render.enabled=false", *tracking_overrides(tmp_path)]), tmp_path / "run")
+    assert sorted(p.name for p in (tmp_path / "run" / "views").iterdir()) == \
+        sorted(f"random_{i}.npz" for i in (1, 2, 3, 4, 0, 10))  # the four training objects and the two test ones
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
+    (found,) = mlflow.search_runs(search_all_experiments=True, output_format="list")
+    assert found.data.tags["features"] == "geometry (view)" and found.data.tags["camera"] == "side"
+    metrics = found.data.metrics
+    for name in ("eval/top_1_success", "eval/top_1_success_of_oracle", "eval/base_rate", "eval_baseline/top_1_success"):
+        assert metrics[f"Headline/{name.replace('/', '_')}"] == metrics[name]
+
+
+def test_one_side_view_of_a_flat_object_gives_pairs_only_where_its_extent_stands_for_the_unseen_side() -> None:
+    flat = ["gripper=panda", "object=random", "object.index=20", "camera=side", "sampler=view_antipodal"]
+    with pytest.raises(ConfigError, match="antipodal pair"):  # its sides are barely seen, its far side not at all
+        scene_of(*flat, "sampler.far_side=seen").prepare()
+    scene = scene_of(*flat)
+    seen = scene.observation("test")
+    candidate = scene.sampler.sample(np.random.default_rng(0))
+    aim = np.asarray(seen.target) + np.asarray(candidate.offset)
+    assert np.linalg.norm(seen.points - aim, axis=1).min() < 0.04  # between the fingers: what the camera saw

@@ -23,8 +23,9 @@ INDEX = "index.jsonl"  # one line per chunk file: its grasp ids and whether they
 
 def fingerprint(spec: SceneSpec, task: str) -> str:
     """Identifies what a chunk folder holds: the scene, the seed and the task; any change makes a new one (but
-    where generated files go: the same trials)."""
-    scene = {key: value for key, value in dataclasses.asdict(spec).items() if key not in ("assets", "plugins")}
+    where generated files go, and a camera whose view the trials do not read: the same trials)."""
+    scene = {key: value for key, value in dataclasses.asdict(spec).items()
+             if key not in ("assets", "plugins") and (key != "camera" or spec.sees)}
     text = json.dumps({"spec": scene, "task": task}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 

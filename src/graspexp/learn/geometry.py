@@ -67,8 +67,9 @@ class Surface:
 
     @classmethod
     def checked(cls, points: Any, normals: Any = None, up: Sequence[float] = (0.0, 0.0, 1.0),
-                key: str = "points") -> Surface:
-        """A surface from what a caller brings: normals estimated from the points' neighbours when not given."""
+                key: str = "points", viewpoint: Sequence[float] | None = None) -> Surface:
+        """A surface from what a caller brings: normals estimated from the points' neighbours when not given,
+        facing `viewpoint` (where a camera saw them from) or else away from the cloud's centre."""
         cloud = np.asarray(points, dtype=float)
         if cloud.ndim != 2 or cloud.shape[1] != 3 or len(cloud) < NORMAL_NEIGHBOURS:
             raise ConfigError(key, f"an array of shape {cloud.shape}",
@@ -76,7 +77,7 @@ class Surface:
         if not np.isfinite(cloud).all():
             raise ConfigError(key, "an array holding NaN or infinity", "finite surface points (m)")
         if normals is None:
-            facing = estimated_normals(cloud)
+            facing = estimated_normals(cloud, None if viewpoint is None else np.asarray(viewpoint, dtype=float))
         else:
             facing = np.asarray(normals, dtype=float)
             if facing.shape != cloud.shape or not np.isfinite(facing).all():
@@ -278,12 +279,13 @@ MIN_REACH = 2.0  # m, whatever the hand
 
 
 def score_grasps(model: Any, grasps: pd.DataFrame | np.ndarray, points: Any, normals: Any = None,
-                 up: Sequence[float] = (0.0, 0.0, 1.0)) -> np.ndarray:
+                 up: Sequence[float] = (0.0, 0.0, 1.0), viewpoint: Sequence[float] | None = None) -> np.ndarray:
     """Success probabilities of `grasps` on a point cloud, by a saved geometry model (a `load_model(path)`, or the
     path itself).
 
     `grasps`: TCP poses, a DataFrame with rel_x, rel_y, rel_z, qx, qy, qz, qw or an (n, 7) array, in the frame
-    of `points` ((m, 3), metres, on the object's surface). `normals` (m, 3) face outwards; None estimates them.
+    of `points` ((m, 3), metres, on the object's surface: a sensor's cloud cropped to it, say). `normals` (m, 3)
+    face outwards; None estimates them, facing `viewpoint` (the sensor's position in that frame) when given.
     `up` is the world's vertical in that frame. No simulator is involved. A cloud or grasps far larger than the
     hand reaches (in millimetres, say) are a ConfigError naming the unit.
     """
@@ -295,7 +297,7 @@ def score_grasps(model: Any, grasps: pd.DataFrame | np.ndarray, points: Any, nor
     if step is None:
         raise ConfigError("model", type(model_pipeline(model)).__name__, "a model trained with features=geometry",
                           "a pose model scores the object it was trained on: give it dataset rows")
-    surface = Surface.checked(points, normals, up)
+    surface = Surface.checked(points, normals, up, viewpoint=viewpoint)
     poses = np.asarray(grasps[TCP_COLUMNS] if isinstance(grasps, pd.DataFrame) else grasps, dtype=float)
     if poses.ndim == 2 and poses.shape[1] == len(TCP_COLUMNS) and not np.isfinite(poses).all():
         rows = np.flatnonzero(~np.isfinite(poses).all(axis=1))

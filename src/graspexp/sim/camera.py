@@ -12,8 +12,8 @@ of std field_std drawn at 1/field_scale of the resolution and upsampled (cubic s
 generator the caller gives (graspexp.sim.camera.view_rng: the run's seed and the object's name), so the same seed
 gives the same cloud in any process.
 
-Rendering is PyBullet's TinyRenderer in DIRECT mode (no display, no GPU), in a client of its own holding the ground
-and the object at rest: the camera reads the scene, never steps a trial's world, so labels do not change with it.
+Rendering is PyBullet's TinyRenderer in DIRECT mode (no display, no GPU), in a client of its own holding the object
+at rest: the camera reads the scene, never steps a trial's world, so labels do not change with it.
 """
 
 from __future__ import annotations
@@ -33,7 +33,6 @@ from graspexp.core.errors import ConfigError
 from graspexp.core.settings import Spec
 from graspexp.sim.engine import connect
 from graspexp.sim.objects.object_type import ObjectInstance, ObjectType, Rest
-from graspexp.sim.physics import PhysicsSettings, build_ground
 from graspexp.sim.registries import CAMERAS
 
 NOISES = ("none", "gaussian", "dex")
@@ -169,16 +168,17 @@ class DepthCamera:
             return noisy
         return depth
 
-    def back_projected(self, depth: np.ndarray, eye: np.ndarray, target: Sequence[float]) -> np.ndarray:
-        """(h, w, 3) world points of every pixel at its depth. TinyRenderer samples the pixel in column i and row j
-        (from the top) at u = i, v = j + 1 (measured: the clean cloud then lies on the rendered mesh to float
-        precision; pixel centres put it a quarter pixel off)."""
+    def back_projected(self, depth: np.ndarray, mask: np.ndarray, eye: np.ndarray, target: Sequence[float]) \
+            -> np.ndarray:
+        """(n, 3) world points of the pixels in `mask`, each at its depth. TinyRenderer samples the pixel in column i
+        and row j (from the top) at u = i, v = j + 1 (measured: the clean cloud then lies on the rendered mesh to
+        float precision; pixel centres put it a quarter pixel off)."""
         p = self.p
-        columns, rows = np.meshgrid(np.arange(p.width) + 0.0, np.arange(p.height) + 1.0)
-        x = (columns - self.cx) / p.fx * depth
-        y = -(rows - self.cy) / p.fy * depth
-        camera = np.stack([x, y, -depth, np.ones_like(depth)], axis=-1)
-        return (camera @ np.linalg.inv(self.view_matrix(eye, target)).T)[..., :3]
+        rows, columns = np.nonzero(mask)
+        z = depth[rows, columns]
+        camera = np.column_stack([(columns - self.cx) / p.fx * z, -(rows + 1.0 - self.cy) / p.fy * z, -z,
+                                  np.ones_like(z)])
+        return (camera @ np.linalg.inv(self.view_matrix(eye, target)).T)[:, :3]
 
     def observe(self, client: Any, target: Sequence[float], bodies: Sequence[int], rng: np.random.Generator) \
             -> Observation:
@@ -193,7 +193,7 @@ class DepthCamera:
             clean, body = self.render(client, eye, target)
             depth = self.noisy(clean, rng)
             mask = np.isin(body, list(bodies)) & (clean < p.far * (1.0 - 1e-6))
-            points = self.back_projected(depth, eye, target)[mask]
+            points = self.back_projected(depth, mask, eye, target)
             points = points[((points >= low) & (points <= high)).all(axis=1)]
             depths.append(np.where(mask, depth, 0.0).astype(np.float32))
             masks.append(mask)
@@ -210,25 +210,23 @@ def no_camera() -> None:
     return None
 
 
-def observed(camera: Mapping[str, Any], physics: PhysicsSettings, kind: ObjectType, rest: Rest, seed: int,
-             wanted_by: str) -> Observation:
+def observed(camera: Mapping[str, Any], kind: ObjectType, rest: Rest, seed: int, wanted_by: str) -> Observation:
     """The views of `kind` at rest by the camera config `camera`, noise from (seed, the object's name); for
     `wanted_by` (a key and value that need them), a ConfigError if the config has no camera."""
     built = CAMERAS.build(camera)
     if built is None:
         raise ConfigError("camera", camera.get("name", camera["type"]), f"a depth camera (camera=side, top or "
                           f"circle) for {wanted_by}: it reads what the camera sees")
-    return observe_alone(built, physics, kind, rest, view_rng(seed, kind.name))
+    return observe_alone(built, kind, rest, view_rng(seed, kind.name))
 
 
-def observe_alone(camera: DepthCamera, physics: PhysicsSettings, kind: ObjectType, rest: Rest,
-                  rng: np.random.Generator) -> Observation:
-    """The camera's views of object type `kind` alone on the ground as it rests, aimed at its centre, in a client of
-    their own: the same pixels whichever process renders them."""
+def observe_alone(camera: DepthCamera, kind: ObjectType, rest: Rest, rng: np.random.Generator) -> Observation:
+    """The camera's views of object type `kind` alone as it rests, aimed at its centre, in a client of their own: the
+    same pixels whichever process renders them. The ground is left out: it lies behind and below the object, so the
+    object's pixels and their depths are the same without it (tested), and a view renders 3 to 5 times faster."""
     client = connect()
     try:
         client.setAdditionalSearchPath(pybullet_data.getDataPath())
-        build_ground(client, physics)
         instance = ObjectInstance.load(kind, client, rest.pose)
         return camera.observe(client, rest.centre, [instance.body], rng)
     finally:

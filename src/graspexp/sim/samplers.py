@@ -365,6 +365,12 @@ class SurfaceNormalSampler:
 class ViewAntipodalParameters(AntipodalParameters):
     contact_radius: Annotated[float, Spec("how near a ray a cloud point must lie to be its second contact (about "
                                           "the camera's voxel size)", "m", gt=0)] = 0.003
+    far_side: Annotated[str, Spec("seen: the second contact is a cloud point facing along the ray; extent: where the "
+                                  "camera saw none, the farthest cloud point along the ray within column_radius of "
+                                  "it (the object is at least as deep as what was seen)",
+                                  choices=("seen", "extent"))] = "extent"
+    column_radius: Annotated[float, Spec("far_side=extent: the cloud points this near the ray measure the object's "
+                                         "depth along it", "m", gt=0)] = 0.01
 
 
 @SAMPLERS.register("view_antipodal")
@@ -372,8 +378,10 @@ class ViewAntipodalSampler(AntipodalSampler):
     """The antipodal rule on what the camera saw (GPD samples so): a point of the view's cloud, a ray from it into
     the object inside the friction cone about its inward normal, and as second contact the nearest cloud point
     within `contact_radius` of the ray whose normal lies in the cone about it; the pair is kept and turned into a
-    candidate as `antipodal` keeps and turns its pairs. A pair whose far side the camera did not see is never
-    drawn: nothing the camera did not see picks a grasp."""
+    candidate as `antipodal` keeps and turns its pairs. One view rarely sees both sides of an object: where it saw
+    no such point (`far_side=extent`), the second contact is the farthest cloud point along the ray within
+    `column_radius` of it, so the hand closes across as much of the object as the camera saw. Only points the
+    camera saw pick a grasp."""
 
     Parameters = ViewAntipodalParameters
 
@@ -381,6 +389,7 @@ class ViewAntipodalSampler(AntipodalSampler):
         p = ViewAntipodalParameters(**parameters)
         self._rules(p, hand, "view_antipodal", view.target)
         self.radius = float(p.contact_radius)
+        self.column = float(p.column_radius) if p.far_side == "extent" else None
         self.cloud, self.normals = _checked_cloud(view, "view_antipodal")
 
     def pairs(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -391,8 +400,11 @@ class ViewAntipodalSampler(AntipodalSampler):
         along = np.einsum("tnj,tj->tn", relative, rays)
         off = np.linalg.norm(relative - along[..., None] * rays[:, None], axis=2)
         facing = np.einsum("nj,tj->tn", self.normals, rays) >= self.cos_cone
-        hits = (off <= self.radius) & (along > 2.0 * self.radius) & (along < self.max_opening) & facing
-        width = np.where(hits, along, np.inf).min(axis=1)
+        ahead = (along > 2.0 * self.radius) & (along < self.max_opening)
+        width = np.where((off <= self.radius) & ahead & facing, along, np.inf).min(axis=1)
+        if self.column is not None:  # the far side unseen: as deep as the cloud reaches along the ray
+            extent = np.where((off <= self.column) & ahead, along, -np.inf).max(axis=1)
+            width = np.where(np.isfinite(width), width, extent)
         found = np.isfinite(width)
         width = np.where(found, width, 0.0)
         exits = points + width[:, None] * rays

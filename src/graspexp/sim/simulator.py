@@ -13,13 +13,14 @@ from typing import Any
 
 import numpy as np
 
+from graspexp.core.settings import declared_fields
 from graspexp.dataset import FAILURE_COLUMN, FINAL_POSE_COLUMNS, POSE_COLUMNS, QUATERNION_COLUMNS, GraspOutcome
 from graspexp.sim.camera import observed
 from graspexp.sim.grippers.hand import Hand
 from graspexp.sim.objects.object_type import ObjectType
 from graspexp.sim.physics import PhysicsSettings
 from graspexp.sim.pose import Pose
-from graspexp.sim.registries import GRIPPERS, OBJECTS
+from graspexp.sim.registries import GRIPPERS, OBJECTS, SAMPLERS
 from graspexp.sim.samplers import GraspCandidate, NoCandidate, RestingSurface, build_sampler, perturb
 from graspexp.sim.trial import GraspProtocol, TrialResult, expected_grasp, run_trial
 from graspexp.sim.world import World
@@ -55,6 +56,11 @@ class SceneSpec:
     plugins: tuple[str, ...] = ()  # the researcher's own modules its components come from, for a worker to import
     camera: Mapping[str, Any] = field(default_factory=lambda: {"type": "none"})  # what a view sampler sees
 
+    @property
+    def sees(self) -> bool:
+        """Whether the trials read the camera (their sampler draws on its view); else it changes none of them."""
+        return "view" in declared_fields(SAMPLERS.get(self.sampler["type"]))
+
 
 class Simulator:
     """One world and one sampler; `run(ids, stream)` yields a row per grasp id. The gripper, the object type and the
@@ -72,7 +78,7 @@ class Simulator:
         self.sampler = sampler if sampler is not None else build_sampler(
             spec.sampler, self.gripper.geometry, lambda: RestingSurface.of(
                 self.object, spec.sampler["type"], self.world.rest_pose, self.world.object_centre),
-            lambda: observed(spec.camera, spec.physics, self.object, self.world.rest, spec.seed,
+            lambda: observed(spec.camera, self.object, self.world.rest, spec.seed,
                              f"sampler={spec.sampler['type']}"))
 
     def rng(self, stream: int, grasp_id: int, *keys: int) -> np.random.Generator:

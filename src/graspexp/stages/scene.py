@@ -151,7 +151,7 @@ class Scene:
         error of a job without a camera)."""
         if self._observation is None:
             s = self.settings
-            self._observation = observed(s.camera, s.sim, self.object, self.rest, s.seed, wanted_by)
+            self._observation = observed(s.camera, self.object, self.rest, s.seed, wanted_by)
         return self._observation
 
     def check_candidates(self) -> None:

@@ -4,7 +4,8 @@ Each object a stage simulates gets `surfaces/<object>.npz` in the run directory:
 over the outer surface of what the hand touches (its collision geometry), their normals and the vertical of
 the object at rest, all in the object's frame, the frame the dataset's grasp poses are recorded in. With a camera
 (camera=side, top, circle) it also gets `views/<object>.npz`: the cloud the camera's views gave, in that frame too,
-with the depth images (float16, metres; 0 where the object is not) and the cameras' positions in the world.
+and beside it in the world frame (`world_points`, `world_normals`), the depth images (`depth`: float16, metres; 0
+where the object is not), the cameras' positions (`eyes`) and the point they aimed at (`target`), in the world.
 """
 
 from __future__ import annotations
@@ -67,7 +68,8 @@ def _made(scene: Scene, source: str, path: Path) -> Surface:
     seen = scene.observation("features.source=view")
     rest = scene.rest.pose
     surface = Surface.in_frame(seen.points, seen.normals, rest.position, rest.orientation)
-    surface.save(path, depth=seen.depth.astype(np.float16), eyes=seen.eyes, target=np.asarray(seen.target))
+    surface.save(path, depth=seen.depth.astype(np.float16), eyes=seen.eyes, target=np.asarray(seen.target),
+                 world_points=seen.points, world_normals=seen.normals)
     return surface
 
 
