@@ -5,7 +5,8 @@ Per hand, with `python run.py` jobs in OUT (each its own run directory and the M
 
 1. `surface`: the novel-object preset (mesh antipodal candidates on --train training objects, a geometry model on
    the full surface and its pose-only baseline, evaluated on --test test objects' fresh mesh candidates);
-2. per camera (`side`: one clean side view, `side_dex`: the same with GIGA's noise, `circle`: VGN's six views): the
+2. per camera (`side`: one clean side view, `side_dex`: the same with GIGA's noise, its scale calibrated against the
+   table, `side_dex_raw`: uncalibrated, `circle`: VGN's six views): the
    collection taken again with collect.resume (no trial runs twice: the camera changes no label) so its views lie
    beside the dataset; a geometry model trained on them (features.source=view); evaluated on candidates drawn on the
    test objects' view (sampler=view_antipodal); and the surface model evaluated on the same fresh grasps, reading
@@ -27,7 +28,8 @@ from pathlib import Path
 
 from benchmarks.lab import print_machine, run_job
 
-CAMERAS = {"side": ["camera=side"], "side_dex": ["camera=side", "camera.noise=dex"], "circle": ["camera=circle"]}
+CAMERAS = {"side": ["camera=side"], "side_dex": ["camera=side", "camera.noise=dex"], "circle": ["camera=circle"],
+           "side_dex_raw": ["camera=side", "camera.noise=dex", "camera.calibrate=false"]}
 FIGURES = {"ROC AUC": "eval/roc_auc", "top-1": "eval/top_1_success", "top-1 of oracle's": "eval/top_1_success_of_oracle",
            "random pick": "eval/base_rate", "pose-only top-1": "eval_baseline/top_1_success"}
 

@@ -71,10 +71,10 @@ def test_the_ground_left_out_of_a_view_of_one_object_changes_none_of_its_pixels(
     np.testing.assert_array_equal(grounded.points, alone.points)
 
 
-def test_the_noise_comes_from_the_seed_and_the_object_and_dex_moves_the_cloud_as_giga_s_does() -> None:
+def test_the_noise_comes_from_the_seed_and_the_object_and_dex_moves_the_cloud_until_the_table_calibrates_it() -> None:
     scene = scene_of("object=duck")
     clean = DepthCamera(**SMALL_VIEW)
-    noisy = DepthCamera(noise="dex", field_probability=0.0, **SMALL_VIEW)
+    noisy = DepthCamera(noise="dex", field_probability=0.0, calibrate=False, **SMALL_VIEW)
     see = lambda camera, seed: observe_alone(camera, scene.object, scene.rest,  # noqa: E731
                                              view_rng(seed, "duck"))
     first, again, other = see(noisy, 0), see(noisy, 0), see(noisy, 1)
@@ -82,10 +82,12 @@ def test_the_noise_comes_from_the_seed_and_the_object_and_dex_moves_the_cloud_as
     assert not np.array_equal(first.points, other.points)
     np.testing.assert_array_equal(see(clean, 0).points, see(clean, 1).points)  # no noise: nothing drawn
     truth = see(DepthCamera(voxel_size=0.0, **SMALL_VIEW), 0)
-    scaled = see(DepthCamera(noise="dex", field_probability=0.0, voxel_size=0.0, **SMALL_VIEW), 0)
+    scaled = see(DepthCamera(noise="dex", field_probability=0.0, voxel_size=0.0, calibrate=False, **SMALL_VIEW), 0)
     ratio = scaled.depth[0][truth.mask[0]] / truth.depth[0][truth.mask[0]]
     assert np.ptp(ratio) < 1e-2 and abs(ratio.mean() - 1.0) < 0.15  # one Gamma factor for the whole image
-    gaussian = see(DepthCamera(noise="gaussian", noise_std=0.002, voxel_size=0.0, **SMALL_VIEW), 0)
+    calibrated = see(DepthCamera(noise="dex", field_probability=0.0, voxel_size=0.0, **SMALL_VIEW), 0)
+    np.testing.assert_allclose(calibrated.points, truth.points, atol=1e-9)  # the table gives the factor back
+    gaussian = see(DepthCamera(noise="gaussian", noise_std=0.002, voxel_size=0.0, calibrate=False, **SMALL_VIEW), 0)
     spread = (gaussian.depth[0] - truth.depth[0])[truth.mask[0]]
     assert 0.0015 < spread.std() < 0.0025
 

@@ -8,7 +8,9 @@ GIGA's single view (0.6 m away, 60 degrees from the vertical), `camera=circle` V
 
 Noise (`noise`): `gaussian` adds N(0, noise_std) to every pixel's depth; `dex` is GIGA's: the whole image's depth
 times one Gamma(gamma_shape, 1/gamma_shape) factor and, with probability field_probability, a smooth Gaussian field
-of std field_std drawn at 1/field_scale of the resolution and upsampled (cubic spline). Every draw comes from the
+of std field_std drawn at 1/field_scale of the resolution and upsampled (cubic spline). The table is in the picture
+(the ground, z = 0, where no object stands), noisy too; `calibrate` (on) rescales each image so the bare table near
+the object lies at its known height, as a robot that knows its table can. Every draw comes from the
 generator the caller gives (graspexp.sim.camera.view_rng: the run's seed and the object's name), so the same seed
 gives the same cloud in any process.
 
@@ -89,6 +91,9 @@ class DepthCameraParameters:
                                      "to (VGN's is 0.3)", "m", gt=0)] = 0.3
     voxel_size: Annotated[float, Spec("the fused cloud keeps one point (the mean) per cube of this edge; 0 keeps "
                                       "every pixel's", "m", ge=0)] = 0.002
+    calibrate: Annotated[bool, Spec("rescale each noisy image's depth so the table around the object lies at its "
+                                    "known height (z = 0), as a robot that knows its table can: dex noise's scale "
+                                    "factor otherwise moves the whole cloud about 2 cm along the view")] = True
 
 
 @CAMERAS.register("depth")
@@ -180,6 +185,29 @@ class DepthCamera:
                                   np.ones_like(z)])
         return (camera @ np.linalg.inv(self.view_matrix(eye, target)).T)[:, :3]
 
+    def rays(self, eye: np.ndarray, target: Sequence[float]) -> np.ndarray:
+        """(h, w, 3) the world direction of each pixel's ray, scaled to unit depth along the optical axis (pixels
+        sampled as the renderer samples them: `back_projected`)."""
+        p = self.p
+        columns, rows = np.meshgrid(np.arange(p.width, dtype=float), np.arange(p.height, dtype=float) + 1.0)
+        camera = np.stack([(columns - self.cx) / p.fx, -(rows - self.cy) / p.fy, -np.ones_like(columns)], axis=-1)
+        return camera @ np.linalg.inv(self.view_matrix(eye, target))[:3, :3].T
+
+    def table_depth(self, eye: np.ndarray, target: Sequence[float]) -> np.ndarray:
+        """(h, w) the depth of the table (the ground, z = 0) at each pixel; `far` where the ray misses it."""
+        down = self.rays(eye, target)[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            depth = np.where(down < 0, -eye[2] / down, np.inf)
+        return np.minimum(depth, self.p.far)
+
+    def table_scale(self, depth: np.ndarray, table: np.ndarray, bare: np.ndarray, eye: np.ndarray,
+                    target: Sequence[float]) -> float:
+        """The factor the image's depth is off by: the median of measured over known depth on the bare table within
+        the workspace around `target` (1 where none of it is seen)."""
+        hits = eye + self.rays(eye, target) * table[..., None]
+        near = bare & (np.abs(hits[..., :2] - np.asarray(target, float)[:2]) <= self.p.workspace / 2.0).all(axis=-1)
+        return float(np.median(depth[near] / table[near])) if near.any() else 1.0
+
     def observe(self, client: Any, target: Sequence[float], bodies: Sequence[int], rng: np.random.Generator) \
             -> Observation:
         """The views of `bodies` in `client`'s scene, aimed at `target` (m, world), with noise from `rng`."""
@@ -191,7 +219,11 @@ class DepthCamera:
         high = low + [p.workspace, p.workspace, p.workspace - GROUND_CLEARANCE]
         for eye in eyes:
             clean, body = self.render(client, eye, target)
-            depth = self.noisy(clean, rng)
+            table = self.table_depth(eye, target)
+            bare = ~np.isin(body, list(bodies)) & (table < p.far)  # the table in the picture, where nothing stands
+            depth = self.noisy(np.where(bare, table, clean), rng)
+            if p.calibrate and p.noise != "none":
+                depth = depth / self.table_scale(depth, table, bare, eye, target)
             mask = np.isin(body, list(bodies)) & (clean < p.far * (1.0 - 1e-6))
             points = self.back_projected(depth, mask, eye, target)
             points = points[((points >= low) & (points <= high)).all(axis=1)]
