@@ -107,6 +107,9 @@ class DepthCamera:
         self.p = p = DepthCameraParameters(**parameters)
         self.cx = p.width / 2.0 if p.cx is None else float(p.cx)
         self.cy = p.height / 2.0 if p.cy is None else float(p.cy)
+        columns, rows = np.meshgrid(np.arange(p.width, dtype=float), np.arange(p.height, dtype=float) + 1.0)
+        # each pixel's ray in the camera's frame at unit depth, sampled where the renderer samples (back_projected)
+        self._rays = np.stack([(columns - self.cx) / p.fx, -(rows - self.cy) / p.fy, -np.ones_like(columns)], axis=-1)
 
     def eyes(self, target: Sequence[float]) -> np.ndarray:
         """(count, 3): where each view is taken from, looking at `target`."""
@@ -188,23 +191,20 @@ class DepthCamera:
     def rays(self, eye: np.ndarray, target: Sequence[float]) -> np.ndarray:
         """(h, w, 3) the world direction of each pixel's ray, scaled to unit depth along the optical axis (pixels
         sampled as the renderer samples them: `back_projected`)."""
-        p = self.p
-        columns, rows = np.meshgrid(np.arange(p.width, dtype=float), np.arange(p.height, dtype=float) + 1.0)
-        camera = np.stack([(columns - self.cx) / p.fx, -(rows - self.cy) / p.fy, -np.ones_like(columns)], axis=-1)
-        return camera @ np.linalg.inv(self.view_matrix(eye, target))[:3, :3].T
+        return self._rays @ np.linalg.inv(self.view_matrix(eye, target))[:3, :3].T
 
-    def table_depth(self, eye: np.ndarray, target: Sequence[float]) -> np.ndarray:
-        """(h, w) the depth of the table (the ground, z = 0) at each pixel; `far` where the ray misses it."""
-        down = self.rays(eye, target)[..., 2]
+    def table_depth(self, eye: np.ndarray, rays: np.ndarray) -> np.ndarray:
+        """(h, w) the depth of the table (the ground, z = 0) at each pixel of `rays`; `far` where one misses it."""
+        down = rays[..., 2]
         with np.errstate(divide="ignore", invalid="ignore"):
             depth = np.where(down < 0, -eye[2] / down, np.inf)
         return np.minimum(depth, self.p.far)
 
     def table_scale(self, depth: np.ndarray, table: np.ndarray, bare: np.ndarray, eye: np.ndarray,
-                    target: Sequence[float]) -> float:
+                    rays: np.ndarray, target: Sequence[float]) -> float:
         """The factor the image's depth is off by: the median of measured over known depth on the bare table within
         the workspace around `target` (1 where none of it is seen)."""
-        hits = eye + self.rays(eye, target) * table[..., None]
+        hits = eye + rays * table[..., None]
         near = bare & (np.abs(hits[..., :2] - np.asarray(target, float)[:2]) <= self.p.workspace / 2.0).all(axis=-1)
         return float(np.median(depth[near] / table[near])) if near.any() else 1.0
 
@@ -219,11 +219,12 @@ class DepthCamera:
         high = low + [p.workspace, p.workspace, p.workspace - GROUND_CLEARANCE]
         for eye in eyes:
             clean, body = self.render(client, eye, target)
-            table = self.table_depth(eye, target)
+            rays = self.rays(eye, target)
+            table = self.table_depth(eye, rays)
             bare = ~np.isin(body, list(bodies)) & (table < p.far)  # the table in the picture, where nothing stands
             depth = self.noisy(np.where(bare, table, clean), rng)
             if p.calibrate and p.noise != "none":
-                depth = depth / self.table_scale(depth, table, bare, eye, target)
+                depth = depth / self.table_scale(depth, table, bare, eye, rays, target)
             mask = np.isin(body, list(bodies)) & (clean < p.far * (1.0 - 1e-6))
             points = self.back_projected(depth, mask, eye, target)
             points = points[((points >= low) & (points <= high)).all(axis=1)]
