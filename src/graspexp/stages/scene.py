@@ -48,7 +48,7 @@ class Scene:
     object type or many, each a member scene of its own, exactly the scene of a run of that object alone."""
 
     settings: Settings
-    _observation: Observation | None = field(default=None, init=False, repr=False)
+    _observation: Observation | None = field(default=None, init=False, repr=False, compare=False)
 
     @cached_property
     def spec(self) -> SceneSpec:
