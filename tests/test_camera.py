@@ -109,6 +109,13 @@ def test_a_camera_changes_what_the_planner_knows_never_the_labels(tmp_path, capl
     np.testing.assert_allclose(view.up, whole.up, atol=1e-3)  # the view: as it settled; the surface: its rest_rpy
     with np.load(tmp_path / "side" / "views" / "cube.npz") as saved:
         assert saved["depth"].shape == (1, 480, 640)
+    # Its views travel with its dataset: training on them needs no camera of its own, but a dataset without them does.
+    from graspexp.stages.surfaces import check_source
+
+    planner = scene_of("features=geometry", "features.source=view")
+    check_source(planner, planner.features, "features.source", folder=tmp_path / "side")
+    with pytest.raises(ConfigError, match="features.source='view'.*camera=none sees nothing"):
+        check_source(planner, planner.features, "features.source", folder=tmp_path / "none")
 
 
 def test_view_samplers_draw_only_on_what_the_camera_saw() -> None:

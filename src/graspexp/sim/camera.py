@@ -50,7 +50,7 @@ def view_rng(seed: int, obj: str) -> np.random.Generator:
 @dataclass(frozen=True)
 class Observation:
     """What the camera's views give: `depth` (views, h, w) metres along each optical axis, noise included (0 where
-    nothing is seen), `mask` (views, h, w) the object's pixels, `eyes` (views, 3) where each view was taken from,
+    the object is not), `mask` (views, h, w) the object's pixels, `eyes` (views, 3) where each view was taken from,
     and the fused cloud: `points` (n, 3) and unit `normals` (n, 3) facing the camera, in the world frame. `target`
     is the point the views aim at, the object's centre: where a candidate's offset is measured from."""
 
@@ -154,10 +154,11 @@ class DepthCamera:
         return depth, np.asarray(body).reshape(p.height, p.width)
 
     def pixels(self, points: np.ndarray, eye: np.ndarray, target: Sequence[float]) -> np.ndarray:
-        """(n, 2) pixel coordinates (column, row from the top left) of world `points` in the view from `eye`."""
+        """(n, 2) pixel coordinates (column, row from the top left) of world `points` in the view from `eye`, in the
+        images' own pixels (row j is sampled at v = j + 1: `back_projected`)."""
         camera = np.c_[points, np.ones(len(points))] @ self.view_matrix(eye, target).T
         ahead = np.maximum(-camera[:, 2], 1e-9)
-        return np.c_[self.p.fx * camera[:, 0] / ahead + self.cx, self.cy - self.p.fy * camera[:, 1] / ahead]
+        return np.c_[self.p.fx * camera[:, 0] / ahead + self.cx, self.cy - self.p.fy * camera[:, 1] / ahead - 1.0]
 
     def noisy(self, depth: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """`depth` with the configured noise drawn from `rng`."""

@@ -127,6 +127,7 @@ def _fresh(job: Job, scene: Scene) -> list[tuple[Scene, pd.DataFrame]]:
 def evaluate(job: Job) -> None:
     s = job.settings
     model = _model(job)
+    check_source(job.scene, model, KEY, s.evaluate.source)  # a model reached only now (an MLflow URI)
     scene = job.scene.evaluated
     trained, evaluated = set(model_objects(model) or []), {member.object.name for member in scene.members}
     if trained and not trained & evaluated:  # said once, with the objects the model and the evaluation really have
@@ -247,8 +248,10 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
         raise ConfigError("train.target", "robust", "grasps with robustness scores",
                           "collect them with collect.perturbations=K (K > 0)")
     model = s.evaluate.model
-    check_source(scene, load_model(model) if model is not None and Path(model).is_file() else scene.features,
-                 s.evaluate.source)
+    if model is not None and Path(model).is_file():
+        check_source(scene, load_model(model), KEY, s.evaluate.source)
+    else:
+        check_source(scene, scene.features, "features.source", s.evaluate.source)
 
 
 KEY = "evaluate.model"

@@ -93,14 +93,17 @@ def described(rows: pd.DataFrame, model_or_features: Any, clouds: Clouds | Path,
     return with_surface_columns(rows, step, surfaces)
 
 
-def check_source(scene: Scene, features_or_model: Any, override: str | None = None) -> None:
-    """A ConfigError before anything is simulated when geometry features would read views the job has no camera
-    for."""
+def check_source(scene: Scene, features_or_model: Any, key: str, override: str | None = None,
+                 folder: Path | None = None) -> None:
+    """A ConfigError naming `key` before anything is simulated when geometry features would read views the job has
+    no camera for and the dataset's `folder` (train.dataset's) has none beside it."""
     step = surface_step(features_or_model)
-    if step is not None and cloud_source(step, override) == "view" and scene.settings.camera["type"] == "none":
-        key = "evaluate.source" if override else "features.source"
-        raise ConfigError(key, "view", f"a job with a depth camera: camera=none sees nothing (one of "
-                          f"{', '.join(SOURCES)})", "add camera=side (or top, circle)")
+    if step is None or cloud_source(step, override) != "view" or scene.settings.camera["type"] != "none":
+        return
+    if folder is not None and (folder / SOURCES["view"]).is_dir():
+        return
+    raise ConfigError("evaluate.source" if override else key, "view", f"a job with a depth camera: camera=none sees "
+                      f"nothing (one of {', '.join(SOURCES)})", "add camera=side (or top, circle)")
 
 
 def without_surface_columns(rows: pd.DataFrame) -> pd.DataFrame:

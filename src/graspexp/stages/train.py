@@ -130,7 +130,8 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     elif "collect" in stages:  # the objects it will collect on, prepared by now, and its grasps per object
         objects = len(scene.members)
         check_planned(objects, objects * s.collect.num_grasps, s.train, inner_folds)
-    check_source(scene, scene.features)
+    check_source(scene, scene.features, "features.source",
+                 folder=None if s.train.dataset is None else Path(s.train.dataset).parent)
     if len(scene.library) > 1 and "rest_rpy" in declared_fields(FEATURES.get(s.features["type"])):
         raise ConfigError("features", s.features["type"], "a feature set that reads no object's rest for an object "
                           "set (pose or rotation): its members rest each their own way")
