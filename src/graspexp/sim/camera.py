@@ -222,11 +222,12 @@ class DepthCamera:
             clean, body = self.render(client, eye, target)
             rays = self.rays(eye, target)
             table = self.table_depth(eye, rays)
-            bare = ~np.isin(body, list(bodies)) & (table < p.far)  # the table in the picture, where nothing stands
+            seen = np.isin(body, list(bodies))
+            bare = ~seen & (table < p.far)  # the table in the picture, where nothing stands
             depth = self.noisy(np.where(bare, table, clean), rng)
             if p.calibrate and p.noise != "none":
                 depth = depth / self.table_scale(depth, table, bare, eye, rays, target)
-            mask = np.isin(body, list(bodies)) & (clean < p.far * (1.0 - 1e-6))
+            mask = seen & (clean < p.far * (1.0 - 1e-6))
             points = self.back_projected(depth, mask, eye, target)
             points = points[((points >= low) & (points <= high)).all(axis=1)]
             depths.append(np.where(mask, depth, 0.0).astype(np.float32))

@@ -21,7 +21,6 @@ from graspexp.core.geometry import quaternion_from_euler, rotation_matrices
 from graspexp.dataset import POSE_COLUMNS, POSITION_COLUMNS, QUATERNION_COLUMNS
 from graspexp.sim.camera import DepthCamera
 from graspexp.sim.pictures import Picture, save_grasp_views, save_picture_grid
-from graspexp.sim.registries import CAMERAS
 from graspexp.sim.render import RenderSettings, mark_grasps, replay_grasp
 from graspexp.sim.simulator import Simulator
 
@@ -113,7 +112,7 @@ def save_first_ranked(members: Sequence[Scene], scored: pd.DataFrame, stream: in
         .groupby("object", sort=True).head(1).sort_values("object").head(count)
     scenes = {member.object.name: member for member in members}
     closed, ended, depths, clouds = [], [], [], []
-    camera = CAMERAS.build(members[0].settings.camera) if members else None
+    camera = members[0].camera if members else None
     for row in first.itertuples(index=False):
         if camera is not None:
             depth, cloud = seen(camera, scenes[str(row.object)], row._asdict(), (render.height, render.width))

@@ -23,10 +23,10 @@ from graspexp.core.errors import ConfigError, GraspexpError
 from graspexp.core.settings import declared_fields
 from graspexp.execution.registries import EXECUTORS
 from graspexp.learn.registries import FEATURES
-from graspexp.sim.camera import Observation, observed
+from graspexp.sim.camera import DepthCamera, Observation, observed
 from graspexp.sim.objects.library import ObjectLibrary, library_of
 from graspexp.sim.objects.object_type import ObjectType, Rest, rest_alone
-from graspexp.sim.registries import GRIPPERS, OBJECTS
+from graspexp.sim.registries import CAMERAS, GRIPPERS, OBJECTS
 from graspexp.sim.samplers import NoCandidate, RestingSurface, build_sampler
 from graspexp.sim.simulator import SceneSpec, Simulator
 from graspexp.stages.settings import Settings
@@ -145,6 +145,11 @@ class Scene:
         return build_sampler(cfg, self.gripper.geometry,
                              lambda: RestingSurface.of(obj, cfg["type"], self.rest.pose, self.rest.centre),
                              lambda: self.observation(f"sampler={cfg['type']}"))
+
+    @cached_property
+    def camera(self) -> DepthCamera | None:
+        """The job's camera, built once (None: camera=none, the planner reads full surfaces)."""
+        return CAMERAS.build(self.settings.camera)
 
     def observation(self, wanted_by: str) -> Observation:
         """A member's views by the job's camera, made once in this process (`wanted_by`: what needs them, for the

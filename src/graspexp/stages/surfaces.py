@@ -40,8 +40,7 @@ def write_clouds(scenes: Sequence[Scene], folder: Path) -> dict[str, dict[str, S
     """Each scene's object's surface, and with a camera its view, written under `folder` (once: a resumed run keeps
     its files)."""
     clouds: dict[str, dict[str, Surface]] = {"surface": {}}
-    camera = scenes[0].settings.camera["type"] != "none" if scenes else False
-    if camera:
+    if scenes and scenes[0].camera is not None:
         clouds["view"] = {}
     for scene in scenes:
         for source in clouds:
@@ -98,7 +97,7 @@ def check_source(scene: Scene, features_or_model: Any, key: str, override: str |
     """A ConfigError naming `key` before anything is simulated when geometry features would read views the job has
     no camera for and the dataset's `folder` (train.dataset's) has none beside it."""
     step = surface_step(features_or_model)
-    if step is None or cloud_source(step, override) != "view" or scene.settings.camera["type"] != "none":
+    if step is None or cloud_source(step, override) != "view" or scene.camera is not None:
         return
     if folder is not None and (folder / SOURCES["view"]).is_dir():
         return
