@@ -8,6 +8,7 @@ defaults:
   - object: duck
   - sampler: hemisphere
   - camera: none
+  - scene: single
   - features: pose
   - classifier: random_forest
   - executor: processes
@@ -20,7 +21,7 @@ defaults:
   - override hydra/callbacks: [warm_workers, mlflow_sweep]   # a multirun: joblib workers warmed, one MLflow parent run
 
 seed: 0
-stage: all            # all | collect | train | evaluate | audit | report | replay
+stage: all            # all | collect | train | evaluate | audit | report | replay | declutter | clutter
 
 tracking:
   uri: sqlite:///${paths.outputs}/mlflow.db

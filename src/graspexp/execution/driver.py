@@ -106,7 +106,7 @@ def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, p
     started, before = time.perf_counter(), executor.tally.grasps
     runner = executor.fresh() if fresh_processes else executor
     try:
-        local = [part.simulator or partial(Simulator, part.spec) for part in parts]
+        local = [part.simulator or part.spec.simulator for part in parts]
         with bar, closing(runner.run(specs, task, ChunkQueue(chunks), stop, local)) as results:
             for finished in results:
                 spec = specs[finished.index]

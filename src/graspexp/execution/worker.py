@@ -63,7 +63,7 @@ def _end_with(parent: int) -> None:
 
 def _simulator(index: int) -> Simulator:
     if index not in _simulators:
-        _simulators[index] = Simulator(_specs[index])
+        _simulators[index] = _specs[index].simulator()
         while len(_simulators) > _worlds:
             _simulators.popitem(last=False)[1].close()
     _simulators.move_to_end(index)

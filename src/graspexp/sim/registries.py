@@ -13,3 +13,5 @@ OBJECTS = Registry("object", ["graspexp.sim.objects"], runtime=("cache_dir",))
 SAMPLERS = Registry("sampler", ["graspexp.sim.samplers"], runtime=("surface", "hand", "view"))
 # A camera renders what a planner sees of the object (graspexp.sim.camera); `none` is no camera, the full surface.
 CAMERAS = Registry("camera", ["graspexp.sim.camera"])
+# A scene is what stands on the table: one object alone, or several (graspexp.sim.clutter).
+SCENES = Registry("scene", ["graspexp.sim.clutter"])

@@ -204,7 +204,7 @@ def _in_cone(axes: np.ndarray, half_angle: float, rng: np.random.Generator) -> n
     return cos_angle * axes + sin_angle * (np.cos(turn) * side + np.sin(turn) * other)
 
 
-def _facing_with_axis(direction: np.ndarray, axis: np.ndarray, closing_axis: tuple[float, float, float]) \
+def facing_with_axis(direction: np.ndarray, axis: np.ndarray, closing_axis: tuple[float, float, float]) \
         -> tuple[float, float, float, float]:
     """The TCP orientation whose z points along `direction` and whose `closing_axis` (TCP frame, perpendicular to
     its z) lies along `axis` (world; perpendicular to `direction`)."""
@@ -304,7 +304,7 @@ class AntipodalSampler:
             if kept.any():
                 k = int(np.argmax(kept))
                 orientation = quaternion_facing(directions[k], rolls[k]) if self.closing_axis is None else \
-                    _facing_with_axis(directions[k], axes[k], self.closing_axis)
+                    facing_with_axis(directions[k], axes[k], self.closing_axis)
                 midpoint = (first[k] + second[k]) / 2.0
                 return GraspCandidate(tuple(directions[k].tolist()), orientation, self.distance,
                                       tuple((midpoint - self.centre).tolist()), 0.0)

@@ -61,6 +61,10 @@ class SceneSpec:
         """Whether the trials read the camera (their sampler draws on its view); else it changes none of them."""
         return "view" in declared_fields(SAMPLERS.get(self.sampler["type"]))
 
+    def simulator(self) -> Simulator:
+        """What runs this scene's chunks in a worker (a declutter round's spec makes its own)."""
+        return Simulator(self)
+
 
 class Simulator:
     """One world and one sampler; `run(ids, stream)` yields a row per grasp id. The gripper, the object type and the

@@ -24,7 +24,7 @@ from graspexp.sim.physics import PhysicsSettings, anchor_friction, build_ground
 from graspexp.sim.pose import Pose
 
 
-class _CachedClient(BulletClient):
+class CachedClient(BulletClient):
     """A BulletClient that keeps each function wrapper it makes. BulletClient builds a new one on every
     attribute access (about 1 us), and a trial makes thousands of calls."""
 
@@ -36,8 +36,8 @@ class _CachedClient(BulletClient):
 
 
 # Where the object and the gripper wait while contact caches empty: far from the plane and each other.
-_PARKED = ((50.0, 0.0, 50.0), (-50.0, 0.0, 50.0))
-_FLUSH_STEPS = 2  # one parked step left a cached contact in a measured case; two leave none
+PARKED = ((50.0, 0.0, 50.0), (-50.0, 0.0, 50.0))
+FLUSH_STEPS = 2  # one parked step left a cached contact in a measured case; two leave none
 
 
 class World:
@@ -48,7 +48,7 @@ class World:
         self.physics = physics
         self.gripper = copy.copy(gripper)  # this world's: loading it gives it this world's client and body
         self.carrier: Carrier = FloatingBase(self.gripper)  # what moves the hand: its free base, held by a constraint
-        self.client = connect(_CachedClient, gui=physics.gui)
+        self.client = connect(CachedClient, gui=physics.gui)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.steps = 0  # simulation steps taken by trials, for benchmarks
         self.plane = build_ground(self.client, physics)
@@ -58,9 +58,9 @@ class World:
     def _build_scene(self, obj: ObjectType) -> tuple[ObjectInstance, int]:
         """Plane, object and gripper, loaded once with nothing touching; returns the object and the saved state."""
         self.plane = build_ground(self.client, self.physics)
-        instance = ObjectInstance.load(obj, self.client, Pose(_PARKED[0]))
+        instance = ObjectInstance.load(obj, self.client, Pose(PARKED[0]))
         anchor_friction(self.client, self.physics, instance.body)
-        anchor_friction(self.client, self.physics, self.gripper.load(self.client, Pose(_PARKED[1])))
+        anchor_friction(self.client, self.physics, self.gripper.load(self.client, Pose(PARKED[1])))
         return instance, self.client.saveState()
 
     @property
@@ -81,9 +81,9 @@ class World:
         """The scene as built, the object as it settled, the gripper open with its TCP at `tcp`."""
         c = self.client
         self.carrier.release()
-        for body, position in zip((self.object.body, self.gripper.body), _PARKED):
+        for body, position in zip((self.object.body, self.gripper.body), PARKED):
             c.resetBasePositionAndOrientation(body, position, (0.0, 0.0, 0.0, 1.0))
-        for _ in range(_FLUSH_STEPS):
+        for _ in range(FLUSH_STEPS):
             c.stepSimulation()
         c.restoreState(self._scene)
         state = self.rest.state

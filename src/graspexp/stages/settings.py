@@ -23,14 +23,15 @@ from graspexp.core.settings import NO_SPEC, Spec, check_value, declared_fields, 
 from graspexp.execution.registries import EXECUTORS
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.sim.physics import PhysicsSettings
-from graspexp.sim.registries import CAMERAS, GRIPPERS, OBJECTS, SAMPLERS
+from graspexp.sim.registries import CAMERAS, GRIPPERS, OBJECTS, SAMPLERS, SCENES
 from graspexp.sim.render import RenderSettings
 from graspexp.sim.trial import GraspProtocol
 from graspexp.stages.stage import stage_sections
 from graspexp.tracking.tracker import TrackingSettings
 
 COMPONENTS: dict[str, Registry] = {"gripper": GRIPPERS, "object": OBJECTS, "sampler": SAMPLERS, "camera": CAMERAS,
-                                   "features": FEATURES, "classifier": CLASSIFIERS, "executor": EXECUTORS}
+                                   "scene": SCENES, "features": FEATURES, "classifier": CLASSIFIERS,
+                                   "executor": EXECUTORS}
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,8 @@ class Settings:
     sampler: Annotated[dict[str, Any], Spec("a registered sampler type and its parameters")]
     camera: Annotated[dict[str, Any], Spec("what the planner sees of the object: depth views and their noise, or "
                                            "none (its full surface)")]
+    scene: Annotated[dict[str, Any], Spec("what stands on the table of stage=declutter: one object alone (single), or "
+                                          "a table of several (pile, packed)")]
     features: Annotated[dict[str, Any], Spec("a registered feature set and its parameters")]
     classifier: Annotated[dict[str, Any], Spec("a registered classifier, its params and grid")]
     executor: Annotated[dict[str, Any], Spec("how every stage that simulates runs its trials: here, in a process "

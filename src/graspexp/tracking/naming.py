@@ -12,7 +12,8 @@ from dataclasses import dataclass
 from typing import Any
 
 NAMED = ("gripper", "object", "sampler", "classifier")  # the config groups a run's name is made of
-TAGGED = (*NAMED, "features", "camera")  # and the groups its tags name: what a study of held-out objects varies
+TAGGED = (*NAMED, "features", "camera", "scene")  # and the groups its tags name: what a study of held-out objects
+# or of tables varies
 # A job's varied overrides are also logged as params `Sweep.<key>`: MLflow's compare view lists params in code-point
 # order, so upper case puts them before every config key, first in the table and in its parallel-coordinates plot.
 SWEPT_PARAMS = "Sweep"
@@ -43,7 +44,7 @@ def configured_names(config: Mapping[str, Any]) -> dict[str, str]:
     return {"gripper": str(config["gripper"]["name"]), "object": str(config["object"]["name"]),
             "sampler": sampler_name(config["sampler"]),
             "classifier": str(config["classifier"].get("name", config["classifier"]["type"])),
-            **{group: _option(config.get(group)) for group in ("features", "camera")}}
+            **{group: _option(config.get(group)) for group in ("features", "camera", "scene")}}
 
 
 def _option(section: Any) -> str:

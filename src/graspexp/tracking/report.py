@@ -45,7 +45,8 @@ MISSING = "n/a"
 HEADLINE = ("collect/success_rate", "train/accuracy_mean", "eval/balanced_accuracy", "eval/accuracy",
             "eval/majority_baseline", "eval/roc_auc", "eval/top_k_success", "eval/top_1_success",
             "eval/top_1_success_of_oracle", "eval/base_rate", "eval_baseline/top_1_success",
-            "eval_baseline/top_1_success_of_oracle")
+            "eval_baseline/top_1_success_of_oracle", "declutter/model_gsr", "declutter/model_dr",
+            "declutter/random_gsr", "declutter/random_dr", "declutter/highest_gsr", "declutter/highest_dr")
 HEADLINE_SECTION = "Headline"
 NOTE_TAG = "mlflow.note.content"  # a run's description on its page in the MLflow UI
 

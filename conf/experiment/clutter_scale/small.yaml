@@ -1,0 +1,9 @@
+# @package _global_
+# experiment=clutter with debug=small: 6 training objects, 3 tables of 3 test objects per planner.
+object:
+  limit: 6
+scene:
+  objects: 3
+declutter:
+  rounds: 3
+  candidates: 8

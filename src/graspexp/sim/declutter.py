@@ -1,0 +1,211 @@
+"""The declutter benchmark's rounds (VGN's and GIGA's): a table of objects is built, then, until it is clear, no
+candidate is found or `max_failures` grasps in a row have failed, the camera observes it, a planner picks one grasp
+among candidates drawn on the view, the grasp is executed, and what it lifted is taken away. A round is the unit of
+work of the executors: its table, views and candidates all draw from (seed, DECLUTTER_STREAM, round), so a round's
+rows are the same in any process, and every planner meets the same tables.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from graspexp.core.geometry import quaternion_facing
+from graspexp.sim.camera import Observation
+from graspexp.sim.clutter import ClutterScene, ClutterWorld
+from graspexp.sim.grippers.hand import HandGeometry
+from graspexp.sim.objects.library import library_of
+from graspexp.sim.physics import PhysicsSettings
+from graspexp.sim.registries import CAMERAS, GRIPPERS, OBJECTS, SCENES
+from graspexp.sim.samplers import GraspCandidate, NoCandidate, build_sampler, facing_with_axis
+from graspexp.sim.trial import GraspProtocol
+
+DECLUTTER_STREAM = 3  # grasps draw from 0 (collection) and 1 (evaluation), the cameras of single objects from 2
+LAYOUT_KEY, VIEW_KEY, CANDIDATE_KEY = 0, 1, 2  # sub-keys after the round: the table, each view, each view's candidates
+CENTRE = (0.0, 0.0, 0.0)  # the workspace's centre on the table: where the camera looks
+NO_GRASP = "none"  # the outcome of a round's only row when no grasp was tried in it
+TOP_DOWN_START = 0.15  # m above its aim a top-down grasp starts
+Draw = Callable[[int], list[GraspCandidate]]  # k -> the view's first k candidates (fewer where the sampler gives out)
+
+
+def tcp_of(candidate: GraspCandidate, centre: tuple[float, float, float] = CENTRE) -> np.ndarray:
+    """Where a candidate drawn about `centre` means the TCP to close, as x, y, z, qx, qy, qz, qw (world)."""
+    aim = np.asarray(centre) + np.asarray(candidate.offset)
+    position = aim + (candidate.depth or 0.0) * np.asarray(candidate.direction)
+    return np.concatenate([position, candidate.orientation])
+
+
+class Planner(Protocol):
+    """Picks the grasp a round executes from what the camera saw: the candidate and its score (NaN: none given), or
+    None when it has none."""
+
+    name: str
+
+    def plan(self, view: Observation, draw: Draw, hand: HandGeometry, count: int) \
+            -> tuple[GraspCandidate, float] | None: ...
+
+
+@dataclass(frozen=True)
+class RandomCandidate:
+    """The sampler's first candidate: the yardstick a ranking must beat."""
+
+    name: str = "random"
+
+    def plan(self, view: Observation, draw: Draw, hand: HandGeometry, count: int) \
+            -> tuple[GraspCandidate, float] | None:
+        drawn = draw(1)
+        return (drawn[0], math.nan) if drawn else None
+
+
+@dataclass(frozen=True)
+class HighestPoint:
+    """A rule with no learning: top-down at the highest point the camera saw, closing across the narrower spread of
+    the cloud around it (within `radius` and `band` below it), the TCP `depth` below the top (at most halfway to the
+    table)."""
+
+    name: str = "highest"
+    radius: float = 0.03
+    band: float = 0.03
+    depth: float = 0.02
+
+    def plan(self, view: Observation, draw: Draw, hand: HandGeometry, count: int) \
+            -> tuple[GraspCandidate, float] | None:
+        points = view.points
+        if len(points) == 0:
+            return None
+        top = points[np.argmax(points[:, 2])]
+        near = points[(np.linalg.norm(points[:, :2] - top[:2], axis=1) <= self.radius) &
+                      (points[:, 2] >= top[2] - self.band)]
+        spread = np.cov(near[:, :2].T) if len(near) > 2 else np.eye(2)
+        minor = np.linalg.eigh(spread)[1][:, 0]
+        axis = np.array([minor[0], minor[1], 0.0])
+        down = np.array([0.0, 0.0, -1.0])
+        orientation = facing_with_axis(down, axis, hand.closing_axis) if hand.closing_axis is not None else \
+            quaternion_facing(down, math.atan2(axis[1], axis[0]))
+        aim = top - [0.0, 0.0, min(self.depth, top[2] / 2.0)]
+        return GraspCandidate(tuple(down.tolist()), orientation, TOP_DOWN_START,
+                              tuple((aim - np.asarray(view.target)).tolist()), 0.0), math.nan
+
+
+@dataclass(frozen=True)
+class RoundsSpec:
+    """Plain-data description of a planner's declutter rounds, cheap to send to worker processes: the hand, the object
+    set the tables are drawn from, the table (`scene`), the camera, the sampler its candidates come from, how many it
+    draws per view, the planner, and when a round gives up."""
+
+    gripper: Mapping[str, Any]
+    object: Mapping[str, Any]
+    scene: Mapping[str, Any]
+    camera: Mapping[str, Any]
+    sampler: Mapping[str, Any]
+    physics: PhysicsSettings
+    protocol: GraspProtocol
+    seed: int
+    assets: str
+    planner: Planner
+    candidates: int = 32
+    max_failures: int = 2
+    plugins: tuple[str, ...] = ()
+    sees: bool = field(default=True, init=False)  # its candidates are drawn on the camera's views
+
+    def simulator(self) -> Rounds:
+        return Rounds(self)
+
+
+class Rounds:
+    """Runs the rounds of a RoundsSpec, its hand, camera and table built once; `close` ends nothing (each round has
+    a world of its own, so a round is the same whichever rounds ran before it in this process)."""
+
+    def __init__(self, spec: RoundsSpec) -> None:
+        self.spec = spec
+        self.hand = GRIPPERS.build(spec.gripper, physics=spec.physics, cache_dir=spec.assets)
+        self.camera = CAMERAS.build(spec.camera)
+        self.table: ClutterScene = SCENES.build(spec.scene)
+        self.entries = library_of(spec.object).entries
+
+    def rng(self, round_id: int, *keys: int) -> np.random.Generator:
+        return np.random.default_rng([self.spec.seed, DECLUTTER_STREAM, round_id, *keys])
+
+    def draw(self, view: Observation, rng: np.random.Generator) -> Draw:
+        """The view's candidates, drawn one after the other from `rng` by the spec's sampler."""
+        sampler = build_sampler(self.spec.sampler, self.hand.geometry, lambda: None, lambda: view)
+
+        def first(k: int) -> list[GraspCandidate]:
+            drawn: list[GraspCandidate] = []
+            try:
+                while len(drawn) < k:
+                    drawn.append(sampler.sample(rng))
+            except NoCandidate:
+                pass
+            return drawn
+
+        return first
+
+    def built_table(self, round_id: int) -> ClutterWorld:
+        """The round's table, laid out and frozen: objects drawn from the set without repetition, at their scales."""
+        rng = self.rng(round_id, LAYOUT_KEY)
+        p = self.table.p
+        picked = rng.choice(len(self.entries), size=p.objects, replace=False)
+        entries = [self.entries[int(i)] for i in picked]
+        scales = [entry.get("scale", 1.0) if p.scale_min is None else scale
+                  for entry, scale in zip(entries, self.table.scales(len(entries), 1.0, rng))]
+        kinds = [OBJECTS.build({**entry, "scale": scale}, cache_dir=self.spec.assets)
+                 for entry, scale in zip(entries, scales)]
+        world = ClutterWorld(self.spec.physics, self.hand)
+        self.table.layout(world, kinds, rng)
+        world.freeze()
+        return world
+
+    def run_round(self, round_id: int) -> list[dict[str, Any]]:
+        """The round's rows, one per grasp tried (one `none` row if it tried none), each with how the round ended."""
+        s = self.spec
+        world = self.built_table(round_id)
+        try:
+            placed = [o.name for o in world.instances]
+            rows: list[dict[str, Any]] = []
+            failures, ended = 0, "clear"
+            while world.instances:
+                if failures >= s.max_failures:
+                    ended = "failures"
+                    break
+                attempt = len(rows)
+                view = self.camera.observe(world.client, CENTRE, world.bodies, self.rng(round_id, VIEW_KEY, attempt))
+                planned = s.planner.plan(view, self.draw(view, self.rng(round_id, CANDIDATE_KEY, attempt)),
+                                         self.hand.geometry, s.candidates)
+                if planned is None:
+                    ended = "no candidate"
+                    break
+                candidate, score = planned
+                target = world.nearest(tcp_of(candidate)[:3], reach=self.table.p.workspace)
+                if target is None:
+                    ended = "no candidate"
+                    break
+                done = world.attempt(candidate, CENTRE, target, s.protocol, self.table.within)
+                rows.append({"attempt": attempt, "target": done.target, "outcome": done.result.outcome.value,
+                             "success": done.result.success, "lifted": ",".join(done.lifted),
+                             "lifted_count": len(done.lifted), "neighbour_push": done.neighbour_push,
+                             "pushed_out": len(done.pushed_out), "score": score})
+                failures = 0 if done.result.success else failures + 1
+            if not rows:
+                rows.append({"attempt": -1, "outcome": NO_GRASP, "success": False, "lifted_count": 0, "pushed_out": 0})
+            if not placed:
+                ended = "nothing placed"
+            common = {"grasp_id": round_id, "gripper": self.hand.name, "object": s.object.get("name"),
+                      "planner": s.planner.name, "scene": s.scene.get("name", s.scene["type"]),
+                      "placed": len(placed), "objects": ",".join(placed), "ended": ended}
+            return [{**common, **row} for row in rows]
+        finally:
+            world.close()
+
+    def close(self) -> None:
+        """Nothing stays open between rounds."""
+
+
+def round_task(rounds: Rounds, ids: list[int]) -> list[dict[str, Any]]:
+    """A chunk of round ids -> their rows."""
+    return [row for round_id in ids for row in rounds.run_round(round_id)]
+

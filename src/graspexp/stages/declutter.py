@@ -1,0 +1,235 @@
+"""The declutter stage: the benchmark VGN and GIGA report. Rounds of a table of objects (scene=pile or packed) are
+cleared grasp by grasp by each planner (graspexp.sim.declutter): a geometry model ranking the sampler's candidates
+on the camera's view, the sampler's random candidate, and a top-down grasp at the highest point seen. Every planner
+meets the same tables. Per planner: grasp success rate (GSR, over the grasps tried) and percent cleared (DR, over the
+objects placed; one pushed off the workspace is not cleared), and a per-round table.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import pandas as pd
+
+from graspexp.core.errors import ConfigError
+from graspexp.core.files import atomic_write
+from graspexp.core.settings import Spec, declared_fields
+from graspexp.dataset import GraspOutcome
+from graspexp.execution.driver import Part, run_parts
+from graspexp.learn.geometry import score_grasps, surface_step
+from graspexp.learn.models import load_model, model_scene
+from graspexp.sim.camera import Observation
+from graspexp.sim.declutter import (
+    DECLUTTER_STREAM,
+    NO_GRASP,
+    Draw,
+    HighestPoint,
+    Planner,
+    RandomCandidate,
+    RoundsSpec,
+    round_task,
+    tcp_of,
+)
+from graspexp.sim.grippers.hand import HandGeometry
+from graspexp.sim.objects.library import library_of
+from graspexp.sim.registries import OBJECTS, SAMPLERS, SCENES
+from graspexp.sim.samplers import GraspCandidate
+from graspexp.stages.job import Job
+from graspexp.stages.scene import Scene
+from graspexp.stages.stage import STAGES, Stage
+
+log = logging.getLogger("graspexp")
+
+PLANNERS = ("model", "random", "highest")
+MODEL_FILE = "model.skops"
+
+
+@dataclass(frozen=True)
+class DeclutterSettings:
+    """The declutter benchmark: how many rounds, which planners, how many candidates each view gives them."""
+
+    rounds: Annotated[int, Spec("tables cleared per planner (VGN and GIGA report 100)", ge=1)] = 100
+    planners: Annotated[tuple[str, ...], Spec("who picks each grasp: model (declutter.model ranks the candidates), "
+                                              "random (the sampler's first candidate), highest (top-down at the "
+                                              "highest point seen)", allowed=f"a list of {', '.join(PLANNERS)}")] = \
+        PLANNERS
+    candidates: Annotated[int, Spec("candidates the sampler draws on each view for the model to rank", ge=1)] = 32
+    max_failures: Annotated[int, Spec("failed grasps in a row that end a round", ge=1)] = 2
+    model: Annotated[str | None, Spec("a geometry model.skops of the job's gripper; null: this run's own (stage="
+                                      "clutter trains it first)", allowed="a model file path, or null")] = None
+    objects: Annotated[dict[str, Any] | None, Spec("an object set's keys the tables change, e.g. {split: test}: "
+                                                   "tables of objects the model never saw (null: the job's objects)",
+                                                   allowed="a mapping of the object set's keys, or null")] = None
+
+
+@lru_cache(maxsize=4)
+def _loaded(path: str) -> Any:
+    return load_model(path)
+
+
+@dataclass(frozen=True)
+class ModelPlanner:
+    """The candidate a geometry model scores highest, its features read from the view's cloud of the whole table (the
+    neighbours in the hand's way are in them). `digest` names the model file's bytes: rounds of another model are
+    other rounds."""
+
+    model: str
+    digest: str
+    name: str = "model"
+
+    def plan(self, view: Observation, draw: Draw, hand: HandGeometry, count: int) \
+            -> tuple[GraspCandidate, float] | None:
+        drawn = draw(count)
+        if not drawn:
+            return None
+        scores = score_grasps(_loaded(self.model), np.stack([tcp_of(c) for c in drawn]), view.points, view.normals)
+        best = int(np.argmax(scores))
+        return drawn[best], float(scores[best])
+
+
+def _tables(scene: Scene) -> dict[str, Any]:
+    """The object set the tables draw from: the job's, with declutter.objects' keys changed."""
+    settings = scene.settings
+    chosen = {**settings.object, **(settings.declutter.objects or {})}
+    try:
+        OBJECTS.check(chosen)
+        library_of(chosen)
+    except ConfigError as error:
+        raise error.moved("object.", "declutter.objects.") from None
+    return chosen
+
+
+def _model_path(job_or_dir: Path, settings: Any) -> Path:
+    return Path(settings.declutter.model).expanduser().resolve() if settings.declutter.model else \
+        (job_or_dir / MODEL_FILE).resolve()
+
+
+def _planner(name: str, model: Path) -> Planner:
+    if name == "random":
+        return RandomCandidate()
+    if name == "highest":
+        return HighestPoint()
+    return ModelPlanner(str(model), hashlib.sha256(model.read_bytes()).hexdigest()[:16])
+
+
+def rounds_spec(scene: Scene, planner: Planner) -> RoundsSpec:
+    s = scene.settings
+    return RoundsSpec(gripper=s.gripper, object=_tables(scene), scene=s.scene, camera=s.camera, sampler=s.sampler,
+                      physics=s.sim, protocol=s.protocol, seed=s.seed, assets=s.paths.assets, planner=planner,
+                      candidates=s.declutter.candidates, max_failures=s.declutter.max_failures, plugins=tuple(s.plugins))
+
+
+def declutter(job: Job) -> None:
+    d = job.settings.declutter
+    model = _model_path(job.run_dir, job.settings)
+    specs = [rounds_spec(job.scene, _planner(name, model)) for name in d.planners]
+    rounds = list(range(d.rounds))
+    parts = [Part(spec, rounds, job.resumed_store(f"declutter_{spec.planner.name}", DECLUTTER_STREAM, spec))
+             for spec in specs]
+    frames = run_parts(parts, round_task, job.executor, job.settings.collect.progress)
+    attempts = pd.concat(frames, ignore_index=True)
+    table = round_table(attempts)
+    found = {f"{planner}_{key}": value for planner, rows in attempts.groupby("planner", sort=False)
+             for key, value in round_figures(rows).items()}
+    paths = [_written(attempts, job.run_dir / "declutter.csv"), _written(table, job.run_dir / "rounds.csv")]
+    job.log_metrics("declutter", found)
+    job.log_artifacts(*paths)
+    for planner in d.planners:
+        log.info("declutter, %s: GSR %.3f, DR %.3f (%d grasps, %d of %d objects cleared, %d rounds)", planner,
+                 found[f"{planner}_gsr"], found[f"{planner}_dr"], found[f"{planner}_grasps"],
+                 found[f"{planner}_cleared"], found[f"{planner}_objects"], found[f"{planner}_rounds"])
+
+
+def _written(frame: pd.DataFrame, path: Path) -> Path:
+    return atomic_write(path, lambda tmp: frame.to_csv(tmp, index=False))
+
+
+def round_figures(rows: pd.DataFrame) -> dict[str, float]:
+    """GSR (successful grasps over grasps tried) and DR (objects lifted off the table over objects placed) of one
+    planner's rows, with the counts they come from; rounds that could not be run are left out."""
+    ran = rows[rows["outcome"] != GraspOutcome.FAILED.value]
+    tried = ran[ran["outcome"] != NO_GRASP]
+    success = tried["success"].astype(bool)
+    placed = float(ran.groupby("grasp_id")["placed"].first().sum())
+    cleared = float(tried.loc[success, "lifted_count"].sum())
+    return {"rounds": float(ran["grasp_id"].nunique()), "objects": placed, "grasps": float(len(tried)),
+            "successes": float(success.sum()), "cleared": cleared,
+            "gsr": float(success.mean()) if len(tried) else float("nan"),
+            "dr": cleared / placed if placed else float("nan"),
+            "pushed_out": float(ran["pushed_out"].sum()), "two_lifted": float((tried["lifted_count"] > 1).sum())}
+
+
+def round_table(attempts: pd.DataFrame) -> pd.DataFrame:
+    """One row per planner and round: its objects, grasps, successes, objects cleared, GSR and DR, how it ended."""
+    rows = []
+    for (planner, round_id), group in attempts.groupby(["planner", "grasp_id"], sort=False):
+        found = round_figures(group)
+        rows.append({"planner": planner, "round": int(round_id), "placed": found["objects"],
+                     "grasps": found["grasps"], "successes": found["successes"], "cleared": found["cleared"],
+                     "gsr": found["gsr"], "dr": found["dr"], "pushed_out": found["pushed_out"],
+                     "ended": group["ended"].iloc[0] if "ended" in group else "not run"})
+    return pd.DataFrame(rows)
+
+
+def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
+    """A table of objects, seen by a camera, a view sampler, a set large enough, and the model the planners read."""
+    s = scene.settings
+    p = SCENES.build(s.scene)
+    if p is None:
+        raise ConfigError("scene", s.scene.get("name", s.scene["type"]), "a table of several objects for "
+                          "stage=declutter: scene=pile or scene=packed")
+    if s.camera["type"] == "none":
+        raise ConfigError("camera", s.camera.get("name", "none"), "a depth camera for stage=declutter (camera=side, "
+                          "top or circle): its planners see the table through it")
+    if "view" not in declared_fields(SAMPLERS.get(s.sampler["type"])):
+        raise ConfigError("sampler", s.sampler.get("name", s.sampler["type"]), "a sampler that draws on the camera's "
+                          "view for stage=declutter (view_antipodal or view_normal)")
+    if s.camera.get("workspace", p.p.workspace) < p.p.workspace:
+        raise ConfigError("camera.workspace", s.camera["workspace"], f"at least scene.workspace "
+                          f"({p.p.workspace} m): the camera crops its cloud to it")
+    unknown = [name for name in s.declutter.planners if name not in PLANNERS]
+    if unknown or not s.declutter.planners:
+        raise ConfigError("declutter.planners", list(s.declutter.planners), f"a list of {', '.join(PLANNERS)}")
+    members = len(library_of(_tables(scene)))
+    if p.p.objects > members:
+        raise ConfigError("scene.objects", p.p.objects, f"at most {members}: the tables draw from "
+                          f"{members} objects without repetition", "lower it, or widen declutter.objects")
+    if "model" in s.declutter.planners:
+        _check_model(scene, _model_path(run_dir, s), "train" in stages)
+
+
+def _check_model(scene: Scene, path: Path, trained_first: bool) -> None:
+    """The model the `model` planner reads: a geometry model of the job's gripper (unless the job trains it)."""
+    s = scene.settings
+    if trained_first and not s.declutter.model:
+        if s.features["type"] != "geometry":
+            raise ConfigError("features", s.features.get("name", s.features["type"]), "features=geometry for "
+                              "stage=clutter: the model ranks candidates from the table's cloud")
+        return
+    if not path.is_file():
+        raise ConfigError("declutter.model", s.declutter.model, "a model.skops for the model planner",
+                          "e.g. declutter.model=outputs/runs/<run>/model.skops, or leave model out of "
+                          "declutter.planners")
+    model = load_model(path)
+    if surface_step(model) is None:
+        raise ConfigError("declutter.model", str(path), "a geometry model (features=geometry): it ranks "
+                          "candidates from the table's cloud")
+    recorded = (model_scene(model) or {}).get("gripper", {})
+    if recorded.get("name") not in (None, scene.names["gripper"]):
+        raise ConfigError("declutter.model", str(path), f"a model of gripper={scene.names['gripper']} (it is of "
+                          f"gripper={recorded.get('name')})", "run with the model's gripper, or another model")
+
+
+STAGE = STAGES.register("declutter")(Stage(
+    "declutter", "clears tables of objects (scene=pile or packed) grasp by grasp with each planner: GSR, DR and a "
+    "table per round", declutter, sections={"declutter": DeclutterSettings},
+    writes=("declutter.csv", "rounds.csv", "chunks/declutter_<planner>/"), check=check))
+STAGES.register("clutter")(Stage("clutter", "collects and trains a geometry model on single objects, then runs the "
+                                 "declutter benchmark with it", parts=("collect", "train", "declutter")))
