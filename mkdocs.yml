@@ -50,6 +50,7 @@ nav:
       - Learning and evaluation: concepts/learning.md
   - How-to:
       - Grasps on objects never seen: how-to/novel-objects.md
+      - Clearing a table (declutter): how-to/clutter.md
       - Sweeps and the comparison report: how-to/sweeps.md
       - Pictures, replays and the MLflow UI: how-to/pictures.md
       - A shared tracking server: how-to/tracking-server.md

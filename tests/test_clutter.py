@@ -49,6 +49,13 @@ def test_the_same_seed_gives_the_same_table(scene: str) -> None:
     assert table_of(rounds_of(scene, None, "seed=1"), 0) != first
 
 
+def test_objects_are_drawn_at_scales_within_the_range() -> None:
+    rounds = rounds_of("packed", None, "scene.scale_min=0.3", "scene.scale_max=0.45")
+    scales = [entry["scale"] for entry in rounds.table.scaled(rounds.entries[:20], rounds.rng(0, 0))]
+    assert all(0.3 <= s <= 0.45 for s in scales) and len(set(scales)) == 20
+    assert [e["scale"] for e in rounds_of("packed").table.scaled(rounds.entries[:3], rounds.rng(0, 0))] == [0.5] * 3
+
+
 def test_a_grasp_among_neighbours_ends_the_same_whatever_was_tried_before() -> None:
     """Each grasp starts from the frozen table restored, its contact caches emptied first: the second candidate's
     trial after the first's equals its trial on a table that saw none."""
@@ -76,6 +83,20 @@ def test_a_grasp_among_neighbours_ends_the_same_whatever_was_tried_before() -> N
             fresh.close()
         assert alone == result
     assert len({r.outcome for r in after}) >= 1 and any(r.object_lift != 0.0 for r in after)
+
+
+def test_the_table_unrendered_gives_the_same_view() -> None:
+    rounds = rounds_of("pile")
+    world = rounds.built_table(0)
+    try:
+        hidden = rounds.camera.observe(world.client, CENTRE, world.bodies, rounds.rng(0, 1, 0))
+        world.client.changeVisualShape(world.plane, -1, rgbaColor=[1.0, 1.0, 1.0, 1.0])
+        shown = rounds.camera.observe(world.client, CENTRE, world.bodies, rounds.rng(0, 1, 0))
+    finally:
+        world.close()
+    assert len(shown.points) > 100
+    np.testing.assert_array_equal(hidden.depth, shown.depth)
+    np.testing.assert_array_equal(hidden.points, shown.points)
 
 
 @pytest.fixture(scope="module")

@@ -87,20 +87,23 @@ def _chunks(parts: list[Part], size: int) -> list[Chunk]:
 
 
 def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, progress: bool = False,
-              fresh_processes: bool = False, stop: threading.Event | None = None) -> list[pd.DataFrame]:
+              fresh_processes: bool = False, stop: threading.Event | None = None,
+              unit: tuple[str, str] = ("grasp", "object")) -> list[pd.DataFrame]:
     """Each part's rows, its finished chunks reused and each new chunk written to its store as it arrives, whichever
     `executor` runs them (this process when None). `fresh_processes`: never in this process (the label audit).
     `stop`, once set, ends the collection soon, with Stopped (a collection in a background thread, which no Ctrl-C
-    reaches; the executor abandons what it can)."""
+    reaches; the executor abandons what it can). `unit`: what an id and a part are, for the progress bar and the
+    log (a declutter round, of a planner)."""
     executor = executor or LocalExecutor()
+    item, whole = unit
     chunks = _chunks(parts, executor.chunk_size)
     total = sum(len(part.grasp_ids) for part in parts)
     left = Counter(index for index, _ in chunks)
 
     def described() -> str:
-        return "grasps" if len(parts) == 1 else f"{len(parts) - len(+left)}/{len(parts)} objects, grasps"
+        return f"{item}s" if len(parts) == 1 else f"{len(parts) - len(+left)}/{len(parts)} {whole}s, {item}s"
 
-    bar = _Bar(total=total, initial=total - sum(len(chunk) for _, chunk in chunks), unit="grasp", leave=False,
+    bar = _Bar(total=total, initial=total - sum(len(chunk) for _, chunk in chunks), unit=item, leave=False,
                desc=described(), disable=not progress)
     specs = [part.spec for part in parts]
     started, before = time.perf_counter(), executor.tally.grasps
@@ -115,7 +118,7 @@ def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, p
                 _log_failures(spec, rows)
                 parts[finished.index].store.write(rows)
                 executor.tally.add(finished)
-                bar.update(len(rows))
+                bar.update(len(finished.ids))
                 left[finished.index] -= 1
                 bar.set_description(described())
     finally:
@@ -124,8 +127,8 @@ def run_parts(parts: list[Part], task: Task, executor: Executor | None = None, p
         raise Stopped
     if chunks:
         took = time.perf_counter() - started
-        log.info("%d grasps in %.1f s (%.1f grasps/s), executor %s, %d workers", executor.tally.grasps - before,
-                 took, (executor.tally.grasps - before) / took, executor.name, runner.workers)
+        log.info("%d %ss in %.1f s (%.1f %ss/s), executor %s, %d workers", executor.tally.grasps - before, item,
+                 took, (executor.tally.grasps - before) / took, item, executor.name, runner.workers)
     frames = []
     for part in parts:
         frame = part.store.frame()

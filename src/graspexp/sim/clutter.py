@@ -10,7 +10,7 @@ from __future__ import annotations
 import copy
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Annotated, Any
 
@@ -49,9 +49,10 @@ class ClutterParameters:
     objects: Annotated[int, Spec("objects drawn for a table (packed: fewer where no place is found)", ge=1)] = 5
     workspace: Annotated[float, Spec("side of the square of table the objects are placed in, centred on the origin; "
                                      "an object pushed out of it counts as not cleared", "m", gt=0)] = 0.3
-    scale_min: Annotated[float | None, Spec("smallest scale an object is drawn at; null: the set's own scale",
+    scale_min: Annotated[float | None, Spec("smallest scale an object is drawn at; null: its own (the set's)",
                                             allowed="a number > 0 or null", gt=0)] = None
-    scale_max: Annotated[float | None, Spec("largest scale; null: scale_min", allowed="a number > 0 or null",
+    scale_max: Annotated[float | None, Spec("largest scale an object is drawn at; null: scale_min",
+                                            allowed="a number >= scene.scale_min or null", ge="scene.scale_min",
                                             gt=0)] = None
     tries: Annotated[int, Spec("placements tried per object before it is left out (packed)", ge=1)] = 12
     settle_duration: Annotated[float, Spec("time the table settles after placing (then until at rest)", "s",
@@ -66,11 +67,18 @@ class ClutterScene(ABC):
     def __init__(self, **parameters: Any) -> None:
         self.p = self.Parameters(**parameters)
 
-    def scales(self, count: int, default: float, rng: np.random.Generator) -> list[float]:
-        """Each object's scale: uniform between scale_min and scale_max, or the set's own."""
-        low = self.p.scale_min if self.p.scale_min is not None else default
-        high = self.p.scale_max if self.p.scale_max is not None else low
-        return [float(s) for s in rng.uniform(low, high, size=count)]
+    def scaled(self, entries: Sequence[Mapping[str, Any]], rng: np.random.Generator) -> list[dict[str, Any]]:
+        """The drawn objects' configs, each at a scale drawn uniformly from scale_min (null: its own) to scale_max
+        (null: scale_min), or as they are when neither is set."""
+        p = self.p
+        if p.scale_min is None and p.scale_max is None:
+            return [dict(entry) for entry in entries]
+        scaled = []
+        for entry in entries:
+            low = p.scale_min if p.scale_min is not None else float(entry.get("scale", 1.0))
+            high = p.scale_max if p.scale_max is not None else low
+            scaled.append({**entry, "scale": float(rng.uniform(low, high))})
+        return scaled
 
     @abstractmethod
     def layout(self, world: ClutterWorld, kinds: Sequence[ObjectType], rng: np.random.Generator) -> None:
@@ -151,6 +159,8 @@ class ClutterWorld:
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.steps = 0
         self.plane = build_ground(self.client, physics)
+        if not physics.gui:  # the camera takes the table as the plane z = 0: unrendered, a view costs half (same pixels)
+            self.client.changeVisualShape(self.plane, -1, rgbaColor=[1.0, 1.0, 1.0, 0.0])
         anchor_friction(self.client, physics, self.gripper.load(self.client, HAND_PARKED))
         self.carrier.place(HAND_PARKED)
         self._probe = self.client.createCollisionShape(self.client.GEOM_SPHERE, radius=1e-4)  # a point, for `nearest`
@@ -236,6 +246,7 @@ class ClutterWorld:
 
     def aim(self, instance: ObjectInstance) -> None:
         """Make `instance` the object the next trial grasps and judges: its rest is how it lies on the table."""
+        self.client.restoreState(self._state)
         low, high = self.client.getAABB(instance.body)
         pose = self._lying[instance.body].pose
         centre = tuple((a + b) / 2.0 for a, b in zip(low, high))
@@ -265,6 +276,7 @@ class ClutterWorld:
     def nearest(self, point: Sequence[float], reach: float = 0.05) -> ObjectInstance | None:
         """The object whose collision shapes lie nearest `point` (world, m), within `reach`, as the table is frozen."""
         c = self.client
+        c.restoreState(self._state)
         found = [(min(p[8] for p in points), o) for o in self.instances
                  if (points := c.getClosestPoints(-1, o.body, reach, collisionShapeA=self._probe,
                                                   collisionShapePositionA=list(point)))]

@@ -148,13 +148,9 @@ class Rounds:
     def built_table(self, round_id: int) -> ClutterWorld:
         """The round's table, laid out and frozen: objects drawn from the set without repetition, at their scales."""
         rng = self.rng(round_id, LAYOUT_KEY)
-        p = self.table.p
-        picked = rng.choice(len(self.entries), size=p.objects, replace=False)
-        entries = [self.entries[int(i)] for i in picked]
-        scales = [entry.get("scale", 1.0) if p.scale_min is None else scale
-                  for entry, scale in zip(entries, self.table.scales(len(entries), 1.0, rng))]
-        kinds = [OBJECTS.build({**entry, "scale": scale}, cache_dir=self.spec.assets)
-                 for entry, scale in zip(entries, scales)]
+        picked = rng.choice(len(self.entries), size=self.table.p.objects, replace=False)
+        kinds = [OBJECTS.build(entry, cache_dir=self.spec.assets)
+                 for entry in self.table.scaled([self.entries[int(i)] for i in picked], rng)]
         world = ClutterWorld(self.spec.physics, self.hand)
         self.table.layout(world, kinds, rng)
         world.freeze()

@@ -131,9 +131,10 @@ def declutter(job: Job) -> None:
     model = _model_path(job.run_dir, job.settings)
     specs = [rounds_spec(job.scene, _planner(name, model)) for name in d.planners]
     rounds = list(range(d.rounds))
-    parts = [Part(spec, rounds, job.resumed_store(f"declutter_{spec.planner.name}", DECLUTTER_STREAM, spec))
-             for spec in specs]
-    frames = run_parts(parts, round_task, job.executor, job.settings.collect.progress)
+    stores = [job.chunk_store(f"declutter_{spec.planner.name}", DECLUTTER_STREAM, spec) for spec in specs]
+    job.resume("declutter", stores)
+    parts = [Part(spec, rounds, store) for spec, store in zip(specs, stores)]
+    frames = run_parts(parts, round_task, job.executor, job.settings.collect.progress, unit=("round", "planner"))
     attempts = pd.concat(frames, ignore_index=True)
     table = round_table(attempts)
     found = {f"{planner}_{key}": value for planner, rows in attempts.groupby("planner", sort=False)

@@ -110,16 +110,16 @@ class Job:
         scene = scene or self.scene
         members = [(member, self.chunk_store(scene.library.store_name(name, member.object.name), stream, member.spec))
                    for member in scene.members]
-        self._resume(name, [store for _, store in members])
+        self.resume(name, [store for _, store in members])
         return members
 
     def resumed_store(self, name: str, stream: int, spec: SceneSpec | None = None) -> ChunkStore:
-        """This job's chunk store for `name`, resumed (`_resume`)."""
+        """This job's chunk store for `name`, resumed (`resume`)."""
         store = self.chunk_store(name, stream, spec)
-        self._resume(name, [store])
+        self.resume(name, [store])
         return store
 
-    def _resume(self, stage: str, stores: list[ChunkStore]) -> None:
+    def resume(self, stage: str, stores: list[ChunkStore]) -> None:
         """With `collect.resume`, each store takes the finished chunks of an earlier run with the same scene (the
         latest under outputs/, or in the run directory given), so only the missing grasps are simulated; one log line
         for the stage's stores. Evaluation's fresh grasps resume the same way: comparing classifiers on one dataset
