@@ -154,6 +154,8 @@ def test_the_stage_clears_tables_with_each_planner_and_logs_them(tmp_path: Path)
     run(cfg, tmp_path / "run")
     table = pd.read_csv(tmp_path / "run" / "rounds.csv")
     assert sorted(table["planner"].unique()) == ["highest", "random"] and len(table) == 4
+    assert (tmp_path / "run" / "declutter_first_grasps.png").stat().st_size > 0  # the first grasps replayed as stored
+    assert (tmp_path / "run" / "declutter_round.gif").stat().st_size > 0
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     attempts = pd.read_csv(tmp_path / "run" / "declutter.csv", keep_default_na=False)
     for planner in ("random", "highest"):

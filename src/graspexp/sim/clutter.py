@@ -10,7 +10,7 @@ from __future__ import annotations
 import copy
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Annotated, Any
 
@@ -25,6 +25,7 @@ from graspexp.sim.objects.object_type import REST_SPEED, REST_SPIN, BodyState, O
 from graspexp.sim.physics import PhysicsSettings, anchor_friction, build_ground
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import SCENES
+from graspexp.sim.render import Camera, render
 from graspexp.sim.samplers import GraspCandidate
 from graspexp.sim.trial import GraspProtocol, TrialResult, run_trial
 from graspexp.sim.world import FLUSH_STEPS, PARKED, CachedClient
@@ -34,6 +35,7 @@ PARKED_ROW = 1.0  # m between the objects parked in a row while contact caches e
 LIFTED = 0.05  # m: an object held this much above where it lay has been lifted with the hand
 SETTLE_CAP = 2.0  # s: a table settles until its objects are at rest, at most this long after `settle_duration`
 WALL = 0.01  # m: the pile's box walls' half thickness
+TABLE_VIEW = ((0.0, 0.0, 0.17), -60.0, 20.0, 0.65)  # pictures of a table: target, azimuth, elevation (deg), distance
 
 
 @SCENES.register("single")
@@ -283,18 +285,18 @@ class ClutterWorld:
         return min(found, key=lambda pair: pair[0])[1] if found else None
 
     def trial(self, candidate: GraspCandidate, about: Sequence[float], target: ObjectInstance,
-              protocol: GraspProtocol) -> TrialResult:
+              protocol: GraspProtocol, observe: Callable[[str], None] | None = None) -> TrialResult:
         """The trial of a candidate whose offset is from the point `about` (world) on `target`, from the frozen
-        table."""
+        table (`observe`: run_trial's)."""
         self.aim(target)
         offset = np.asarray(about) + np.asarray(candidate.offset) - np.asarray(self.object_centre)
-        return run_trial(self, replace(candidate, offset=tuple(offset.tolist())), protocol)
+        return run_trial(self, replace(candidate, offset=tuple(offset.tolist())), protocol, observe)
 
     def attempt(self, candidate: GraspCandidate, about: Sequence[float], target: ObjectInstance,
-                protocol: GraspProtocol, within: Any) -> Attempt:
+                protocol: GraspProtocol, within: Any, observe: Callable[[str], None] | None = None) -> Attempt:
         """`trial`; then the lifted objects are taken away (a success), the hand is parked, the table settles, what
         left the workspace is taken off, and the table is frozen again."""
-        result = self.trial(candidate, about, target, protocol)
+        result = self.trial(candidate, about, target, protocol, observe)
         c = self.client
         lifted = [o for o in self.instances if result.success and
                   o.frame().position[2] > self._lying[o.body].pose.position[2] + LIFTED and
@@ -309,6 +311,16 @@ class ClutterWorld:
         out = tuple(self.remove_outside(within))
         self.freeze()
         return Attempt(target.name, result, names, push, out)
+
+    def picture(self, width: int, height: int) -> np.ndarray:
+        """The table and the hand now, from TABLE_VIEW's place, the table drawn (the camera leaves it out)."""
+        c = self.client
+        c.changeVisualShape(self.plane, -1, rgbaColor=[1.0, 1.0, 1.0, 1.0])
+        try:
+            return render(c, Camera.around(*TABLE_VIEW, width=width, height=height)).rgb
+        finally:
+            if not self.physics.gui:
+                c.changeVisualShape(self.plane, -1, rgbaColor=[1.0, 1.0, 1.0, 0.0])
 
     def close(self) -> None:
         if self.client is not None:

@@ -10,13 +10,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, Protocol
 
 import numpy as np
 
 from graspexp.core.geometry import quaternion_facing
 from graspexp.sim.camera import Observation
-from graspexp.sim.clutter import ClutterScene, ClutterWorld
+from graspexp.sim.clutter import Attempt, ClutterScene, ClutterWorld
 from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.objects.library import library_of
 from graspexp.sim.physics import PhysicsSettings
@@ -37,6 +38,17 @@ def tcp_of(candidate: GraspCandidate, centre: tuple[float, float, float] = CENTR
     aim = np.asarray(centre) + np.asarray(candidate.offset)
     position = aim + (candidate.depth or 0.0) * np.asarray(candidate.direction)
     return np.concatenate([position, candidate.orientation])
+
+
+class Watch(Protocol):
+    """What pictures see of a round as it runs: each grasp's view and the candidate picked, each phase of its trial,
+    and what it did, the table as it then lies."""
+
+    def seen(self, attempt: int, view: Observation, candidate: GraspCandidate, score: float) -> None: ...
+
+    def phase(self, attempt: int, name: str, world: ClutterWorld) -> None: ...
+
+    def done(self, attempt: int, world: ClutterWorld, outcome: Attempt) -> None: ...
 
 
 class Planner(Protocol):
@@ -156,8 +168,9 @@ class Rounds:
         world.freeze()
         return world
 
-    def run_round(self, round_id: int) -> list[dict[str, Any]]:
-        """The round's rows, one per grasp tried (one `none` row if it tried none), each with how the round ended."""
+    def run_round(self, round_id: int, watch: Watch | None = None) -> list[dict[str, Any]]:
+        """The round's rows, one per grasp tried (one `none` row if it tried none), each with how the round ended;
+        `watch` sees it run (it moves nothing)."""
         s = self.spec
         world = self.built_table(round_id)
         try:
@@ -180,7 +193,13 @@ class Rounds:
                 if target is None:
                     ended = "no candidate"
                     break
-                done = world.attempt(candidate, CENTRE, target, s.protocol, self.table.within)
+                observe = None
+                if watch is not None:
+                    watch.seen(attempt, view, candidate, score)
+                    observe = partial(watch.phase, attempt, world=world)
+                done = world.attempt(candidate, CENTRE, target, s.protocol, self.table.within, observe)
+                if watch is not None:
+                    watch.done(attempt, world, done)
                 rows.append({"attempt": attempt, "target": done.target, "outcome": done.result.outcome.value,
                              "success": done.result.success, "lifted": ",".join(done.lifted),
                              "lifted_count": len(done.lifted), "neighbour_push": done.neighbour_push,

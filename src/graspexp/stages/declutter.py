@@ -20,12 +20,14 @@ import pandas as pd
 
 from graspexp.core.errors import ConfigError
 from graspexp.core.files import atomic_write
+from graspexp.core.geometry import rotation_matrices
 from graspexp.core.settings import Spec, declared_fields
 from graspexp.dataset import GraspOutcome
 from graspexp.execution.driver import Part, run_parts
 from graspexp.learn.geometry import score_grasps, surface_step
 from graspexp.learn.models import load_model, model_scene
 from graspexp.sim.camera import Observation
+from graspexp.sim.clutter import Attempt, ClutterWorld
 from graspexp.sim.declutter import (
     DECLUTTER_STREAM,
     NO_GRASP,
@@ -33,15 +35,18 @@ from graspexp.sim.declutter import (
     HighestPoint,
     Planner,
     RandomCandidate,
+    Rounds,
     RoundsSpec,
     round_task,
     tcp_of,
 )
 from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.objects.library import library_of
+from graspexp.sim.pictures import Picture, save_film, save_picture_grid
 from graspexp.sim.registries import OBJECTS, SAMPLERS, SCENES
 from graspexp.sim.samplers import GraspCandidate
 from graspexp.stages.job import Job
+from graspexp.stages.pictures import check_replayed, drawn_view
 from graspexp.stages.scene import Scene
 from graspexp.stages.stage import STAGES, Stage
 
@@ -49,6 +54,8 @@ log = logging.getLogger("graspexp")
 
 PLANNERS = ("model", "random", "highest")
 MODEL_FILE = "model.skops"
+PICTURED = 4  # rounds whose first grasp declutter_first_grasps.png shows
+FILM_FPS = 2.0  # frames a second of declutter_round.gif: each a moment of a grasp
 
 
 @dataclass(frozen=True)
@@ -142,10 +149,93 @@ def declutter(job: Job) -> None:
     paths = [_written(attempts, job.run_dir / "declutter.csv"), _written(table, job.run_dir / "rounds.csv")]
     job.log_metrics("declutter", found)
     job.log_artifacts(*paths)
+    job.log_artifacts(*save_pictures(job, specs[0], attempts))
     for planner in d.planners:
         log.info("declutter, %s: GSR %.3f, DR %.3f (%d grasps, %d of %d objects cleared, %d rounds)", planner,
                  found[f"{planner}_gsr"], found[f"{planner}_dr"], found[f"{planner}_grasps"],
                  found[f"{planner}_cleared"], found[f"{planner}_objects"], found[f"{planner}_rounds"])
+
+
+class _Enough(Exception):
+    """Ends a round being pictured once its first grasp is."""
+
+
+class _Recorder:
+    """Pictures of a round's grasps as it runs (a Watch): per grasp its depth view, its cloud with the grasp drawn,
+    the table at each phase of the trial and after it; with `first_only`, the round ends after its first grasp."""
+
+    def __init__(self, camera: Any, hand: HandGeometry, size: tuple[int, int], first_only: bool) -> None:
+        self.camera, self.hand, self.size, self.first_only = camera, hand, size, first_only
+        self.grasps: list[dict[str, Any]] = []
+
+    def seen(self, attempt: int, view: Observation, candidate: GraspCandidate, score: float) -> None:
+        tcp = tcp_of(candidate)
+        axes = rotation_matrices(np.asarray([tcp[3:]]))[0]
+        closing = axes @ np.asarray(self.hand.closing_axis or (1.0, 0.0, 0.0))
+        depth, cloud = drawn_view(self.camera, view, tcp[:3], closing, axes[:, 2], self.hand, self.size)
+        self.grasps.append({"attempt": attempt, "depth": depth, "cloud": cloud, "phases": {}, "score": score})
+
+    def phase(self, attempt: int, name: str, world: ClutterWorld) -> None:
+        self.grasps[-1]["phases"][name] = world.picture(self.size[1], self.size[0])
+
+    def done(self, attempt: int, world: ClutterWorld, outcome: Attempt) -> None:
+        self.grasps[-1].update(after=world.picture(self.size[1], self.size[0]), target=outcome.target,
+                               outcome=outcome.result.outcome.value, lifted=len(outcome.lifted))
+        if self.first_only:
+            raise _Enough
+
+
+def _recorded(rounds: Rounds, round_id: int, recorder: _Recorder) -> list[dict[str, Any]]:
+    try:
+        rounds.run_round(round_id, recorder)
+    except _Enough:
+        pass
+    return recorder.grasps
+
+
+def save_pictures(job: Job, spec: RoundsSpec, attempts: pd.DataFrame) -> list[Path]:
+    """declutter_first_grasps.png (the first grasp of the first PICTURED rounds: the depth view, the cloud with the
+    grasp, the hand closed and holding, the table after) and declutter_round.gif (round 0, every grasp), both of the
+    planner of `spec`, each grasp executed again and checked against its row."""
+    render = job.settings.render
+    if not render.enabled:
+        return []
+    rounds, size = spec.simulator(), (render.height, render.width)
+    hand = rounds.hand.geometry
+    rows, checks = [], []
+    for round_id in range(min(PICTURED, job.settings.declutter.rounds)):
+        for grasp in _recorded(rounds, round_id, _Recorder(rounds.camera, hand, size, first_only=True)):
+            checks.append((round_id, grasp))
+            rows.append((f"round {round_id}: {grasp['target']}", [
+                Picture(grasp["depth"], "depth view"), Picture(grasp["cloud"], "cloud, grasp picked"),
+                Picture(grasp["phases"].get("close"), "closed"), Picture(grasp["phases"].get("hold"), "held"),
+                Picture(grasp["after"], f"{grasp['outcome']}: the table after")]))
+    paths = [save_picture_grid(rows, f"{job.name}: the first grasp of {len(rows)} rounds, planner "
+                               f"{spec.planner.name}", job.run_dir / "declutter_first_grasps.png")] if rows else []
+    film = _recorded(rounds, 0, _Recorder(rounds.camera, hand, size, first_only=False))
+    frames, captions = [], []
+    for grasp in film:
+        shown = [("view", grasp["depth"]), ("grasp picked", grasp["cloud"]), *grasp["phases"].items(),
+                 (f"{grasp['outcome']}, after", grasp["after"])]
+        for what, image in shown:
+            frames.append(_framed(image, size))
+            captions.append(f"round 0, grasp {grasp['attempt'] + 1}: {what}")
+    if frames:
+        paths.append(save_film(frames, captions, FILM_FPS, job.run_dir / "declutter_round.gif"))
+    checks += [(0, grasp) for grasp in film]
+    for round_id, grasp in checks:
+        stored = attempts[(attempts["planner"] == spec.planner.name) & (attempts["grasp_id"] == round_id) &
+                          (attempts["attempt"] == grasp["attempt"])]
+        check_replayed(stored.iloc[0], {**grasp, "grasp_id": round_id}, f"declutter round {round_id}")
+    return paths
+
+
+def _framed(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """`image` centred on a white frame of `size` (h, w): a film's frames are all one size."""
+    frame = np.full((*size, 3), 255, np.uint8)
+    top, left = (size[0] - image.shape[0]) // 2, (size[1] - image.shape[1]) // 2
+    frame[top:top + image.shape[0], left:left + image.shape[1]] = image
+    return frame
 
 
 def _written(frame: pd.DataFrame, path: Path) -> Path:
@@ -231,6 +321,7 @@ def _check_model(scene: Scene, path: Path, trained_first: bool) -> None:
 STAGE = STAGES.register("declutter")(Stage(
     "declutter", "clears tables of objects (scene=pile or packed) grasp by grasp with each planner: GSR, DR and a "
     "table per round", declutter, sections={"declutter": DeclutterSettings},
-    writes=("declutter.csv", "rounds.csv", "chunks/declutter_<planner>/"), check=check))
+    writes=("declutter.csv", "rounds.csv", "declutter_first_grasps.png", "declutter_round.gif",
+            "chunks/declutter_<planner>/"), check=check))
 STAGES.register("clutter")(Stage("clutter", "collects and trains a geometry model on single objects, then runs the "
                                  "declutter benchmark with it", parts=("collect", "train", "declutter")))

@@ -19,7 +19,8 @@ from graspexp.core.errors import ReplayMismatch
 from graspexp.core.figures import plt
 from graspexp.core.geometry import quaternion_from_euler, rotation_matrices
 from graspexp.dataset import POSE_COLUMNS, POSITION_COLUMNS, QUATERNION_COLUMNS
-from graspexp.sim.camera import DepthCamera
+from graspexp.sim.camera import DepthCamera, Observation
+from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.pictures import Picture, save_grasp_views, save_picture_grid
 from graspexp.sim.render import RenderSettings, mark_grasps, replay_grasp
 from graspexp.sim.simulator import Simulator
@@ -138,18 +139,23 @@ CROP_MARGIN = 0.5  # of the object's size in the image, around it
 def seen(camera: DepthCamera, member: Scene, row: Mapping[str, Any], size: tuple[int, int]) \
         -> tuple[np.ndarray, np.ndarray]:
     """The first view's depth image of a member's object and its cloud drawn from that view with the grasp of `row`
-    (its TCP pose in the object frame) into it: fingers along the closing axis, the approach behind the TCP;
-    both cropped to the object and scaled to `size` (h, w)."""
-    seen_now = member.observation("pictures")
-    eye, target = seen_now.eyes[0], seen_now.target
-    depth, mask = seen_now.depth[0].astype(float), seen_now.mask[0]
+    (its TCP pose in the object frame) into it (`drawn_view`)."""
     rest = member.rest.pose
     turn = rotation_matrices(np.asarray([rest.orientation]))[0]
     tcp_axes = rotation_matrices(np.asarray([[row[c] for c in QUATERNION_COLUMNS]], float))[0]
     tcp = turn @ np.asarray([row[c] for c in POSITION_COLUMNS], float) + np.asarray(rest.position)
     hand = member.gripper.geometry
     closing = turn @ tcp_axes @ np.asarray(hand.closing_axis or (1.0, 0.0, 0.0))
-    approach = turn @ tcp_axes[:, 2]
+    return drawn_view(camera, member.observation("pictures"), tcp, closing, turn @ tcp_axes[:, 2], hand, size)
+
+
+def drawn_view(camera: DepthCamera, view: Observation, tcp: np.ndarray, closing: np.ndarray, approach: np.ndarray,
+               hand: HandGeometry, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The first view's depth image of what the camera saw, and its cloud drawn from that view with a grasp into it
+    (its TCP at `tcp`, closing along `closing`, approaching along `approach`, world): fingers along the closing axis,
+    the approach behind the TCP; both cropped to what was seen and scaled to `size` (h, w)."""
+    eye, target = view.eyes[0], view.target
+    depth, mask = view.depth[0].astype(float), view.mask[0]
     half = hand.max_opening / 2.0
     fingers = np.linspace(tcp - half * closing, tcp + half * closing, 60)
     behind = np.linspace(tcp, tcp - 2.0 * hand.finger_depth * approach, 60)
@@ -163,8 +169,8 @@ def seen(camera: DepthCamera, member: Scene, row: Mapping[str, Any], size: tuple
     depth_image = (plt.get_cmap("viridis")(shade)[..., :3] * 255).astype(np.uint8)
     depth_image[~mask] = 255
     cloud_image = np.full((*mask.shape, 3), 255, np.uint8)
-    points = camera.pixels(seen_now.points, eye, target)
-    heights = seen_now.points[:, 2]
+    points = camera.pixels(view.points, eye, target)
+    heights = view.points[:, 2]
     colours = (plt.get_cmap("Greys")(0.35 + 0.6 * (heights - heights.min()) / max(np.ptp(heights), 1e-6))[:, :3]
                * 255).astype(np.uint8)
     _paint(cloud_image, points, colours, 1)
