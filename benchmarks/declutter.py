@@ -48,12 +48,12 @@ def main() -> None:
     for kind in (clutter.PackedScene, clutter.PileScene):
         _time(kind, "layout", "table", spent)
     _time(DepthCamera, "observe", "views", spent)
-    _time(clutter.ClutterWorld, "trial", "trials", spent)
+    _time(clutter.ClutterWorld, "trial", "trials", spent, counted=True)
     _time(clutter.ClutterWorld, "attempt", "after", spent)  # the trial's share is taken off below
+    planner = _planner(args.planner, args.model.resolve())
+    _time(type(planner), "plan", "planner", spent)
     for scene in ("packed", "pile"):
         built = Scene(Settings.from_config(compose(["experiment=clutter", f"scene={scene}", *args.overrides])))
-        planner = _planner(args.planner, args.model.resolve())
-        _time(type(planner), "plan", "planner", spent)
         rounds = rounds_spec(built, planner).simulator()
         spent.clear()
         rows, started = [], time.perf_counter()
@@ -66,38 +66,43 @@ def main() -> None:
               f"{total / args.rounds:.2f} s a round, {total / max(grasps, 1):.2f} s a grasp")
         print("  " + ", ".join(f"{name} {spent[name] / args.rounds:.3f} s" for name in PHASES) +
               f", other {(total - sum(spent[name] for name in PHASES)) / args.rounds:.3f} s (a round)")
-        trial_s = spent["trials"] / max(grasps, 1)
-    alone = _alone(Scene(Settings.from_config(compose(["experiment=clutter", "object.split=test", "object.limit=5",
+        trial_s, step_ms = spent["trials"] / max(grasps, 1), 1000 * spent["trials"] / max(spent["steps"], 1)
+        print(f"  trials: {spent['steps'] / max(grasps, 1):.0f} steps a grasp, {step_ms:.3f} ms a step")
+    alone, alone_step_ms = _alone(Scene(Settings.from_config(compose(["experiment=clutter", "object.split=test", "object.limit=5",
                                                        *args.overrides]))), args.grasps, COLLECT_STREAM)
-    print(f"a grasp among neighbours: {trial_s:.3f} s (the last scene's trials); alone, as collected: {alone:.3f} s "
-          f"({100 * (trial_s / alone - 1):+.0f} %)")
+    print(f"a grasp among neighbours: {trial_s:.3f} s, {step_ms:.3f} ms a step (the last scene's); alone, as "
+          f"collected: {alone:.3f} s ({100 * (trial_s / alone - 1):+.0f} %), {alone_step_ms:.3f} ms a step "
+          f"({100 * (step_ms / alone_step_ms - 1):+.0f} %)")
     print(f"others' share of the machine while it ran: {100 * load.others_share():.0f} %")
 
 
-def _time(owner: type, name: str, phase: str, spent: dict[str, float]) -> None:
-    """Add every call's seconds of `owner.name` to `spent[phase]`."""
+def _time(owner: type, name: str, phase: str, spent: dict[str, float], counted: bool = False) -> None:
+    """Add every call's seconds of `owner.name` to `spent[phase]` (`counted`: and the simulation steps its world took
+    to `spent["steps"]`)."""
     original: Callable[..., Any] = getattr(owner, name)
 
     def timed(*args: Any, **kwargs: Any) -> Any:
-        started = time.perf_counter()
+        started, steps = time.perf_counter(), args[0].steps if counted else 0
         try:
             return original(*args, **kwargs)
         finally:
             spent[phase] += time.perf_counter() - started
+            spent["steps"] += args[0].steps - steps if counted else 0
 
     setattr(owner, name, timed)
 
 
-def _alone(scene: Any, grasps: int, stream: int) -> float:
+def _alone(scene: Any, grasps: int, stream: int) -> tuple[float, float]:
     """Seconds a trial of `scene`'s objects alone takes (five of the tables' objects), with the collection's protocol
-    and sampler."""
-    seconds, count = 0.0, 0
+    and sampler, and milliseconds a simulation step."""
+    seconds, count, steps = 0.0, 0, 0
     for member in scene.members:
         with member.simulator() as simulator:
             started = time.perf_counter()
             count += len(list(simulator.run(list(range(grasps)), stream)))
             seconds += time.perf_counter() - started
-    return seconds / count
+            steps += simulator.world.steps
+    return seconds / count, 1000 * seconds / steps
 
 
 if __name__ == "__main__":

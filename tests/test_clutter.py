@@ -20,6 +20,7 @@ from graspexp.stages import run
 from graspexp.stages.declutter import round_figures, rounds_spec
 from graspexp.stages.scene import Scene
 from graspexp.stages.settings import Settings
+from graspexp.tracking.report import Row, render_markdown
 
 SMALL_TABLE = ["gripper=panda", "object=random_set", "object.split=test", "camera=side", "camera.width=160",
                "camera.height=120", "camera.fx=135", "camera.fy=135", "sampler=view_antipodal",
@@ -130,6 +131,14 @@ def test_gsr_and_dr_are_what_the_rows_say(recorded: pd.DataFrame) -> None:
     found = round_figures(recorded)
     assert found["grasps"] == grasps and found["objects"] == placed and found["rounds"] == 3
     assert found["gsr"] == successes / grasps and found["dr"] == cleared / placed
+
+
+def test_the_report_shows_each_planner_on_tables() -> None:
+    cleared = Row("panda", "random_set", "scene=pile", {"train/accuracy_mean": 0.8, "declutter/model_gsr": 0.75,
+                                                       "declutter/model_dr": 0.8, "declutter/random_gsr": 0.5})
+    text = render_markdown("report", [cleared], [], "report.png")
+    assert "| panda | random_set | scene=pile | 0.750 | 0.800 | 0.500 | n/a | n/a | n/a |" in text
+    assert "Model GSR" not in render_markdown("report", [Row("two", "duck", "", {"eval/accuracy": 0.9})], [], "r.png")
 
 
 @pytest.mark.slow

@@ -37,4 +37,4 @@ collect:
 declutter:
   objects: {split: test, limit: null}
 report:
-  after_sweep: false
+  after_sweep: true

@@ -35,6 +35,9 @@ NOVEL_METRICS = {"Objects": "eval/objects", "ROC AUC": "eval/roc_auc", "Top-1 su
                  "Oracle": "eval/oracle", "Baseline ROC AUC": "eval_baseline/roc_auc",
                  "Baseline top-1": "eval_baseline/top_1_success",
                  "Baseline top-1 of the oracle's": "eval_baseline/top_1_success_of_oracle"}
+# Shown when some run cleared tables (stage=declutter): grasp success rate and percent cleared per planner.
+DECLUTTER_METRICS = {f"{planner.capitalize()} {figure.upper()}": f"declutter/{planner}_{figure}"
+                     for planner in ("model", "random", "highest") for figure in ("gsr", "dr")}
 MISSING = "n/a"
 # What a person looks at first: each job logs these again as `Headline/<stage>_<name>` (before the stage's own: the
 # compare view's plot takes a run's first logged metric), and a sweep's parent their means over its finished jobs.
@@ -109,9 +112,10 @@ def _which(run: Run) -> str:
 
 
 def compared_rows(runs: Sequence[Run]) -> list[Row]:
-    """The finished runs with train or fresh-grasp metrics, by combination, then in the order they started."""
+    """The finished runs with train, fresh-grasp or declutter metrics, by combination, then in the order they started."""
     done = [run for run in runs if run.info.status == "FINISHED"
-            and ("train/accuracy_mean" in run.data.metrics or "eval/accuracy" in run.data.metrics)]
+            and any(name in run.data.metrics for name in ("train/accuracy_mean", "eval/accuracy",
+                                                          *DECLUTTER_METRICS.values()))]
     done.sort(key=lambda run: (*_combination(run), run.info.start_time))
     groups: dict[tuple[str, str], list[Run]] = {}
     for run in done:
@@ -164,6 +168,10 @@ def render_markdown(title: str, rows: Sequence[Row], left_out: Sequence[str], ch
                          "the oracle (a candidate succeeds) and the pose-only baseline")
         parts.insert(-1, _table([*keys, *NOVEL_METRICS], [[*key(row), *(_number(row.metrics.get(m), 0 if m ==
                                 "eval/objects" else 3) for m in NOVEL_METRICS.values())] for row in rows]))
+    if any(name in row.metrics for row in rows for name in DECLUTTER_METRICS.values()):
+        parts.insert(-1, "## Clearing tables: grasp success rate (GSR) and percent cleared (DR) per planner")
+        parts.insert(-1, _table([*keys, *DECLUTTER_METRICS], [[*key(row), *(_number(row.metrics.get(m))
+                                for m in DECLUTTER_METRICS.values())] for row in rows]))
     if left_out:
         parts.append("Left out, did not finish:\n\n" + "\n".join(f"- {entry}" for entry in left_out))
     return "\n\n".join(parts) + "\n"
@@ -217,7 +225,7 @@ def write_report(tracker: Tracker, sweep: str | None, out_dir: Path) -> Report:
     rows = compared_rows(runs)
     if not rows:
         key, value = ("report.sweep", sweep) if sweep else ("tracking.experiment", tracker.experiment)
-        raise ConfigError(key, value, "runs that finished with train or fresh-grasp metrics")
+        raise ConfigError(key, value, "runs that finished with train, fresh-grasp or declutter metrics")
     left_out = [f"{run.info.run_name} {_which(run)}: {run.info.status}"
                 for run in sorted(runs, key=lambda run: run.info.start_time) if run.info.status != "FINISHED"]
     out_dir.mkdir(parents=True, exist_ok=True)
