@@ -119,7 +119,7 @@ class RoundsSpec:
     seed: int
     assets: str
     planner: Planner
-    candidates: int = 32
+    candidates: int = 64
     max_failures: int = 2
     plugins: tuple[str, ...] = ()
     sees: bool = field(default=True, init=False)  # its candidates are drawn on the camera's views

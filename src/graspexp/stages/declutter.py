@@ -67,7 +67,8 @@ class DeclutterSettings:
                                               "random (the sampler's first candidate), highest (top-down at the "
                                               "highest point seen)", allowed=f"a list of {', '.join(PLANNERS)}")] = \
         PLANNERS
-    candidates: Annotated[int, Spec("candidates the sampler draws on each view for the model to rank", ge=1)] = 32
+    candidates: Annotated[int, Spec("candidates the sampler draws on each view for the model to rank (64: the lever "
+                                    "that carried the pile tables, docs/results.md)", ge=1)] = 64
     max_failures: Annotated[int, Spec("failed grasps in a row that end a round", ge=1)] = 2
     model: Annotated[str | None, Spec("a geometry model.skops of the job's gripper; null: this run's own (stage="
                                       "clutter trains it first)", allowed="a model file path, or null")] = None
