@@ -7,7 +7,6 @@ every single-object run uses (graspexp.sim.trial), the neighbours in the hand's 
 
 from __future__ import annotations
 
-import copy
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
@@ -15,20 +14,17 @@ from dataclasses import dataclass, replace
 from typing import Annotated, Any
 
 import numpy as np
-import pybullet_data
 
 from graspexp.core.settings import Spec
-from graspexp.sim.carriers import FloatingBase
-from graspexp.sim.engine import connect
 from graspexp.sim.grippers.hand import Hand
 from graspexp.sim.objects.object_type import REST_SPEED, REST_SPIN, BodyState, ObjectInstance, ObjectType, Rest
-from graspexp.sim.physics import PhysicsSettings, anchor_friction, build_ground
+from graspexp.sim.physics import PhysicsSettings, anchor_friction
 from graspexp.sim.pose import Pose
 from graspexp.sim.registries import SCENES
 from graspexp.sim.render import Camera, render
 from graspexp.sim.samplers import GraspCandidate
 from graspexp.sim.trial import GraspProtocol, TrialResult, run_trial
-from graspexp.sim.world import FLUSH_STEPS, PARKED, CachedClient
+from graspexp.sim.world import FLUSH_STEPS, PARKED, Ground
 
 HAND_PARKED = Pose(PARKED[1])  # where the hand waits while the table settles: far from everything
 PARKED_ROW = 1.0  # m between the objects parked in a row while contact caches empty (World.reset's reason)
@@ -147,20 +143,14 @@ class Attempt:
     pushed_out: tuple[str, ...]
 
 
-class ClutterWorld:
+class ClutterWorld(Ground):
     """One PyBullet client with the ground, the hand and a table of objects. `freeze()` records the table as it lies
     now; every grasp starts from it restored (`reset`), with its contact caches emptied first as World.reset empties
     them. To the trial it is a World whose object is the grasp's target (`aim`) and whose rest is the target as it
     lies on the table."""
 
     def __init__(self, physics: PhysicsSettings, gripper: Hand) -> None:
-        self.physics = physics
-        self.gripper = copy.copy(gripper)
-        self.carrier = FloatingBase(self.gripper)
-        self.client = connect(CachedClient, gui=physics.gui)
-        self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
-        self.steps = 0
-        self.plane = build_ground(self.client, physics)
+        super().__init__(physics, gripper)
         if not physics.gui:  # the camera takes the table as the plane z = 0: unrendered, a view costs half (same pixels)
             self.client.changeVisualShape(self.plane, -1, rgbaColor=[1.0, 1.0, 1.0, 0.0])
         anchor_friction(self.client, physics, self.gripper.load(self.client, HAND_PARKED))
@@ -169,8 +159,6 @@ class ClutterWorld:
         self.instances: list[ObjectInstance] = []  # on the table, in the order placed
         self._lying: dict[int, BodyState] = {}
         self._state = -1
-        self.object: ObjectInstance | None = None
-        self.rest: Rest | None = None
 
     # building the table
     def add(self, kind: ObjectType, frame: Pose) -> ObjectInstance:
@@ -238,14 +226,6 @@ class ClutterWorld:
     def bodies(self) -> list[int]:
         return [o.body for o in self.instances]
 
-    @property
-    def rest_pose(self) -> Pose:
-        return self.rest.pose
-
-    @property
-    def object_centre(self) -> tuple[float, float, float]:
-        return self.rest.centre
-
     def aim(self, instance: ObjectInstance) -> None:
         """Make `instance` the object the next trial grasps and judges: its rest is how it lies on the table."""
         self.client.restoreState(self._state)
@@ -270,10 +250,6 @@ class ClutterWorld:
             state = self._lying[instance.body]
             instance.place(state.pose, state.linear_velocity, state.angular_velocity)
         self.carrier.place(tcp)
-
-    def step(self) -> None:
-        self.steps += 1
-        self.client.stepSimulation()
 
     def nearest(self, point: Sequence[float], reach: float = 0.05) -> ObjectInstance | None:
         """The object whose collision shapes lie nearest `point` (world, m), within `reach`, as the table is frozen."""
@@ -322,7 +298,3 @@ class ClutterWorld:
             if not self.physics.gui:
                 c.changeVisualShape(self.plane, -1, rgbaColor=[1.0, 1.0, 1.0, 0.0])
 
-    def close(self) -> None:
-        if self.client is not None:
-            self.client.disconnect()
-            self.client = None

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import time
+from typing import Self
 
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
@@ -40,11 +41,15 @@ PARKED = ((50.0, 0.0, 50.0), (-50.0, 0.0, 50.0))
 FLUSH_STEPS = 2  # one parked step left a cached contact in a measured case; two leave none
 
 
-class World:
-    """Owns one PyBullet client; `reset(tcp)` restores the scene with the gripper's TCP at `tcp`. `object` is the
-    instance of the object type the trials grasp, resting as `rest` says."""
+class Ground:
+    """One PyBullet client with the ground plane and a hand on its carrier, what every world has; the trial also reads
+    a world's `object` (the instance it grasps and judges), its `rest` and `reset(tcp)`. A World holds one object; a
+    table of several is graspexp.sim.clutter's."""
 
-    def __init__(self, physics: PhysicsSettings, obj: ObjectType, gripper: Hand) -> None:
+    object: ObjectInstance
+    rest: Rest
+
+    def __init__(self, physics: PhysicsSettings, gripper: Hand) -> None:
         self.physics = physics
         self.gripper = copy.copy(gripper)  # this world's: loading it gives it this world's client and body
         self.carrier: Carrier = FloatingBase(self.gripper)  # what moves the hand: its free base, held by a constraint
@@ -52,7 +57,41 @@ class World:
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.steps = 0  # simulation steps taken by trials, for benchmarks
         self.plane = build_ground(self.client, physics)
-        self.rest: Rest = settle(self.client, physics, obj)
+
+    @property
+    def rest_pose(self) -> Pose:
+        return self.rest.pose
+
+    @property
+    def object_centre(self) -> tuple[float, float, float]:
+        """The grasp aim point in the world, with the object at rest."""
+        return self.rest.centre
+
+    def step(self) -> None:
+        self.steps += 1
+        self.client.stepSimulation()
+        if self.physics.gui:
+            time.sleep(self.physics.time_step)
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.client.disconnect()
+            self.client = None
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class World(Ground):
+    """A ground with one object; `reset(tcp)` restores the scene with the gripper's TCP at `tcp`. `object` is the
+    instance of the object type the trials grasp, resting as `rest` says."""
+
+    def __init__(self, physics: PhysicsSettings, obj: ObjectType, gripper: Hand) -> None:
+        super().__init__(physics, gripper)
+        self.rest = settle(self.client, physics, obj)
         self.object, self._scene = self._build_scene(obj)
 
     def _build_scene(self, obj: ObjectType) -> tuple[ObjectInstance, int]:
@@ -64,18 +103,9 @@ class World:
         return instance, self.client.saveState()
 
     @property
-    def rest_pose(self) -> Pose:
-        return self.rest.pose
-
-    @property
     def object_centre_local(self) -> tuple[float, float, float]:
         """The centre of the object's bounding box at rest, in its own frame: where grasps aim."""
         return self.rest.centre_local
-
-    @property
-    def object_centre(self) -> tuple[float, float, float]:
-        """The grasp aim point in the world, with the object at rest."""
-        return self.rest.centre
 
     def reset(self, tcp: Pose) -> None:
         """The scene as built, the object as it settled, the gripper open with its TCP at `tcp`."""
@@ -89,20 +119,3 @@ class World:
         state = self.rest.state
         self.object.place(state.pose, state.linear_velocity, state.angular_velocity)
         self.carrier.place(tcp)
-
-    def step(self) -> None:
-        self.steps += 1
-        self.client.stepSimulation()
-        if self.physics.gui:
-            time.sleep(self.physics.time_step)
-
-    def close(self) -> None:
-        if self.client is not None:
-            self.client.disconnect()
-            self.client = None
-
-    def __enter__(self) -> World:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
