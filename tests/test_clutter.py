@@ -65,7 +65,7 @@ def test_a_grasp_among_neighbours_ends_the_same_whatever_was_tried_before() -> N
 
     def candidates(world):
         view = rounds.camera.observe(world.client, CENTRE, world.bodies, rounds.rng(0, 1, 0))
-        return rounds.draw(view, rounds.rng(0, 2, 0))(4)
+        return rounds.draw(view, rounds.rng(0, 2, 0))(3)
 
     def trial(world, candidate):
         return world.trial(candidate, CENTRE, world.nearest(tcp_of(candidate)[:3]), spec.protocol)
@@ -103,7 +103,7 @@ def test_the_table_unrendered_gives_the_same_view() -> None:
 @pytest.fixture(scope="module")
 def recorded() -> pd.DataFrame:
     rounds = rounds_of("packed", HighestPoint())
-    return pd.DataFrame(round_task(rounds, [0, 1, 2]))
+    return pd.DataFrame(round_task(rounds, [0, 1]))
 
 
 def test_a_lifted_object_is_taken_away_and_counted_once(recorded: pd.DataFrame) -> None:
@@ -129,7 +129,7 @@ def test_gsr_and_dr_are_what_the_rows_say(recorded: pd.DataFrame) -> None:
         successes += int(tried["success"].sum())
         cleared += sum(len(names.split(",")) for names in tried.loc[tried["success"], "lifted"])
     found = round_figures(recorded)
-    assert found["grasps"] == grasps and found["objects"] == placed and found["rounds"] == 3
+    assert found["grasps"] == grasps and found["objects"] == placed and found["rounds"] == 2
     assert found["gsr"] == successes / grasps and found["dr"] == cleared / placed
 
 

@@ -72,12 +72,17 @@ class Registry:
         self.runtime = ("name", *runtime)
         self._locations = tuple(locations)
         self._entries: dict[str, Callable[..., Any]] = {}
+        self._home = sys._getframe(1).f_globals.get("__name__", "")  # the module that made it: its entries come first
+        self._origins: dict[str, str] = {}  # name -> the module that registered it
 
     def register(self, name: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+        origin = sys._getframe(1).f_globals.get("__name__", "")
+
         def decorator(entry: Callable[..., Any]) -> Callable[..., Any]:
             if name in self._entries:
                 raise ValueError(f"{self.group} '{name}' is already registered")
             self._entries[name] = entry
+            self._origins[name] = origin
             return entry
 
         return decorator
@@ -86,12 +91,19 @@ class Registry:
         return sorted(self.in_order())
 
     def in_order(self) -> list[str]:
-        """The registered names in the order they were registered (their modules', as `locations` lists them)."""
+        """The registered names module by module, as `locations` lists them (the registry's own module first, a
+        plugin's last), each module's in the order it registers them: the same order whoever imported what first."""
+        modules = [self._home]
         for location in self._locations:
             module = importlib.import_module(location)
+            modules.append(location)
             for found in pkgutil.iter_modules(getattr(module, "__path__", [])):
-                importlib.import_module(f"{location}.{found.name}")
-        return list(self._entries)
+                modules.append(f"{location}.{found.name}")
+                importlib.import_module(modules[-1])
+        rank: dict[str, int] = {}
+        for module in modules:
+            rank.setdefault(module, len(rank))
+        return sorted(self._entries, key=lambda name: rank.get(self._origins[name], len(rank)))
 
     def get(self, name: str) -> Callable[..., Any]:
         if name not in self.names():
