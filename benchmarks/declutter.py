@@ -37,7 +37,7 @@ def main() -> None:
     from graspexp.sim import clutter
     from graspexp.sim.camera import DepthCamera
     from graspexp.sim.simulator import COLLECT_STREAM
-    from graspexp.stages.declutter import _planner, rounds_spec
+    from graspexp.stages.declutter import planner_named, rounds_spec
     from graspexp.stages.scene import Scene
     from graspexp.stages.settings import Settings
 
@@ -50,7 +50,7 @@ def main() -> None:
     _time(DepthCamera, "observe", "views", spent)
     _time(clutter.ClutterWorld, "trial", "trials", spent, counted=True)
     _time(clutter.ClutterWorld, "attempt", "after", spent)  # the trial's share is taken off below
-    planner = _planner(args.planner, args.model.resolve())
+    planner = planner_named(args.planner, args.model.resolve())
     _time(type(planner), "plan", "planner", spent)
     for scene in ("packed", "pile"):
         built = Scene(Settings.from_config(compose(["experiment=clutter", f"scene={scene}", *args.overrides])))

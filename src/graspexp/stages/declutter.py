@@ -114,12 +114,14 @@ def _tables(scene: Scene) -> dict[str, Any]:
     return chosen
 
 
-def _model_path(job_or_dir: Path, settings: Any) -> Path:
+def _model_path(run_dir: Path, settings: Any) -> Path:
+    """The model file the model planner reads: declutter.model, else the run's own."""
     return Path(settings.declutter.model).expanduser().resolve() if settings.declutter.model else \
-        (job_or_dir / MODEL_FILE).resolve()
+        (run_dir / MODEL_FILE).resolve()
 
 
-def _planner(name: str, model: Path) -> Planner:
+def planner_named(name: str, model: Path) -> Planner:
+    """The planner `name` of declutter.planners; the model planner reads `model`."""
     if name == "random":
         return RandomCandidate()
     if name == "highest":
@@ -137,7 +139,7 @@ def rounds_spec(scene: Scene, planner: Planner) -> RoundsSpec:
 def declutter(job: Job) -> None:
     d = job.settings.declutter
     model = _model_path(job.run_dir, job.settings)
-    specs = [rounds_spec(job.scene, _planner(name, model)) for name in d.planners]
+    specs = [rounds_spec(job.scene, planner_named(name, model)) for name in d.planners]
     rounds = list(range(d.rounds))
     stores = [job.chunk_store(f"declutter_{spec.planner.name}", DECLUTTER_STREAM, spec) for spec in specs]
     job.resume("declutter", stores)
