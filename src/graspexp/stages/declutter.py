@@ -205,17 +205,17 @@ def save_pictures(job: Job, spec: RoundsSpec, attempts: pd.DataFrame) -> list[Pa
         return []
     rounds, size = spec.simulator(), (render.height, render.width)
     hand = rounds.hand.geometry
-    rows, checks = [], []
-    for round_id in range(min(PICTURED, job.settings.declutter.rounds)):
-        for grasp in _recorded(rounds, round_id, _Recorder(rounds.camera, hand, size, first_only=True)):
-            checks.append((round_id, grasp))
-            rows.append((f"round {round_id}: {grasp['target']}", [
-                Picture(grasp["depth"], "depth view"), Picture(grasp["cloud"], "cloud, grasp picked"),
-                Picture(grasp["phases"].get("close"), "closed"), Picture(grasp["phases"].get("hold"), "held"),
-                Picture(grasp["after"], f"{grasp['outcome']}: the table after")]))
+    film = _recorded(rounds, 0, _Recorder(rounds.camera, hand, size, first_only=False))  # its first grasp pictured too
+    checks = [(0, grasp) for grasp in film] + [
+        (round_id, grasp) for round_id in range(1, min(PICTURED, job.settings.declutter.rounds))
+        for grasp in _recorded(rounds, round_id, _Recorder(rounds.camera, hand, size, first_only=True))]
+    rows = [(f"round {round_id}: {grasp['target']}", [
+        Picture(grasp["depth"], "depth view"), Picture(grasp["cloud"], "cloud, grasp picked"),
+        Picture(grasp["phases"].get("close"), "closed"), Picture(grasp["phases"].get("hold"), "held"),
+        Picture(grasp["after"], f"{grasp['outcome']}: the table after")]) for round_id, grasp in checks
+        if grasp["attempt"] == 0]
     paths = [save_picture_grid(rows, f"{job.name}: the first grasp of {len(rows)} rounds, planner "
                                f"{spec.planner.name}", job.run_dir / "declutter_first_grasps.png")] if rows else []
-    film = _recorded(rounds, 0, _Recorder(rounds.camera, hand, size, first_only=False))
     frames, captions = [], []
     for grasp in film:
         shown = [("view", grasp["depth"]), ("grasp picked", grasp["cloud"]), *grasp["phases"].items(),
@@ -225,7 +225,6 @@ def save_pictures(job: Job, spec: RoundsSpec, attempts: pd.DataFrame) -> list[Pa
             captions.append(f"round 0, grasp {grasp['attempt'] + 1}: {what}")
     if frames:
         paths.append(save_film(frames, captions, FILM_FPS, job.run_dir / "declutter_round.gif"))
-    checks += [(0, grasp) for grasp in film]
     for round_id, grasp in checks:
         stored = attempts[(attempts["planner"] == spec.planner.name) & (attempts["grasp_id"] == round_id) &
                           (attempts["attempt"] == grasp["attempt"])]
