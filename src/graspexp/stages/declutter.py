@@ -278,14 +278,14 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     if p is None:
         raise ConfigError("scene", s.scene.get("name", s.scene["type"]), "a table of several objects for "
                           "stage=declutter: scene=pile or scene=packed")
-    if s.camera["type"] == "none":
+    if scene.camera is None:
         raise ConfigError("camera", s.camera.get("name", "none"), "a depth camera for stage=declutter (camera=side, "
                           "top or circle): its planners see the table through it")
     if "view" not in declared_fields(SAMPLERS.get(s.sampler["type"])):
         raise ConfigError("sampler", s.sampler.get("name", s.sampler["type"]), "a sampler that draws on the camera's "
                           "view for stage=declutter (view_antipodal or view_normal)")
-    if s.camera.get("workspace", p.p.workspace) < p.p.workspace:
-        raise ConfigError("camera.workspace", s.camera["workspace"], f"at least scene.workspace "
+    if scene.camera.p.workspace < p.p.workspace:
+        raise ConfigError("camera.workspace", scene.camera.p.workspace, f"at least scene.workspace "
                           f"({p.p.workspace} m): the camera crops its cloud to it")
     unknown = [name for name in s.declutter.planners if name not in PLANNERS]
     if unknown or not s.declutter.planners:
