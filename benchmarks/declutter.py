@@ -5,7 +5,9 @@
 in this process, each phase timed as it runs: the world (client, ground, hand), the table (drop and settle), the
 views (render and cloud), the planner (candidates drawn on the view, scored by a model), the grasp trials, and what
 follows each (the lifted objects taken away, the table settling, frozen again). Then the seconds per grasp of the
-same hand's trials among neighbours against its trials of objects alone (the collection's, --grasps each).
+same hand's trials among neighbours against its trials of objects alone (the collection's, --grasps each), and what
+a collection on tables (collect.tables: --tables tables of each scene, --grasps candidates on each) costs a grasp,
+its tables' building and views included, against the collection of objects alone.
 
     python -m benchmarks.declutter                                   # as in the docs: the Franka hand, random
     python -m benchmarks.declutter --planner model --model outputs/runs/<run>/model.skops
@@ -30,7 +32,9 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=10)
     parser.add_argument("--planner", default="random", choices=("random", "highest", "model"))
     parser.add_argument("--model", type=Path, default=Path("model.skops"))
-    parser.add_argument("--grasps", type=int, default=20, help="trials per object alone, as the collection's")
+    parser.add_argument("--grasps", type=int, default=20, help="trials per object alone and per table, as the "
+                        "collection's")
+    parser.add_argument("--tables", type=int, default=3, help="tables of each scene collected on")
     parser.add_argument("overrides", nargs="*", default=["gripper=panda"])
     args = parser.parse_args()
     from graspexp.config import compose
@@ -40,6 +44,7 @@ def main() -> None:
     from graspexp.stages.declutter import planner_named, rounds_spec
     from graspexp.stages.scene import Scene
     from graspexp.stages.settings import Settings
+    from graspexp.stages.tables import table_grasps_spec
 
     print_machine()
     load = Load()
@@ -73,6 +78,15 @@ def main() -> None:
     print(f"a grasp among neighbours: {trial_s:.3f} s, {step_ms:.3f} ms a step (the last scene's); alone, as "
           f"collected: {alone:.3f} s ({100 * (trial_s / alone - 1):+.0f} %), {alone_step_ms:.3f} ms a step "
           f"({100 * (step_ms / alone_step_ms - 1):+.0f} %)")
+    for scene in ("packed", "pile"):
+        built = Scene(Settings.from_config(compose(["experiment=clutter", f"scene={scene}",
+                                                    f"collect.num_grasps={args.grasps}", *args.overrides])))
+        tables = table_grasps_spec(built).simulator()
+        started = time.perf_counter()
+        rows = [row for table_id in range(args.tables) for row in tables.run_table(table_id)]
+        per_grasp = (time.perf_counter() - started) / max(len(rows), 1)
+        print(f"collection on {scene} tables: {args.tables} tables, {len(rows)} grasps, {per_grasp:.3f} s a grasp, "
+              f"tables and views included ({100 * (per_grasp / alone - 1):+.0f} % against objects alone)")
     print(f"others' share of the machine while it ran: {100 * load.others_share():.0f} %")
 
 

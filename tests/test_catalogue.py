@@ -73,6 +73,12 @@ CATALOGUE: list[tuple[list[str], list[str]]] = [
     (["stage=declutter", "scene=packed", "scene.objects=0"], ["scene.objects", "=0", ">= 1"]),
     (["stage=declutter", "declutter.planners=[random]", "scene=packed", "camera=side", "camera.workspace=0.2",
       "sampler=view_antipodal", "gripper=panda", "object=random_set"], ["camera.workspace", "0.2", "scene.workspace"]),
+    # A collection on tables (issue 40): a table, seen, features of its view, a set large enough.
+    (["collect.tables=2", "gripper=panda"], ["scene", "single", "collect.tables", "scene=pile or scene=packed"]),
+    (["collect.tables=2", "scene=packed", "camera=side", "sampler=view_antipodal", "gripper=panda",
+      "object=random_set", "features=geometry"], ["features.source", "surface", "view for collect.tables"]),
+    (["collect.tables=2", "scene=packed", "camera=side", "sampler=view_antipodal", "gripper=panda",
+      "object=random_set", "object.limit=4"], ["scene.objects", "5", "at most 4", "widen the object set"]),
     (["seed=abc"], ["seed", "'abc'", "an integer"]),
     (["stage=deploy"], ["stage", "deploy", "collect", "evaluate"]),
     (["collect.num_grasps=abc"], ["collect.num_grasps", "'abc'", "an integer"]),

@@ -15,7 +15,8 @@ from conftest import compose_config, tracking_overrides
 from graspexp.execution.chunks import ChunkStore
 from graspexp.execution.driver import Part, run_parts
 from graspexp.execution.executors import LocalExecutor, ProcessExecutor
-from graspexp.sim.declutter import CENTRE, NO_GRASP, HighestPoint, RandomCandidate, Rounds, round_task, tcp_of
+from graspexp.sim.declutter import NO_GRASP, HighestPoint, RandomCandidate, Rounds, round_task
+from graspexp.sim.tables import CENTRE, tcp_of
 from graspexp.stages import run
 from graspexp.stages.declutter import round_figures, rounds_spec
 from graspexp.stages.scene import Scene

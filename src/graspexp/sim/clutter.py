@@ -268,17 +268,23 @@ class ClutterWorld(Ground):
         offset = np.asarray(about) + np.asarray(candidate.offset) - np.asarray(self.object_centre)
         return run_trial(self, replace(candidate, offset=tuple(offset.tolist())), protocol, observe)
 
-    def attempt(self, candidate: GraspCandidate, about: Sequence[float], target: ObjectInstance,
-                protocol: GraspProtocol, within: Any, observe: Callable[[str], None] | None = None) -> Attempt:
-        """`trial`; then the lifted objects are taken away (a success), the hand is parked, the table settles, what
-        left the workspace is taken off, and the table is frozen again."""
-        result = self.trial(candidate, about, target, protocol, observe)
+    def moved(self, target: ObjectInstance, result: TrialResult) -> tuple[list[ObjectInstance], float]:
+        """What a trial on `target` just did to the table: the objects it lifted (on a success, the target and any
+        held up with it) and how far it pushed the farthest-pushed neighbour (m)."""
         c = self.client
         lifted = [o for o in self.instances if result.success and
                   o.frame().position[2] > self._lying[o.body].pose.position[2] + LIFTED and
                   (o is target or c.getContactPoints(self.gripper.body, o.body))]
         push = max((math.dist(o.frame().position, self._lying[o.body].pose.position)
                     for o in self.instances if o is not target and o not in lifted), default=0.0)
+        return lifted, push
+
+    def attempt(self, candidate: GraspCandidate, about: Sequence[float], target: ObjectInstance,
+                protocol: GraspProtocol, within: Any, observe: Callable[[str], None] | None = None) -> Attempt:
+        """`trial`; then the lifted objects are taken away (a success), the hand is parked, the table settles, what
+        left the workspace is taken off, and the table is frozen again."""
+        result = self.trial(candidate, about, target, protocol, observe)
+        lifted, push = self.moved(target, result)
         names = tuple(o.name for o in lifted)
         for instance in lifted:
             self.remove(instance)

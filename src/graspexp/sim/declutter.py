@@ -2,14 +2,13 @@
 candidate is found or `max_failures` grasps in a row have failed, the camera observes it, a planner picks one grasp
 among candidates drawn on the view, the grasp is executed, and what it lifted is taken away. A round is the unit of
 work of the executors: its table, views and candidates all draw from (seed, DECLUTTER_STREAM, round), so a round's
-rows are the same in any process, and every planner meets the same tables.
+rows are the same in any process, and every planner meets the same tables (graspexp.sim.tables builds them).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import partial
 from typing import Any, Protocol
 
@@ -17,27 +16,14 @@ import numpy as np
 
 from graspexp.core.geometry import quaternion_facing
 from graspexp.sim.camera import Observation
-from graspexp.sim.clutter import Attempt, ClutterScene, ClutterWorld
+from graspexp.sim.clutter import Attempt, ClutterWorld
 from graspexp.sim.grippers.hand import HandGeometry
-from graspexp.sim.objects.library import library_of
-from graspexp.sim.physics import PhysicsSettings
-from graspexp.sim.registries import CAMERAS, GRIPPERS, OBJECTS, SCENES
-from graspexp.sim.samplers import GraspCandidate, NoCandidate, build_sampler, facing_with_axis
-from graspexp.sim.trial import GraspProtocol
+from graspexp.sim.samplers import GraspCandidate, facing_with_axis
+from graspexp.sim.tables import CANDIDATE_KEY, CENTRE, Draw, Tables, TablesSpec, tcp_of
 
 DECLUTTER_STREAM = 3  # grasps draw from 0 (collection) and 1 (evaluation), the cameras of single objects from 2
-LAYOUT_KEY, VIEW_KEY, CANDIDATE_KEY = 0, 1, 2  # sub-keys after the round: the table, each view, each view's candidates
-CENTRE = (0.0, 0.0, 0.0)  # the workspace's centre on the table: where the camera looks
 NO_GRASP = "none"  # the outcome of a round's only row when no grasp was tried in it
 TOP_DOWN_START = 0.15  # m above its aim a top-down grasp starts
-Draw = Callable[[int], list[GraspCandidate]]  # k -> the view's first k candidates (fewer where the sampler gives out)
-
-
-def tcp_of(candidate: GraspCandidate, centre: tuple[float, float, float] = CENTRE) -> np.ndarray:
-    """Where a candidate drawn about `centre` means the TCP to close, as x, y, z, qx, qy, qz, qw (world)."""
-    aim = np.asarray(centre) + np.asarray(candidate.offset)
-    position = aim + (candidate.depth or 0.0) * np.asarray(candidate.direction)
-    return np.concatenate([position, candidate.orientation])
 
 
 class Watch(Protocol):
@@ -103,70 +89,23 @@ class HighestPoint:
                               tuple((aim - np.asarray(view.target)).tolist()), 0.0), math.nan
 
 
-@dataclass(frozen=True)
-class RoundsSpec:
-    """Plain-data description of a planner's declutter rounds, cheap to send to worker processes: the hand, the object
-    set the tables are drawn from, the table (`scene`), the camera, the sampler its candidates come from, how many it
-    draws per view, the planner, and when a round gives up."""
+@dataclass(frozen=True, kw_only=True)
+class RoundsSpec(TablesSpec):
+    """A planner's declutter rounds: the planner, how many candidates it draws per view, and when a round gives up."""
 
-    gripper: Mapping[str, Any]
-    object: Mapping[str, Any]
-    scene: Mapping[str, Any]
-    camera: Mapping[str, Any]
-    sampler: Mapping[str, Any]
-    physics: PhysicsSettings
-    protocol: GraspProtocol
-    seed: int
-    assets: str
     planner: Planner
     candidates: int = 64
     max_failures: int = 2
-    plugins: tuple[str, ...] = ()
-    sees: bool = field(default=True, init=False)  # its candidates are drawn on the camera's views
 
     def simulator(self) -> Rounds:
         return Rounds(self)
 
 
-class Rounds:
-    """Runs the rounds of a RoundsSpec, its hand, camera and table built once; `close` ends nothing (each round has
-    a world of its own, so a round is the same whichever rounds ran before it in this process)."""
+class Rounds(Tables):
+    """Runs the rounds of a RoundsSpec, a world of its own per round."""
 
-    def __init__(self, spec: RoundsSpec) -> None:
-        self.spec = spec
-        self.hand = GRIPPERS.build(spec.gripper, physics=spec.physics, cache_dir=spec.assets)
-        self.camera = CAMERAS.build(spec.camera)
-        self.table: ClutterScene = SCENES.build(spec.scene)
-        self.entries = library_of(spec.object).entries
-
-    def rng(self, round_id: int, *keys: int) -> np.random.Generator:
-        return np.random.default_rng([self.spec.seed, DECLUTTER_STREAM, round_id, *keys])
-
-    def draw(self, view: Observation, rng: np.random.Generator) -> Draw:
-        """The view's candidates, drawn one after the other from `rng` by the spec's sampler."""
-        sampler = build_sampler(self.spec.sampler, self.hand.geometry, lambda: None, lambda: view)
-
-        def first(k: int) -> list[GraspCandidate]:
-            drawn: list[GraspCandidate] = []
-            try:
-                while len(drawn) < k:
-                    drawn.append(sampler.sample(rng))
-            except NoCandidate:
-                pass
-            return drawn
-
-        return first
-
-    def built_table(self, round_id: int) -> ClutterWorld:
-        """The round's table, laid out and frozen: objects drawn from the set without repetition, at their scales."""
-        rng = self.rng(round_id, LAYOUT_KEY)
-        picked = rng.choice(len(self.entries), size=self.table.p.objects, replace=False)
-        kinds = [OBJECTS.build(entry, cache_dir=self.spec.assets)
-                 for entry in self.table.scaled([self.entries[int(i)] for i in picked], rng)]
-        world = ClutterWorld(self.spec.physics, self.hand)
-        self.table.layout(world, kinds, rng)
-        world.freeze()
-        return world
+    stream = DECLUTTER_STREAM
+    spec: RoundsSpec
 
     def run_round(self, round_id: int, watch: Watch | None = None) -> list[dict[str, Any]]:
         """The round's rows, one per grasp tried (one `none` row if it tried none), each with how the round ended;
@@ -182,7 +121,7 @@ class Rounds:
                     ended = "failures"
                     break
                 attempt = len(rows)
-                view = self.camera.observe(world.client, CENTRE, world.bodies, self.rng(round_id, VIEW_KEY, attempt))
+                view = self.view(world, round_id, attempt)
                 planned = s.planner.plan(view, self.draw(view, self.rng(round_id, CANDIDATE_KEY, attempt)),
                                          self.hand.geometry, s.candidates)
                 if planned is None:
@@ -210,15 +149,11 @@ class Rounds:
             if not placed:
                 ended = "nothing placed"
             common = {"grasp_id": round_id, "gripper": self.hand.name, "object": s.object.get("name"),
-                      "planner": s.planner.name, "scene": s.scene.get("name", s.scene["type"]),
+                      "planner": s.planner.name, "scene": self.scene_name,
                       "placed": len(placed), "objects": ",".join(placed), "ended": ended}
             return [{**common, **row} for row in rows]
         finally:
             world.close()
-
-    def close(self) -> None:
-        """Nothing stays open between rounds."""
-
 
 def round_task(rounds: Rounds, ids: list[int]) -> list[dict[str, Any]]:
     """A chunk of round ids -> their rows."""

@@ -125,7 +125,7 @@ class Simulator:
                 "gripper": self.gripper.name,
                 "object": self.object.name,
                 **result_row(result),
-                "approach_polar": math.degrees(math.acos(max(-1.0, min(1.0, -candidate.direction[2])))),
+                "approach_polar": approach_polar(candidate),
                 "robustness": self._robustness(stream, grasp_id),
             }
 
@@ -145,6 +145,11 @@ class Simulator:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def approach_polar(candidate: GraspCandidate) -> float:
+    """The candidate's approach from straight down (deg): 0 top-down, 90 from the side."""
+    return math.degrees(math.acos(max(-1.0, min(1.0, -candidate.direction[2]))))
 
 
 def failed_row(gripper: str, obj: str, grasp_id: int, failure: str) -> dict[str, Any]:

@@ -27,6 +27,7 @@ from graspexp.stages.job import Job, expected_poses
 from graspexp.stages.scene import Scene
 from graspexp.stages.stage import STAGES, Stage
 from graspexp.stages.surfaces import write_clouds
+from graspexp.stages.tables import TABLES, check_collection, collected_on_tables, table_metrics, write_table_views
 
 log = logging.getLogger("graspexp")
 
@@ -35,7 +36,11 @@ log = logging.getLogger("graspexp")
 class CollectSettings:
     """How the dataset is collected: its size, resuming, robustness nudges, sampling (the executor runs its trials)."""
 
-    num_grasps: Annotated[int, Spec("grasps to simulate (the report's 250)", ge=1)] = 250
+    num_grasps: Annotated[int, Spec("grasps to simulate (the report's 250): per object, or per table with "
+                                    "collect.tables", ge=1)] = 250
+    tables: Annotated[int, Spec("0: each object alone; N: N tables of scene= (pile or packed) drawn from the object "
+                                "set, collect.num_grasps candidates drawn on each table's view and each tried from "
+                                "the table as it settled, the neighbours in the hand's way", ge=0)] = 0
     progress: Annotated[bool, Spec("show a progress bar")] = True
     resume: Annotated[bool | str, Spec("true: take the finished chunks of the latest run of this scene under "
                                        "outputs/; or a run directory",
@@ -60,16 +65,22 @@ class CollectSettings:
 
 def collect(job: Job) -> None:
     settings = job.settings.collect
-    write_clouds(job.scene.members, job.run_dir)  # what a geometry model reads of each object
-    if settings.sampling == "active":
+    if settings.tables:
+        write_table_views(job)  # what a geometry model reads of each table, made while the workers run its grasps
+        df = job.ahead_or(NAME, partial(collected_on_tables, job))
+    elif settings.sampling == "active":
+        write_clouds(job.scene.members, job.run_dir)  # what a geometry model reads of each object
         store = job.resumed_store(NAME, COLLECT_STREAM)
         df = _collect_actively(job, lambda ids: job.simulated([(job.scene, store)], COLLECT_STREAM, ids)[0])
     else:
+        write_clouds(job.scene.members, job.run_dir)
         df = pd.concat(job.ahead_or(NAME, partial(_simulated, job)), ignore_index=True)
     path = write_dataset(df, job.run_dir, scene=job.scene.record)
     found = {"grasps": len(df), "success_rate": float(df["success"].mean())}
     found.update({f"outcome_{o.value}": float((df["outcome"] == o.value).mean()) for o in GraspOutcome})
     found["unstable_rate"] = found["outcome_unstable"]
+    if settings.tables:
+        found.update(table_metrics(df))
     if job.spec.robustness.count:
         found["robustness_mean"] = float(df["robustness"].mean())
     if settings.coverage_reference is not None:
@@ -121,6 +132,8 @@ def simulate_ahead(job: Job) -> Background[list[pd.DataFrame]] | None:
     """The random grasps, simulated by the executor's worker processes from the stage's start, while this process
     opens the job's MLflow run (collect comes first). Not when the trials would run in this process, nor in active
     rounds, which need a model."""
+    if job.settings.collect.tables:
+        return job.in_background(partial(collected_on_tables, job), "collection on tables")
     if job.settings.collect.sampling == "active":
         return None
     return job.in_background(partial(_simulated, job), "collection")
@@ -131,6 +144,11 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     coverage reference's files load; a resume folder exists; labels of robustness need the nudges that score it."""
     s = scene.settings
     collect, active = s.collect, s.active
+    if collect.tables:
+        if collect.sampling == "active":
+            raise ConfigError("collect.sampling", "active", "random with collect.tables (active rounds choose "
+                              "among one object's candidates)")
+        check_collection(scene)
     if collect.sampling == "active":
         check_classifier(s.classifier, s.seed)  # the rounds choose with it
         if len(scene.library) > 1:
@@ -156,5 +174,6 @@ NAME = "collect"
 STAGE = STAGES.register(NAME)(Stage(
     NAME, "collect.num_grasps trials of random candidates (or active rounds), run by the executor",
     collect, sections={"collect": CollectSettings, "active": ActiveSampling},
-    writes=("dataset.parquet", "dataset.csv", "surfaces/", "views/", f"chunks/{NAME}/"), check=check,
+    writes=("dataset.parquet", "dataset.csv", "surfaces/", "views/", f"chunks/{NAME}/", f"chunks/{TABLES}/"),
+    check=check,
     simulates=lambda scene: scene, ahead=simulate_ahead))

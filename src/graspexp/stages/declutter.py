@@ -21,7 +21,7 @@ import pandas as pd
 from graspexp.core.errors import ConfigError
 from graspexp.core.files import atomic_write
 from graspexp.core.geometry import rotation_matrices
-from graspexp.core.settings import Spec, declared_fields
+from graspexp.core.settings import Spec
 from graspexp.dataset import GraspOutcome
 from graspexp.execution.driver import Part, run_parts
 from graspexp.learn.geometry import score_grasps, surface_step
@@ -31,24 +31,24 @@ from graspexp.sim.clutter import Attempt, ClutterWorld
 from graspexp.sim.declutter import (
     DECLUTTER_STREAM,
     NO_GRASP,
-    Draw,
     HighestPoint,
     Planner,
     RandomCandidate,
     Rounds,
     RoundsSpec,
     round_task,
-    tcp_of,
 )
 from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.sim.objects.library import library_of
 from graspexp.sim.pictures import Picture, save_film, save_picture_grid
-from graspexp.sim.registries import OBJECTS, SAMPLERS, SCENES
+from graspexp.sim.registries import OBJECTS
 from graspexp.sim.samplers import GraspCandidate
+from graspexp.sim.tables import Draw, tcp_of
 from graspexp.stages.job import Job
 from graspexp.stages.pictures import check_replayed, drawn_view
 from graspexp.stages.scene import Scene
 from graspexp.stages.stage import STAGES, Stage
+from graspexp.stages.tables import check_tables, table_fields
 
 log = logging.getLogger("graspexp")
 
@@ -130,10 +130,9 @@ def planner_named(name: str, model: Path) -> Planner:
 
 
 def rounds_spec(scene: Scene, planner: Planner) -> RoundsSpec:
-    s = scene.settings
-    return RoundsSpec(gripper=s.gripper, object=_tables(scene), scene=s.scene, camera=s.camera, sampler=s.sampler,
-                      physics=s.sim, protocol=s.protocol, seed=s.seed, assets=s.paths.assets, planner=planner,
-                      candidates=s.declutter.candidates, max_failures=s.declutter.max_failures, plugins=tuple(s.plugins))
+    d = scene.settings.declutter
+    return RoundsSpec(**table_fields(scene, _tables(scene)), planner=planner, candidates=d.candidates,
+                      max_failures=d.max_failures)
 
 
 def declutter(job: Job) -> None:
@@ -274,26 +273,10 @@ def round_table(attempts: pd.DataFrame) -> pd.DataFrame:
 def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
     """A table of objects, seen by a camera, a view sampler, a set large enough, and the model the planners read."""
     s = scene.settings
-    p = SCENES.build(s.scene)
-    if p is None:
-        raise ConfigError("scene", s.scene.get("name", s.scene["type"]), "a table of several objects for "
-                          "stage=declutter: scene=pile or scene=packed")
-    if scene.camera is None:
-        raise ConfigError("camera", s.camera.get("name", "none"), "a depth camera for stage=declutter (camera=side, "
-                          "top or circle): its planners see the table through it")
-    if "view" not in declared_fields(SAMPLERS.get(s.sampler["type"])):
-        raise ConfigError("sampler", s.sampler.get("name", s.sampler["type"]), "a sampler that draws on the camera's "
-                          "view for stage=declutter (view_antipodal or view_normal)")
-    if scene.camera.p.workspace < p.p.workspace:
-        raise ConfigError("camera.workspace", scene.camera.p.workspace, f"at least scene.workspace "
-                          f"({p.p.workspace} m): the camera crops its cloud to it")
+    check_tables(scene, "stage=declutter", len(library_of(_tables(scene))), "widen declutter.objects")
     unknown = [name for name in s.declutter.planners if name not in PLANNERS]
     if unknown or not s.declutter.planners:
         raise ConfigError("declutter.planners", list(s.declutter.planners), f"a list of {', '.join(PLANNERS)}")
-    members = len(library_of(_tables(scene)))
-    if p.p.objects > members:
-        raise ConfigError("scene.objects", p.p.objects, f"at most {members}: the tables draw from "
-                          f"{members} objects without repetition", "lower it, or widen declutter.objects")
     if "model" in s.declutter.planners:
         _check_model(scene, _model_path(run_dir, s), "train" in stages)
 

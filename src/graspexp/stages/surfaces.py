@@ -29,6 +29,7 @@ from graspexp.learn.geometry import (
     surface_step,
     with_surface_columns,
 )
+from graspexp.sim.camera import Observation
 from graspexp.stages.scene import Scene
 
 log = logging.getLogger("graspexp")
@@ -64,9 +65,14 @@ def _made(scene: Scene, source: str, path: Path) -> Surface:
         surface = Surface.at_rest(points, normals, scene.rest_rpy)
         surface.save(path)
         return surface
-    seen = scene.observation("features.source=view")
     rest = scene.rest.pose
-    surface = Surface.in_frame(seen.points, seen.normals, rest.position, rest.orientation)
+    return save_view(scene.observation("features.source=view"), rest.position, rest.orientation, path)
+
+
+def save_view(seen: Observation, position: Sequence[float], orientation: Sequence[float], path: Path) -> Surface:
+    """A camera's views saved at `path`: their cloud in the frame at `position` and `orientation` (world), with the
+    world's cloud, the depth images, the eyes and the target beside it."""
+    surface = Surface.in_frame(seen.points, seen.normals, position, orientation)
     surface.save(path, depth=seen.depth.astype(np.float16), eyes=seen.eyes, target=np.asarray(seen.target),
                  world_points=seen.points, world_normals=seen.normals)
     return surface

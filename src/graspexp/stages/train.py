@@ -127,8 +127,8 @@ def check(scene: Scene, run_dir: Path, stages: Sequence[str]) -> None:
         check_trainable(dataset, s.train, str(s.train.dataset))
         objects = int(dataset["object"].nunique()) if "object" in dataset else 1
         check_planned(objects, len(dataset), s.train, inner_folds)
-    elif "collect" in stages:  # the objects it will collect on, prepared by now, and its grasps per object
-        objects = len(scene.members)
+    elif "collect" in stages:  # the objects (or tables) it will collect on, prepared by now, and grasps on each
+        objects = s.collect.tables or len(scene.members)
         check_planned(objects, objects * s.collect.num_grasps, s.train, inner_folds)
     check_source(scene, scene.features, "features.source",
                  folder=None if s.train.dataset is None else Path(s.train.dataset).parent)
