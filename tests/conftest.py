@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import atexit
+import shutil
 import signal
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -89,8 +92,30 @@ def is_pool_worker(pid: int) -> bool:
     return b"spawn_main" in cmdline
 
 
+_EMPTY_STORE: list[Path] = []  # this test process's empty MLflow store, made by MLflow once
+
+
+def empty_store() -> Path:
+    """An MLflow SQLite store as MLflow makes it before its first run (its tables created and migrated: 2.5 s a
+    store), made once per test process in a folder of its own and removed at exit; each test gets a copy."""
+    if not _EMPTY_STORE:
+        import mlflow
+
+        folder = Path(tempfile.mkdtemp(prefix="graspexp-empty-store-"))
+        atexit.register(shutil.rmtree, folder, True)
+        mlflow.MlflowClient(f"sqlite:///{folder}/mlflow.db").search_experiments()
+        _EMPTY_STORE.append(folder / "mlflow.db")
+    return _EMPTY_STORE[0]
+
+
 def tracking_overrides(tmp_path: Path) -> list[str]:
-    return [f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", f"tracking.artifact_root={tmp_path}/artifacts"]
+    """MLflow in a real SQLite store in `tmp_path`: a copy of the empty store where the test has none yet (a test that
+    a mistake opens no store removes it first)."""
+    store = tmp_path / "mlflow.db"
+    if not store.exists():
+        tmp_path.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(empty_store(), store)
+    return [f"tracking.uri=sqlite:///{store}", f"tracking.artifact_root={tmp_path}/artifacts"]
 
 
 def options(group: str) -> list[str]:

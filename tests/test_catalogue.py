@@ -331,6 +331,7 @@ def test_the_catalogue_is_large() -> None:
 def test_bad_input_fails_before_anything_runs(overrides: list[str], words: list[str], files: dict, small_cfg,
                                               tmp_path: Path) -> None:
     cfg = small_cfg(*(fill(override, files) for override in overrides))
+    (tmp_path / "mlflow.db").unlink()  # the test's copy of the empty store: a mistake must not make one
     with pytest.raises(ConfigError) as raised:
         run(cfg, tmp_path / "run")
     message = str(raised.value)
@@ -371,7 +372,9 @@ def cli(files: dict, tmp_path_factory: pytest.TempPathFactory) -> list[subproces
     d = tmp_path_factory.mktemp("cli")
     env = {key: value for key, value in os.environ.items() if key != "HYDRA_FULL_ERROR"}
     argv = [[fill(override, files) for override in args] for args, _, _ in CLI_CASES] + [HYDRA_APPEND]
-    started = [subprocess.Popen([sys.executable, "run.py", *SMALL, *tracking_overrides(d), *args,
+    tracking = tracking_overrides(d)
+    (d / "mlflow.db").unlink()  # a mistake must not make a store
+    started = [subprocess.Popen([sys.executable, "run.py", *SMALL, *tracking, *args,
                                  f"hydra.run.dir={d / f'run{i}'}"], cwd=ROOT, env=env, text=True,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE)
                for i, args in enumerate(argv)]
@@ -427,8 +430,10 @@ def test_unwritable_run_directory_fails_before_anything_runs(small_cfg, tmp_path
     # chmod does not stop root, who runs these tests; no one can make a directory inside a regular file.
     blocker = tmp_path / "a_file"
     blocker.write_text("")
+    cfg = small_cfg()
+    (tmp_path / "mlflow.db").unlink()
     with pytest.raises(ConfigError) as raised:
-        run(small_cfg(), blocker / "run")
+        run(cfg, blocker / "run")
     message = str(raised.value)
     assert "run directory" in message and str(blocker / "run") in message and "Not a directory" in message
     assert not (tmp_path / "mlflow.db").exists()
