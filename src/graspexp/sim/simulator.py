@@ -41,9 +41,10 @@ class Perturbations:
     rotation_std: float = 0.05
 
 
-@dataclass(frozen=True)
-class SceneSpec:
-    """Plain-data description of a scene, cheap to send to worker processes."""
+@dataclass(frozen=True, kw_only=True)
+class TrialsSpec:
+    """What every plain-data spec a worker builds its simulator from holds: the hand, the object (or the set tables
+    draw from), the sampler, the physics and protocol of each trial, the seed, and the camera a view sampler sees."""
 
     gripper: Mapping[str, Any]
     object: Mapping[str, Any]
@@ -52,9 +53,15 @@ class SceneSpec:
     protocol: GraspProtocol
     seed: int
     assets: str  # where generated files go (paths.assets): not of the scene, the trials are the same
-    robustness: Perturbations = Perturbations()
     plugins: tuple[str, ...] = ()  # the researcher's own modules its components come from, for a worker to import
     camera: Mapping[str, Any] = field(default_factory=lambda: {"type": "none"})  # what a view sampler sees
+
+
+@dataclass(frozen=True, kw_only=True)
+class SceneSpec(TrialsSpec):
+    """Plain-data description of a scene of one object, cheap to send to worker processes."""
+
+    robustness: Perturbations = Perturbations()
 
     @property
     def sees(self) -> bool:

@@ -16,11 +16,9 @@ import numpy as np
 from graspexp.sim.camera import Observation
 from graspexp.sim.clutter import ClutterScene, ClutterWorld
 from graspexp.sim.objects.library import library_of
-from graspexp.sim.physics import PhysicsSettings
 from graspexp.sim.registries import CAMERAS, GRIPPERS, OBJECTS, SCENES
 from graspexp.sim.samplers import GraspCandidate, NoCandidate, build_sampler
-from graspexp.sim.simulator import approach_polar, failed_row, pose_columns, result_row
-from graspexp.sim.trial import GraspProtocol
+from graspexp.sim.simulator import TrialsSpec, approach_polar, failed_row, pose_columns, result_row
 
 TABLE_STREAM = 4  # single objects' grasps draw from 0 and 1, their cameras from 2, the declutter rounds from 3
 LAYOUT_KEY, VIEW_KEY, CANDIDATE_KEY = 0, 1, 2  # sub-keys after the table: its layout, each view, each view's candidates
@@ -37,21 +35,11 @@ def tcp_of(candidate: GraspCandidate, centre: tuple[float, float, float] = CENTR
 
 
 @dataclass(frozen=True, kw_only=True)
-class TablesSpec:
-    """Plain-data description of tables and the hand that grasps on them, cheap to send to worker processes: the
-    hand, the object set the tables are drawn from, the table (`scene`), the camera, the sampler candidates come
-    from, the physics and protocol of every trial."""
+class TablesSpec(TrialsSpec):
+    """Plain-data description of tables and the hand that grasps on them, cheap to send to worker processes: a
+    TrialsSpec whose object is the set the tables are drawn from, and the table (`scene`)."""
 
-    gripper: Mapping[str, Any]
-    object: Mapping[str, Any]
     scene: Mapping[str, Any]
-    camera: Mapping[str, Any]
-    sampler: Mapping[str, Any]
-    physics: PhysicsSettings
-    protocol: GraspProtocol
-    seed: int
-    assets: str
-    plugins: tuple[str, ...] = ()
     sees: bool = field(default=True, init=False)  # candidates drawn on the camera's views: the camera is of the trials
 
 

@@ -68,13 +68,13 @@ def collect(job: Job) -> None:
     if settings.tables:
         write_table_views(job)  # what a geometry model reads of each table, made while the workers run its grasps
         df = job.ahead_or(NAME, partial(collected_on_tables, job))
-    elif settings.sampling == "active":
-        write_clouds(job.scene.members, job.run_dir)  # what a geometry model reads of each object
-        store = job.resumed_store(NAME, COLLECT_STREAM)
-        df = _collect_actively(job, lambda ids: job.simulated([(job.scene, store)], COLLECT_STREAM, ids)[0])
     else:
-        write_clouds(job.scene.members, job.run_dir)
-        df = pd.concat(job.ahead_or(NAME, partial(_simulated, job)), ignore_index=True)
+        write_clouds(job.scene.members, job.run_dir)  # what a geometry model reads of each object
+        if settings.sampling == "active":
+            store = job.resumed_store(NAME, COLLECT_STREAM)
+            df = _collect_actively(job, lambda ids: job.simulated([(job.scene, store)], COLLECT_STREAM, ids)[0])
+        else:
+            df = pd.concat(job.ahead_or(NAME, partial(_simulated, job)), ignore_index=True)
     path = write_dataset(df, job.run_dir, scene=job.scene.record)
     found = {"grasps": len(df), "success_rate": float(df["success"].mean())}
     found.update({f"outcome_{o.value}": float((df["outcome"] == o.value).mean()) for o in GraspOutcome})
@@ -129,9 +129,9 @@ def _simulated(job: Job, stop: threading.Event | None = None) -> list[pd.DataFra
 
 
 def simulate_ahead(job: Job) -> Background[list[pd.DataFrame]] | None:
-    """The random grasps, simulated by the executor's worker processes from the stage's start, while this process
-    opens the job's MLflow run (collect comes first). Not when the trials would run in this process, nor in active
-    rounds, which need a model."""
+    """The random grasps (or the tables' grasps), simulated by the executor's worker processes from the stage's start,
+    while this process opens the job's MLflow run (collect comes first). Not when the trials would run in this
+    process, nor in active rounds, which need a model."""
     if job.settings.collect.tables:
         return job.in_background(partial(collected_on_tables, job), "collection on tables")
     if job.settings.collect.sampling == "active":

@@ -53,10 +53,15 @@ class Scene:
     @cached_property
     def spec(self) -> SceneSpec:
         """The scene as plain data for worker processes."""
+        return SceneSpec(**self.trial_fields(self.settings.object), robustness=self.settings.collect.robustness)
+
+    def trial_fields(self, objects: Mapping[str, Any]) -> dict[str, Any]:
+        """What every spec of the job's trials holds (graspexp.sim.simulator.TrialsSpec), of the object (set)
+        `objects`."""
         s = self.settings
-        return SceneSpec(gripper=s.gripper, object=s.object, sampler=s.sampler, physics=s.sim, protocol=s.protocol,
-                         seed=s.seed, robustness=s.collect.robustness, assets=s.paths.assets,
-                         plugins=tuple(s.plugins), camera=s.camera)
+        return {"gripper": s.gripper, "object": objects, "sampler": s.sampler, "physics": s.sim,
+                "protocol": s.protocol, "seed": s.seed, "assets": s.paths.assets, "plugins": tuple(s.plugins),
+                "camera": s.camera}
 
     @cached_property
     def gripper(self) -> Any:

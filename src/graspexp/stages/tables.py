@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -55,12 +56,9 @@ def check_tables(scene: Scene, wanted_by: str, members: int, widen: str) -> Clut
     return table
 
 
-def table_fields(scene: Scene, objects: dict[str, Any]) -> dict[str, Any]:
+def table_fields(scene: Scene, objects: Mapping[str, Any]) -> dict[str, Any]:
     """What every table spec of the job holds, its tables drawn from the object set `objects`."""
-    s = scene.settings
-    return {"gripper": s.gripper, "object": objects, "scene": s.scene, "camera": s.camera, "sampler": s.sampler,
-            "physics": s.sim, "protocol": s.protocol, "seed": s.seed, "assets": s.paths.assets,
-            "plugins": tuple(s.plugins)}
+    return {**scene.trial_fields(objects), "scene": scene.settings.scene}
 
 
 def table_grasps_spec(scene: Scene) -> TableGraspsSpec:
