@@ -123,18 +123,20 @@ class TableGrasps(Tables):
             placed = [o.name for o in world.instances]
             common = {"grasp_id": table_id, "gripper": self.hand.name, "object": self.name(table_id),
                       "scene": self.scene_name, "placed": len(placed), "objects": ",".join(placed)}
+
+            def failed(reason: str, **more: Any) -> dict[str, Any]:
+                return {**failed_row(self.hand.name, self.name(table_id), table_id, reason), **common, **more}
+
             if not placed:
-                return [{**failed_row(self.hand.name, self.name(table_id), table_id, NOTHING_PLACED), **common}]
+                return [failed(NOTHING_PLACED)]
             drawn = self.draw(self.view(world, table_id), self.rng(table_id, CANDIDATE_KEY))(s.grasps)
             if not drawn:
-                return [{**failed_row(self.hand.name, self.name(table_id), table_id,
-                                      f"the sampler found no candidate on its view ({s.sampler['type']})"), **common}]
+                return [failed(f"the sampler found no candidate on its view ({s.sampler['type']})")]
             rows = []
             for k, candidate in enumerate(drawn):
                 target = world.nearest(tcp_of(candidate)[:3], reach=self.table.p.workspace)
                 if target is None:
-                    rows.append({**failed_row(self.hand.name, self.name(table_id), table_id,
-                                              "no object near its TCP"), **common, "candidate": k})
+                    rows.append(failed("no object near its TCP", candidate=k))
                     continue
                 result = world.trial(candidate, CENTRE, target, s.protocol)
                 lifted, push = world.moved(target, result)

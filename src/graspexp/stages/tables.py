@@ -10,7 +10,6 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -76,18 +75,15 @@ def collected_on_tables(job: Job, stop: threading.Event | None = None) -> pd.Dat
                      stop=stop, unit=("table", "scene"))[0]
 
 
-def write_table_views(job: Job) -> list[Path]:
+def write_table_views(job: Job) -> None:
     """Each table's view as its candidates saw it, made again in this process (the same table and noise) where the
-    run has not written it yet; returns every table's file."""
+    run has not written it yet."""
     tables = TableGrasps(table_grasps_spec(job.scene))
-    paths = []
     for table_id in range(job.settings.collect.tables):
         path = surface_path(job.run_dir, tables.name(table_id), "view")
         if not path.is_file():
             path.parent.mkdir(parents=True, exist_ok=True)
             save_view(tables.table_view(table_id), *WORLD, path)
-        paths.append(path)
-    return paths
 
 
 def table_metrics(rows: pd.DataFrame) -> dict[str, float]:
