@@ -170,10 +170,12 @@ def test_ctrl_c_while_a_fresh_store_is_created_waits_for_it(tmp_path: Path) -> N
     interrupt, level = _InterruptAtFirstMigration(), migrations.level
     migrations.addHandler(interrupt)
     migrations.setLevel(logging.INFO)
-    try:
+    answered = signal.signal(signal.SIGINT, signal.default_int_handler)  # as a terminal's Python answers it, whatever
+    try:  # the test process was left with
         with pytest.raises(KeyboardInterrupt):
             Tracker(uri, "graspexp", None).experiment_id()
     finally:
+        signal.signal(signal.SIGINT, answered)
         migrations.removeHandler(interrupt)
         migrations.setLevel(level)
     assert interrupt.sent  # it came during the migrations
