@@ -6,7 +6,7 @@
 # neighbours, trains a geometry model on the tables' views, then clears 100 tables of 5 test objects with it, with the
 # sampler's random candidate and with a top-down grasp at the highest point: GSR and DR per planner, a table per round.
 # collect.tables=0 trains on the objects alone instead (docs/results.md compares the two).
-# debug=small makes it a run of minutes: 6 training objects, 6 tables and 3 rounds of 3 objects.
+# debug=small makes it a run of minutes: 4 training tables and 3 rounds of 3 objects.
 defaults:
   - _self_
   - optional clutter_scale@_global_: ${debug}
