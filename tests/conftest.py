@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import atexit
+import functools
 import shutil
 import signal
 import tempfile
@@ -92,20 +93,16 @@ def is_pool_worker(pid: int) -> bool:
     return b"spawn_main" in cmdline
 
 
-_EMPTY_STORE: list[Path] = []  # this test process's empty MLflow store, made by MLflow once
-
-
+@functools.cache
 def empty_store() -> Path:
-    """An MLflow SQLite store as MLflow makes it before its first run (its tables created and migrated: 2.5 s a
+    """An MLflow SQLite store as MLflow makes it before its first run (its tables created and migrated: 1.2-2.5 s a
     store), made once per test process in a folder of its own and removed at exit; each test gets a copy."""
-    if not _EMPTY_STORE:
-        import mlflow
+    import mlflow
 
-        folder = Path(tempfile.mkdtemp(prefix="graspexp-empty-store-"))
-        atexit.register(shutil.rmtree, folder, True)
-        mlflow.MlflowClient(f"sqlite:///{folder}/mlflow.db").search_experiments()
-        _EMPTY_STORE.append(folder / "mlflow.db")
-    return _EMPTY_STORE[0]
+    folder = Path(tempfile.mkdtemp(prefix="graspexp-empty-store-"))
+    atexit.register(shutil.rmtree, folder, True)
+    mlflow.MlflowClient(f"sqlite:///{folder}/mlflow.db").search_experiments()
+    return folder / "mlflow.db"
 
 
 def tracking_overrides(tmp_path: Path) -> list[str]:
