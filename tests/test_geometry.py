@@ -4,6 +4,7 @@ given with PyBullet unimportable; a novel-object run in one command, with its ba
 
 from __future__ import annotations
 
+import logging
 import subprocess
 import sys
 from pathlib import Path
@@ -21,6 +22,7 @@ from graspexp.learn.models import load_model, save_model
 from graspexp.learn.registries import CLASSIFIERS, FEATURES
 from graspexp.sim.grippers.hand import HandGeometry
 from graspexp.stages import run
+from graspexp.stages.surfaces import described
 
 HAND = HandGeometry(0.08, 0.04, (0.0, 1.0, 0.0))
 
@@ -80,6 +82,23 @@ def test_rows_are_described_on_their_own_objects_surface() -> None:
     assert list(described.columns[:8]) == [*TCP_COLUMNS, "object"] and len(step.names()) == 11
     np.testing.assert_array_equal(described[step.names()].to_numpy()[1::2], step.describe(grasps[1::2], surfaces["b"]))
 
+
+
+def test_an_object_whose_view_saw_too_little_is_left_out_of_training_rows_and_refused_elsewhere(caplog) -> None:
+    """A view that saw almost nothing of an object (GIGA's noise, uncalibrated, can move it below the crop)."""
+    features = FEATURES.build({"type": "geometry", "resolution": 4, "source": "view"}, hand=HAND)
+    rows = pd.DataFrame(_grasps(6, seed=3), columns=TCP_COLUMNS).assign(object=["a", "b"] * 3)
+    empty = Surface(np.zeros((0, 3)), np.zeros((0, 3)), np.array([0.0, 0.0, 1.0]))
+    clouds = {"view": {"a": _box((0.05, 0.03, 0.04), 1024, 4), "b": empty}}
+    with caplog.at_level(logging.WARNING, logger="graspexp"):
+        kept = described(rows, features, clouds, "train.dataset", leave_out_thin=True)
+    assert kept["object"].tolist() == ["a"] * 3
+    assert [r.getMessage() for r in caplog.records] == [
+        "object b left out of the rows: its view cloud holds 0 points, fewer than the 12 a grasp is described on"]
+    with pytest.raises(ConfigError, match=r"evaluate\.model=.*1 of 2 objects' hold fewer: b \(0\)"):
+        described(rows, features, clouds, "evaluate.model")  # fresh grasps are scored all, or not at all
+    with pytest.raises(ConfigError, match=r"train\.dataset=.*2 of 2 objects' hold fewer"):
+        described(rows, features, {"view": {"a": empty, "b": empty}}, "train.dataset", leave_out_thin=True)
 
 def _geometry_model(tmp_path: Path) -> Path:
     """A real geometry pipeline (feature set, forest) fitted on grasps of two boxes, labelled by whether the box

@@ -224,7 +224,7 @@ def _learning_curve(job: Job, model: Any, fresh: pd.DataFrame, expected: pd.Data
     s = job.settings
     source = s.train.dataset or job.run_dir / "dataset.parquet"
     rows = usable_rows(job.dataset_from(s.train.dataset, "train.dataset"))
-    rows = described(rows, model, Path(source).parent, "train.dataset")
+    rows = described(rows, model, Path(source).parent, "train.dataset", leave_out_thin=True)
     baseline = _baseline(job)
     models = {f"features={s.features['type']}": model,
               **({f"pose-only baseline (features={s.train.baseline})": baseline} if baseline is not None else {})}

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from graspexp.core.clouds import NORMAL_NEIGHBOURS
 from graspexp.core.errors import ConfigError
 from graspexp.dataset import SURFACE_PREFIX
 from graspexp.learn.geometry import (
@@ -79,10 +80,12 @@ def save_view(seen: Observation, position: Sequence[float], orientation: Sequenc
 
 
 def described(rows: pd.DataFrame, model_or_features: Any, clouds: Clouds | Path, key: str,
-              source: str | None = None) -> pd.DataFrame:
+              source: str | None = None, leave_out_thin: bool = False) -> pd.DataFrame:
     """`rows` as a model reads them: with the `surface_*` columns for a geometry model, from the clouds it reads
     (its own source, or `source`: evaluate.source), given or in the files in that folder; unchanged for a pose
-    one."""
+    one. A cloud too thin to describe a grasp on (a view that saw little of its object) is a ConfigError naming
+    `key`; with `leave_out_thin` (training rows) its object's rows are left out with a warning naming it, as a
+    set's member that cannot be prepared, unless every object's is."""
     step = surface_step(model_or_features)
     if step is None:
         return rows
@@ -95,7 +98,17 @@ def described(rows: pd.DataFrame, model_or_features: Any, clouds: Clouds | Path,
                           f"read the {source} cloud", "or evaluate.source=surface to score it on the full surface")
     else:
         surfaces = clouds[source]
-    return with_surface_columns(rows, step, surfaces)
+    thin = {obj: len(surfaces[obj].points) for obj in objects if len(surfaces[obj].points) < NORMAL_NEIGHBOURS}
+    if thin and (not leave_out_thin or len(thin) == len(objects)):
+        named = ", ".join(f"{obj} ({count})" for obj, count in sorted(thin.items())[:5])
+        raise ConfigError(key, str(clouds) if isinstance(clouds, Path) else source,
+                          f"{source} clouds of at least {NORMAL_NEIGHBOURS} points to describe grasps on; "
+                          f"{len(thin)} of {len(objects)} objects' hold fewer: {named}",
+                          "a camera nearer its objects, or camera.calibrate=true for a noise that moves the cloud")
+    for obj, count in sorted(thin.items()):
+        log.warning("object %s left out of the rows: its %s cloud holds %d points, fewer than the %d a grasp is "
+                    "described on", obj, source, count, NORMAL_NEIGHBOURS)
+    return with_surface_columns(rows[~rows["object"].astype(str).isin(thin)], step, surfaces)
 
 
 def check_source(scene: Scene, features_or_model: Any, key: str, override: str | None = None,

@@ -65,7 +65,7 @@ def train(job: Job) -> None:
     check_trainable(dataset, s.train, source)
     single = len(job.scene.library) == 1  # one object, one rest for features and maps (a set's rest each their own way)
     features = job.scene.features
-    dataset = described(dataset, features, Path(source).parent, "train.dataset")
+    dataset = described(dataset, features, Path(source).parent, "train.dataset", leave_out_thin=True)
     missing = [column for column in input_columns(features) if column not in dataset.columns]
     if missing:
         raise ConfigError("train.dataset", source, f"a dataset with the columns features={s.features['type']} reads; "
