@@ -44,10 +44,13 @@ def dataset(run_dir: Path) -> pd.DataFrame:
     return pd.read_parquet(run_dir / "dataset.parquet")
 
 
-def uninterrupted(tmp_path: Path) -> pd.DataFrame:
-    """The dataset of the processes' own config, collected in one go by this process."""
-    run(compose_config([*COLLECT, "tracking.enabled=false", "executor.workers=1"]), tmp_path / "whole")
-    return dataset(tmp_path / "whole")
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory: pytest.TempPathFactory) -> pd.DataFrame:
+    """The dataset of the processes' own config, collected in one go by this process (once for the tests that
+    interrupt it three ways)."""
+    whole = tmp_path_factory.mktemp("whole")
+    run(compose_config([*COLLECT, "tracking.enabled=false", "executor.workers=1"]), whole)
+    return dataset(whole)
 
 
 @pytest.mark.slow
@@ -60,7 +63,7 @@ def test_two_workers_give_the_same_dataset_as_one(small_cfg, tmp_path: Path) -> 
 
 
 @pytest.mark.slow
-def test_sigkill_then_rerun_completes_with_the_same_rows(tmp_path: Path) -> None:
+def test_sigkill_then_rerun_completes_with_the_same_rows(tmp_path: Path, uninterrupted: pd.DataFrame) -> None:
     run_dir = tmp_path / "killed"
     process = start(run_dir, "tracking.enabled=false")
     wait_for_chunks(run_dir, 2)
@@ -78,11 +81,12 @@ def test_sigkill_then_rerun_completes_with_the_same_rows(tmp_path: Path) -> None
     out, err = again.communicate(timeout=300)
     assert again.returncode == 0, err
     assert "resuming" in out
-    pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted(tmp_path), check_exact=True)
+    pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted, check_exact=True)
 
 
 @pytest.mark.slow
-def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(tmp_path: Path) -> None:
+def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(tmp_path: Path,
+                                                                     uninterrupted: pd.DataFrame) -> None:
     outputs = tmp_path / "outputs"
     process = start(outputs / "runs" / "first", f"paths.outputs={outputs}", *tracking_overrides(tmp_path))
     wait_for_chunks(outputs / "runs" / "first", 2)
@@ -99,12 +103,13 @@ def test_ctrl_c_keeps_chunks_marks_the_run_killed_and_resume_finishes(tmp_path: 
     out, err = resumed.communicate(timeout=300)
     assert resumed.returncode == 0, err
     assert "finished collect chunks taken from" in out
-    pd.testing.assert_frame_equal(dataset(outputs / "runs" / "second"), uninterrupted(tmp_path),
+    pd.testing.assert_frame_equal(dataset(outputs / "runs" / "second"), uninterrupted,
                                   check_exact=True)
 
 
 @pytest.mark.slow
-def test_a_worker_killed_mid_run_is_replaced_and_its_grasps_retried(tmp_path: Path) -> None:
+def test_a_worker_killed_mid_run_is_replaced_and_its_grasps_retried(tmp_path: Path,
+                                                                   uninterrupted: pd.DataFrame) -> None:
     run_dir = tmp_path / "workers"
     process = start(run_dir, "tracking.enabled=false", "executor.workers=2")
     wait_for_chunks(run_dir, 1)
@@ -114,7 +119,7 @@ def test_a_worker_killed_mid_run_is_replaced_and_its_grasps_retried(tmp_path: Pa
     out, err = process.communicate(timeout=300)
     assert process.returncode == 0, err
     assert "a worker died; retrying" in out
-    pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted(tmp_path), check_exact=True)
+    pd.testing.assert_frame_equal(dataset(run_dir), uninterrupted, check_exact=True)
 
 
 @pytest.mark.slow

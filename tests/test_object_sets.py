@@ -116,7 +116,8 @@ def test_an_object_set_runs_only_what_is_built_for_it(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_a_model_of_training_objects_is_evaluated_on_objects_it_has_not_seen(tmp_path: Path) -> None:
-    small = ["debug=small", "sampler=hemisphere_wide", "gripper=two", "tracking.enabled=false", "executor.workers=2", "evaluate.num_grasps=5",
+    # debug=small's one worker: a set's rows on a pool are those of this process (the first test).
+    small = ["debug=small", "sampler=hemisphere_wide", "gripper=two", "tracking.enabled=false", "evaluate.num_grasps=5",
              "classifier.grid=[{n_estimators:[10]}]", "train.outer_folds=2", "collect.num_grasps=12"]
     train_objects = ["object=random_set", "object.split=train", "object.indices=[4,5]"]
     run(compose_config([*small, *train_objects, "stage=collect"]), tmp_path / "train")
