@@ -16,6 +16,8 @@ Then one table of ROC AUC, top-1, top-1 over the oracle's objects, the random pi
 top-1, from each evaluation's metrics.json.
 
     python -m studies.camera_views --out /tmp/views --seed 0                  # as in the docs
+    python -m studies.camera_views --out /tmp/pr2 --train 900 --candidates 40 --hands two --cameras side_dex \
+        classifier=hist_gradient_boosting '~classifier.params.n_estimators' train.repeats=1   # the PR2's target
     python -m studies.camera_views --out /tmp/views_small --train 6 --test 4 --grasps 10 debug=small   # a look
 """
 
@@ -42,16 +44,17 @@ def main() -> None:
     parser.add_argument("--cameras", default=",".join(CAMERAS))
     parser.add_argument("--train", type=int, default=100, help="training objects")
     parser.add_argument("--test", type=int, default=100, help="test objects")
-    parser.add_argument("--grasps", type=int, default=20, help="grasps per training object and candidates per test one")
+    parser.add_argument("--grasps", type=int, default=20, help="grasps per training object")
+    parser.add_argument("--candidates", type=int, help="fresh candidates per test object (default: --grasps)")
     parser.add_argument("overrides", nargs="*", help="more overrides for every job")
     args = parser.parse_args()
     print_machine()
     store = [f"tracking.uri=sqlite:///{args.out}/mlflow.db", f"tracking.artifact_root={args.out}/artifacts",
              "collect.progress=false", f"seed={args.seed}"]
-    table = []
+    table, candidates = [], args.candidates or args.grasps
     for hand in args.hands.split(","):
         common = ["experiment=novel_objects", "hydra.mode=RUN", f"gripper={hand}", f"object.limit={args.train}",
-                  f"collect.num_grasps={args.grasps}", f"evaluate.num_grasps={args.grasps}",
+                  f"collect.num_grasps={args.grasps}", f"evaluate.num_grasps={candidates}",
                   f"evaluate.objects={{split: test, limit: {args.test}}}", "evaluate.learning_curve=[]", *store,
                   *args.overrides]
         surface = args.out / f"{hand}_surface"
@@ -71,7 +74,7 @@ def main() -> None:
             table.append((hand, camera, "surface, scored on the view", "view antipodal",
                           _figures(Path(f"{views}_transfer"))))
     print(f"\nseed {args.seed}, {args.train} training objects x {args.grasps} grasps, {args.test} test objects x "
-          f"{args.grasps} candidates")
+          f"{candidates} candidates")
     print("| hand | camera | trained on | candidates | " + " | ".join(FIGURES) + " |")
     print("|---|---|---|---|" + "---:|" * len(FIGURES))
     for hand, camera, trained, candidates, found in table:
