@@ -108,7 +108,7 @@ def described(rows: pd.DataFrame, model_or_features: Any, clouds: Clouds | Path,
     for obj, count in sorted(thin.items()):
         log.warning("object %s left out of the rows: its %s cloud holds %d points, fewer than the %d a grasp is "
                     "described on", obj, source, count, NORMAL_NEIGHBOURS)
-    return with_surface_columns(rows[~rows["object"].astype(str).isin(thin)], step, surfaces)
+    return with_surface_columns(rows[~rows["object"].astype(str).isin(list(thin))], step, surfaces)
 
 
 def check_source(scene: Scene, features_or_model: Any, key: str, override: str | None = None,
