@@ -16,8 +16,9 @@ Then one table of ROC AUC, top-1, top-1 over the oracle's objects, the random pi
 top-1, from each evaluation's metrics.json.
 
     python -m studies.camera_views --out /tmp/views --seed 0                  # as in the docs
-    python -m studies.camera_views --out /tmp/pr2 --train 900 --candidates 40 --hands two --cameras side_dex \
-        classifier=hist_gradient_boosting '~classifier.params.n_estimators' train.repeats=1   # the PR2's target
+    python -m studies.camera_views --out /tmp/pr2 --train 900 --grasps 40 --candidates 40 --hands two \
+        --cameras side_dex classifier=hist_gradient_boosting '~classifier.params.n_estimators' \
+        'classifier.grid=[{learning_rate:[0.1],max_leaf_nodes:[15]}]'                  # the PR2's target
     python -m studies.camera_views --out /tmp/views_small --train 6 --test 4 --grasps 10 debug=small   # a look
 """
 
