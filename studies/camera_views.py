@@ -52,10 +52,10 @@ def main() -> None:
     print_machine()
     store = [f"tracking.uri=sqlite:///{args.out}/mlflow.db", f"tracking.artifact_root={args.out}/artifacts",
              "collect.progress=false", f"seed={args.seed}"]
-    table, candidates = [], args.candidates or args.grasps
+    table, fresh = [], args.candidates or args.grasps
     for hand in args.hands.split(","):
         common = ["experiment=novel_objects", "hydra.mode=RUN", f"gripper={hand}", f"object.limit={args.train}",
-                  f"collect.num_grasps={args.grasps}", f"evaluate.num_grasps={candidates}",
+                  f"collect.num_grasps={args.grasps}", f"evaluate.num_grasps={fresh}",
                   f"evaluate.objects={{split: test, limit: {args.test}}}", "evaluate.learning_curve=[]", *store,
                   *args.overrides]
         surface = args.out / f"{hand}_surface"
@@ -75,7 +75,7 @@ def main() -> None:
             table.append((hand, camera, "surface, scored on the view", "view antipodal",
                           _figures(Path(f"{views}_transfer"))))
     print(f"\nseed {args.seed}, {args.train} training objects x {args.grasps} grasps, {args.test} test objects x "
-          f"{candidates} candidates")
+          f"{fresh} candidates")
     print("| hand | camera | trained on | candidates | " + " | ".join(FIGURES) + " |")
     print("|---|---|---|---|" + "---:|" * len(FIGURES))
     for hand, camera, trained, candidates, found in table:
