@@ -98,7 +98,8 @@ def described(rows: pd.DataFrame, model_or_features: Any, clouds: Clouds | Path,
                           f"read the {source} cloud", "or evaluate.source=surface to score it on the full surface")
     else:
         surfaces = clouds[source]
-    thin = {obj: len(surfaces[obj].points) for obj in objects if len(surfaces[obj].points) < NORMAL_NEIGHBOURS}
+    counts = {obj: len(surfaces[obj].points) for obj in objects}
+    thin = {obj: count for obj, count in counts.items() if count < NORMAL_NEIGHBOURS}
     if thin and (not leave_out_thin or len(thin) == len(objects)):
         named = ", ".join(f"{obj} ({count})" for obj, count in sorted(thin.items())[:5])
         raise ConfigError(key, str(clouds) if isinstance(clouds, Path) else source,
