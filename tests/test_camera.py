@@ -109,6 +109,9 @@ def test_a_camera_changes_what_the_planner_knows_never_the_labels(tmp_path, capl
     np.testing.assert_allclose(view.up, whole.up, atol=1e-3)  # the view: as it settled; the surface: its rest_rpy
     with np.load(tmp_path / "side" / "views" / "cube.npz") as saved:
         assert saved["depth"].shape == (1, 480, 640)
+    # Where it was seen from, in the object's frame: 0.6 m from the cube's middle, 60 degrees off the vertical.
+    (eye,) = view.viewpoints - whole.points.mean(axis=0)
+    assert np.linalg.norm(eye) == pytest.approx(0.6, abs=0.01) and eye @ view.up == pytest.approx(0.3, abs=0.01)
     # Its views travel with its dataset: training on them needs no camera of its own, but a dataset without them does.
     from graspexp.stages.surfaces import check_source
 
@@ -150,21 +153,23 @@ def test_a_sensor_cloud_s_normals_face_the_sensor_given_its_position() -> None:
 
 
 def test_a_study_from_views_is_tagged_and_headlined_as_one(tmp_path) -> None:
-    """Planned from one view, end to end: views beside the dataset, the run's tags name the feature set with its
-    cloud and the camera, its Headline section shows top-1 against the random pick and the pose-only baseline."""
+    """Planned from one view with its occlusion cues, end to end: views beside the dataset, the run's tags name the
+    feature set with its cloud and cues and the camera, its Headline section shows top-1 against the random pick and
+    the pose-only baseline."""
     import mlflow
 
     from conftest import tracking_overrides
 
     run(compose_config(["experiment=novel_objects", "hydra.mode=RUN", "debug=small", "gripper=panda", "camera=side",
-                        "features.source=view", "sampler=view_normal", "object.limit=4", "collect.num_grasps=10",
+                        "features.source=view", "features.occlusion=true", "sampler=view_normal", "object.limit=4",
+                        "collect.num_grasps=10",
                         "evaluate.num_grasps=6", "evaluate.objects={split: test, limit: 2}", "evaluate.learning_curve=[]",
                         "train.outer_folds=2", "render.enabled=false", *tracking_overrides(tmp_path)]), tmp_path / "run")
     assert sorted(p.name for p in (tmp_path / "run" / "views").iterdir()) == \
         sorted(f"random_{i}.npz" for i in (1, 2, 3, 4, 0, 10))  # the four training objects and the two test ones
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
     (found,) = mlflow.search_runs(search_all_experiments=True, output_format="list")
-    assert found.data.tags["features"] == "geometry (view)" and found.data.tags["camera"] == "side"
+    assert found.data.tags["features"] == "geometry (view, occlusion)" and found.data.tags["camera"] == "side"
     metrics = found.data.metrics
     for name in ("eval/top_1_success", "eval/top_1_success_of_oracle", "eval/base_rate", "eval_baseline/top_1_success"):
         assert metrics[f"Headline/{name.replace('/', '_')}"] == metrics[name]

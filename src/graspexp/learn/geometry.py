@@ -12,7 +12,11 @@ which the fingers close (TCP x for a hand without one), and their cross product.
   the TCP, the share of the surface between the fingers and inside each open finger's volume, how well the
   surface normals at the two contacts face the fingers, how far the nearest point between the fingers lies
   along the approach, the TCP's height above the ground, the approach's angle to the vertical and the
-  closing axis' tilt from the horizontal.
+  closing axis' tilt from the horizontal;
+- with `occlusion` (a view's cloud), what the camera could not see (graspexp.learn.occlusion): the share of the
+  closing region and of each open finger's volume hidden behind the surface seen, and how the closing axis and the
+  approach lie against the camera's ray, since a finger that closes on the far side of an object meets surface
+  the cloud never showed.
 
 Everything is measured relative to the hand, or to `up` (the world's vertical in the object's frame as it
 rests), so it does not change when the object and the hand move together, and it changes with the object.
@@ -26,7 +30,7 @@ from __future__ import annotations
 
 import zipfile
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -44,6 +48,7 @@ from graspexp.dataset import SURFACE_PREFIX
 from graspexp.learn.evaluation import success_probability
 from graspexp.learn.features import TCP_COLUMNS, select_columns
 from graspexp.learn.models import model_pipeline
+from graspexp.learn.occlusion import Occlusion
 from graspexp.learn.registries import FEATURES
 
 SURFACES = "surfaces"  # the folder beside a dataset holding one `<object>.npz` per object: its full surface
@@ -51,33 +56,43 @@ VIEWS = "views"  # the same for what the camera saw of each object
 SOURCES = {"surface": SURFACES, "view": VIEWS}  # features.source -> the folder its clouds are in
 SCALARS = ["width", "centring", "between", "finger_plus", "finger_minus", "facing_plus", "facing_minus", "nearest",
            "tcp_height", "approach_angle", "closing_tilt"]
+OCCLUSION = ["hidden_between", "hidden_plus", "hidden_minus", "view_closing", "view_approach"]
 IMAGES = ("closing_approach", "closing_across", "across_approach")
 BATCH = 64  # grasps transformed at once: (BATCH, points, 3) floats stay small for large clouds
 CONTACT_BAND = 0.003  # m: the points this close to a side's outermost one are that side's contact
+SAMPLES = {"between": (6, 3, 4), "finger": (2, 3, 4)}  # points along closing, across, approach tested for being hidden
 
 
 @dataclass(frozen=True)
 class Surface:
     """An object's surface as a hand meets it: `points` (n, 3, m) and unit outward `normals` (n, 3) in the frame
-    its grasps are given in, and `up`, the world's vertical in that frame (the ground lies below the lowest point)."""
+    its grasps are given in, `up`, the world's vertical in that frame (the ground lies below the lowest point), and
+    for a camera's cloud the `viewpoints` (k, 3) it was seen from, in that frame (none for a full surface)."""
 
     points: np.ndarray
     normals: np.ndarray
     up: np.ndarray
+    viewpoints: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     @classmethod
     def checked(cls, points: Any, normals: Any = None, up: Sequence[float] = (0.0, 0.0, 1.0),
-                key: str = "points", viewpoint: Sequence[float] | None = None) -> Surface:
+                key: str = "points", viewpoint: Any = None) -> Surface:
         """A surface from what a caller brings: normals estimated from the points' neighbours when not given,
-        facing `viewpoint` (where a camera saw them from) or else away from the cloud's centre."""
+        facing `viewpoint` (where a camera saw them from: (3,), or (k, 3) for k views, each point facing the
+        nearest) or else away from the cloud's centre."""
         cloud = np.asarray(points, dtype=float)
         if cloud.ndim != 2 or cloud.shape[1] != 3 or len(cloud) < NORMAL_NEIGHBOURS:
             raise ConfigError(key, f"an array of shape {cloud.shape}",
                               f"surface points as an (n, 3) array in metres, n >= {NORMAL_NEIGHBOURS}")
         if not np.isfinite(cloud).all():
             raise ConfigError(key, "an array holding NaN or infinity", "finite surface points (m)")
+        eyes = np.zeros((0, 3)) if viewpoint is None else np.atleast_2d(np.asarray(viewpoint, dtype=float))
+        if eyes.ndim != 2 or eyes.shape[1] != 3 or not np.isfinite(eyes).all():
+            raise ConfigError("viewpoint", np.asarray(viewpoint).tolist(), "the sensor's position [x, y, z] in the "
+                              "cloud's frame (m), a (k, 3) array for k views, or None")
         if normals is None:
-            facing = estimated_normals(cloud, None if viewpoint is None else np.asarray(viewpoint, dtype=float))
+            nearest = np.linalg.norm(cloud[:, None] - eyes[None], axis=2).argmin(axis=1) if len(eyes) else None
+            facing = estimated_normals(cloud, None if nearest is None else eyes[nearest])
         else:
             facing = np.asarray(normals, dtype=float)
             if facing.shape != cloud.shape or not np.isfinite(facing).all():
@@ -87,7 +102,7 @@ class Surface:
         vertical = np.asarray(up, dtype=float)
         if vertical.shape != (3,) or not np.linalg.norm(vertical) > 0:
             raise ConfigError("up", list(np.ravel(vertical)), "the world's vertical as a non-zero [x, y, z]")
-        return cls(cloud, facing, vertical / np.linalg.norm(vertical))
+        return cls(cloud, facing, vertical / np.linalg.norm(vertical), eyes)
 
     @classmethod
     def at_rest(cls, points: np.ndarray, normals: np.ndarray, rest_rpy: Sequence[float]) -> Surface:
@@ -97,18 +112,20 @@ class Surface:
 
     @classmethod
     def in_frame(cls, points: np.ndarray, normals: np.ndarray, position: Sequence[float],
-                 orientation: Sequence[float]) -> Surface:
-        """World points and normals expressed in the frame at `position` and `orientation` (x, y, z, w): an
-        object's, as its grasps are recorded."""
+                 orientation: Sequence[float], viewpoints: np.ndarray) -> Surface:
+        """World points and normals seen from world `viewpoints` (k, 3) expressed in the frame at `position` and
+        `orientation` (x, y, z, w): an object's, as its grasps are recorded."""
         rotation = rotation_matrices(np.array([orientation], dtype=float))[0]
-        return cls((np.asarray(points, float) - np.asarray(position, float)) @ rotation,
-                   np.asarray(normals, float) @ rotation, rotation[2].copy())
+        origin = np.asarray(position, float)
+        return cls((np.asarray(points, float) - origin) @ rotation, np.asarray(normals, float) @ rotation,
+                   rotation[2].copy(), (np.asarray(viewpoints, float).reshape(-1, 3) - origin) @ rotation)
 
     def save(self, path: Path, **extra: np.ndarray) -> Path:
         """The surface as an .npz file, with `extra` arrays beside it (a view's depth images) that `load` skips."""
         def write(tmp: Path) -> None:
             with tmp.open("wb") as file:
-                np.savez_compressed(file, points=self.points, normals=self.normals, up=self.up, **extra)
+                seen_from = {"viewpoints": self.viewpoints} if len(self.viewpoints) else {}  # a surface's file as ever
+                np.savez_compressed(file, points=self.points, normals=self.normals, up=self.up, **seen_from, **extra)
 
         return atomic_write(path, write)
 
@@ -116,9 +133,10 @@ class Surface:
     def load(cls, path: Path, key: str = "train.dataset") -> Surface:
         """A surface file as `save` writes it; a damaged one is a ConfigError naming `key` (the input it came with)."""
         try:
-            with np.load(path, allow_pickle=False) as data:
+            with np.load(path, allow_pickle=False) as data:  # a file written before viewpoints were kept has none
+                viewpoints = data["viewpoints"] if "viewpoints" in data.files else np.zeros((0, 3))
                 return cls(np.asarray(data["points"], dtype=float), np.asarray(data["normals"], dtype=float),
-                           np.asarray(data["up"], dtype=float))
+                           np.asarray(data["up"], dtype=float), np.asarray(viewpoints, dtype=float).reshape(-1, 3))
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as error:
             raise ConfigError(key, str(path), "a readable surface file (points, normals and up, as a collection "
                               f"writes it) beside the dataset ({type(error).__name__}: {error})",
@@ -146,23 +164,31 @@ class SurfaceFeatures(TransformerMixin, BaseEstimator):
     """The geometry feature set's first step. It passes on the `surface_*` columns (`with_surface_columns` computes
     them from a surface before the model sees the rows, once, not in every fold) and holds how they are made: the
     hand's `max_opening` (m), `finger_depth` (m) and `closing_axis`, the images' `resolution`, whether to make the
-    `images` at all, and the `source` of the cloud they are computed from (`surface` or `view`)."""
+    `images` at all, the `source` of the cloud they are computed from (`surface` or `view`) and whether to add
+    what its camera could not see (`occlusion`)."""
 
     def __init__(self, max_opening: float = 0.08, finger_depth: float = 0.04,
                  closing_axis: tuple[float, float, float] | None = (0.0, 1.0, 0.0), resolution: int = 6,
-                 images: bool = True, source: str = "surface") -> None:
+                 images: bool = True, source: str = "surface", occlusion: bool = False) -> None:
         self.max_opening = max_opening
         self.finger_depth = finger_depth
         self.closing_axis = closing_axis
         self.resolution = resolution
         self.images = images
         self.source = source
+        self.occlusion = occlusion
 
     def names(self) -> list[str]:
-        """The columns, in order: the scalars, then each image's cells row by row."""
+        """The columns, in order: the scalars (the occlusion ones among them if asked), then each image's cells row
+        by row."""
         cells = [f"{image}_{i}_{j}" for image in IMAGES for i in range(self.resolution)
                  for j in range(self.resolution)] if self.images else []
-        return [SURFACE_PREFIX + name for name in SCALARS + cells]
+        return [SURFACE_PREFIX + name for name in SCALARS + (OCCLUSION if self.occludes else []) + cells]
+
+    @property
+    def occludes(self) -> bool:
+        """`occlusion`, False for a model saved before it was a parameter."""
+        return bool(getattr(self, "occlusion", False))
 
     def fit(self, X: Any, y: Any = None) -> SurfaceFeatures:
         self.n_features_in_ = np.asarray(X).shape[1]
@@ -187,11 +213,19 @@ class SurfaceFeatures(TransformerMixin, BaseEstimator):
                               f"one TCP pose per row: {', '.join(TCP_COLUMNS)} (m, quaternion x, y, z, w)")
         features = np.full((len(poses), len(self.names())), np.nan)  # NaN for a pose that is not (an unstable trial's)
         finite = np.flatnonzero(np.isfinite(poses).all(axis=1))
+        occlusion = self._occlusion(surface) if self.occludes and len(finite) else None
         for start in range(0, len(finite), BATCH):
-            features[finite[start:start + BATCH]] = self._batch(poses[finite[start:start + BATCH]], surface)
+            features[finite[start:start + BATCH]] = self._batch(poses[finite[start:start + BATCH]], surface, occlusion)
         return features
 
-    def _batch(self, poses: np.ndarray, surface: Surface) -> np.ndarray:
+    def _occlusion(self, surface: Surface) -> Occlusion:
+        if not len(surface.viewpoints):
+            raise ConfigError("features.occlusion", True, "a cloud seen by a camera from known viewpoints: "
+                              "features.source=view on views collected with their viewpoints, or score_grasps' "
+                              "viewpoint", "collect the dataset again (its views/ files are older than viewpoints)")
+        return Occlusion(surface.points, surface.viewpoints)
+
+    def _batch(self, poses: np.ndarray, surface: Surface, occlusion: Occlusion | None) -> np.ndarray:
         rotation = rotation_matrices(poses[:, 3:])  # columns: the TCP's axes in the surface's frame
         closing = np.asarray(self.closing_axis if self.closing_axis is not None else (1.0, 0.0, 0.0))
         hand_axes = np.stack([closing, np.cross([0.0, 0.0, 1.0], closing), [0.0, 0.0, 1.0]])  # closing, across, approach
@@ -223,6 +257,8 @@ class SurfaceFeatures(TransformerMixin, BaseEstimator):
             np.arccos(np.clip(-axes[:, 2] @ surface.up, -1.0, 1.0)),
             np.arcsin(np.clip(np.abs(axes[:, 0] @ surface.up), 0.0, 1.0)),
         ])
+        if occlusion is not None:
+            scalars = np.hstack([scalars, self._unseen(poses, axes, occlusion)])
         if not self.images:
             return scalars
         box = (half * 1.5, depth, depth)  # half-extents along closing, across and approach
@@ -230,6 +266,26 @@ class SurfaceFeatures(TransformerMixin, BaseEstimator):
         images = [_occupancy(local[..., a], local[..., b], box[a], box[b], inside, self.resolution)
                   for a, b in ((0, 2), (0, 1), (1, 2))]
         return np.hstack([scalars, *images])
+
+
+    def _unseen(self, poses: np.ndarray, axes: np.ndarray, occlusion: Occlusion) -> np.ndarray:
+        """(n, 5): the hidden share of the closing region and of each open finger's volume (sampled on a grid), the
+        closing axis against the views' rays (|cos|, least over the views: 1 when every camera looks along it, so
+        one finger closes on a side none saw) and the approach along them (cos, most over the views: 1 when the
+        hand comes from a camera's side)."""
+        half, depth = self.max_opening / 2.0, self.finger_depth
+        across, approach = (-depth / 2.0, depth / 2.0), (-depth, depth / 2.0)
+        regions = [((-half, half), SAMPLES["between"]), ((half, half + depth / 2.0), SAMPLES["finger"]),
+                   ((-half - depth / 2.0, -half), SAMPLES["finger"])]
+        shares = []
+        for closing, counts in regions:
+            grid = np.stack(np.meshgrid(*(np.linspace(low, high, count) for (low, high), count in
+                                          zip((closing, across, approach), counts)), indexing="ij"), -1).reshape(-1, 3)
+            shares.append(occlusion.hidden(poses[:, None, :3] + grid @ axes).mean(axis=1))
+        rays = occlusion.rays(poses[:, :3])  # (views, n, 3)
+        closing_along = np.abs(np.einsum("vnj,nj->vn", rays, axes[:, 0])).min(axis=0)
+        approach_along = np.einsum("vnj,nj->vn", rays, axes[:, 2]).max(axis=0)
+        return np.column_stack([*shares, closing_along, approach_along])
 
 
 def _mean_where(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -279,13 +335,15 @@ MIN_REACH = 2.0  # m, whatever the hand
 
 
 def score_grasps(model: Any, grasps: pd.DataFrame | np.ndarray, points: Any, normals: Any = None,
-                 up: Sequence[float] = (0.0, 0.0, 1.0), viewpoint: Sequence[float] | None = None) -> np.ndarray:
+                 up: Sequence[float] = (0.0, 0.0, 1.0), viewpoint: Any = None) -> np.ndarray:
     """Success probabilities of `grasps` on a point cloud, by a saved geometry model (a `load_model(path)`, or the
     path itself).
 
     `grasps`: TCP poses, a DataFrame with rel_x, rel_y, rel_z, qx, qy, qz, qw or an (n, 7) array, in the frame
     of `points` ((m, 3), metres, on the object's surface: a sensor's cloud cropped to it, say). `normals` (m, 3)
-    face outwards; None estimates them, facing `viewpoint` (the sensor's position in that frame) when given.
+    face outwards; None estimates them, facing `viewpoint` (the sensor's position in that frame, or (k, 3) for k
+    views) when given. A model trained with `features.occlusion=true` needs `viewpoint`: what lies behind the cloud
+    seen from there is hidden.
     `up` is the world's vertical in that frame. No simulator is involved. A cloud or grasps far larger than the
     hand reaches (in millimetres, say) are a ConfigError naming the unit.
     """
@@ -297,6 +355,9 @@ def score_grasps(model: Any, grasps: pd.DataFrame | np.ndarray, points: Any, nor
     if step is None:
         raise ConfigError("model", type(model_pipeline(model)).__name__, "a model trained with features=geometry",
                           "a pose model scores the object it was trained on: give it dataset rows")
+    if step.occludes and viewpoint is None:
+        raise ConfigError("viewpoint", None, "the sensor's position in the cloud's frame (m): the model was trained "
+                          "with features.occlusion=true and reads what the sensor could not see")
     surface = Surface.checked(points, normals, up, viewpoint=viewpoint)
     poses = np.asarray(grasps[TCP_COLUMNS] if isinstance(grasps, pd.DataFrame) else grasps, dtype=float)
     if poses.ndim == 2 and poses.shape[1] == len(TCP_COLUMNS) and not np.isfinite(poses).all():
@@ -332,15 +393,21 @@ class GeometryParameters:
     source: Annotated[str, Spec("the cloud the features are computed from: surface (the object's whole surface) or "
                                 "view (what the camera saw: needs a camera, e.g. camera=side)",
                                 choices=tuple(SOURCES))] = "surface"
+    occlusion: Annotated[bool, Spec("source=view: five scalars more, of what the camera could not see: the hidden "
+                                    "share of the closing region and of each finger's volume, the closing axis and "
+                                    "the approach against the camera's ray")] = False
 
 
 @FEATURES.register("geometry")
 def geometry(hand: Any, **parameters: Any) -> ColumnTransformer:
     """The object's surface near the hand (the job gives its HandGeometry): scalars and occupancy images."""
     p = GeometryParameters(**parameters)
+    if p.occlusion and p.source != "view":
+        raise ConfigError("features.occlusion", True, "features.source=view: a full surface hides nothing",
+                          "add features.source=view (and a camera), or drop features.occlusion")
     step = SurfaceFeatures(float(hand.max_opening), float(hand.finger_depth),
                            None if hand.closing_axis is None else tuple(map(float, hand.closing_axis)),
-                           int(p.resolution), bool(p.images), str(p.source))
+                           int(p.resolution), bool(p.images), str(p.source), bool(p.occlusion))
     return select_columns(step.names(), step)
 
 

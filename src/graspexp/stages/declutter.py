@@ -97,7 +97,8 @@ class ModelPlanner:
         drawn = draw(count)
         if not drawn:
             return None
-        scores = score_grasps(_loaded(self.model), np.stack([tcp_of(c) for c in drawn]), view.points, view.normals)
+        scores = score_grasps(_loaded(self.model), np.stack([tcp_of(c) for c in drawn]), view.points, view.normals,
+                             viewpoint=view.eyes)
         best = int(np.argmax(scores))
         return drawn[best], float(scores[best])
 

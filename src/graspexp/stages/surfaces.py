@@ -5,7 +5,8 @@ over the outer surface of what the hand touches (its collision geometry), their 
 the object at rest, all in the object's frame, the frame the dataset's grasp poses are recorded in. With a camera
 (camera=side, top, circle) it also gets `views/<object>.npz`: the cloud the camera's views gave, in that frame too,
 and beside it in the world frame (`world_points`, `world_normals`), the depth images (`depth`: float16, metres; 0
-where the object is not), the cameras' positions (`eyes`) and the point they aimed at (`target`), in the world.
+where the object is not), the cameras' positions (`eyes`) and the point they aimed at (`target`), in the world;
+the cameras' positions in the object's frame are the cloud's `viewpoints`.
 """
 
 from __future__ import annotations
@@ -73,7 +74,7 @@ def _made(scene: Scene, source: str, path: Path) -> Surface:
 def save_view(seen: Observation, position: Sequence[float], orientation: Sequence[float], path: Path) -> Surface:
     """A camera's views saved at `path`: their cloud in the frame at `position` and `orientation` (world), with the
     world's cloud, the depth images, the eyes and the target beside it."""
-    surface = Surface.in_frame(seen.points, seen.normals, position, orientation)
+    surface = Surface.in_frame(seen.points, seen.normals, position, orientation, seen.eyes)
     surface.save(path, depth=seen.depth.astype(np.float16), eyes=seen.eyes, target=np.asarray(seen.target),
                  world_points=seen.points, world_normals=seen.normals)
     return surface

@@ -51,9 +51,10 @@ def _option(section: Any) -> str:
     """A component section's name (its option's), its type for one written before components had names, or n/a."""
     if not isinstance(section, Mapping):
         return "n/a"
-    source = section.get("source")  # a geometry feature set's cloud: its own word in the tag
+    source = section.get("source")  # a geometry feature set's cloud (and its occlusion cues): their words in the tag
+    words = ", ".join([str(source), *(["occlusion"] if section.get("occlusion") else [])]) if source else ""
     name = str(section.get("name", section.get("type", "n/a")))
-    return f"{name} ({source})" if source else name
+    return f"{name} ({words})" if words else name
 
 
 def run_name(names: Mapping[str, str], sweep: SweepJob | None = None) -> str:
