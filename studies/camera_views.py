@@ -8,7 +8,8 @@ Per hand, with `python run.py` jobs in OUT (each its own run directory and the M
 2. per camera (`side`: one clean side view, `side_dex`: the same with GIGA's noise, its scale calibrated against the
    table, `side_dex_raw`: uncalibrated, `circle`: VGN's six views): the
    collection taken again with collect.resume (no trial runs twice: the camera changes no label) so its views lie
-   beside the dataset; a geometry model trained on them (features.source=view); evaluated on candidates drawn on the
+   beside the dataset; a geometry model trained on them (features.source=view, with --occlusion also
+   features.occlusion=true: what the camera could not see); evaluated on candidates drawn on the
    test objects' view (sampler=view_antipodal); and the surface model evaluated on the same fresh grasps, reading
    the view (evaluate.source=view): which of the two transfers.
 
@@ -19,6 +20,9 @@ top-1, from each evaluation's metrics.json.
     python -m studies.camera_views --out /tmp/pr2 --train 900 --grasps 40 --candidates 40 --hands two \
         --cameras side_dex classifier=hist_gradient_boosting '~classifier.params.n_estimators' \
         'classifier.grid=[{learning_rate:[0.1],max_leaf_nodes:[15]}]'                  # the PR2's target
+    python -m studies.camera_views --out /tmp/pr2o --train 900 --grasps 40 --candidates 40 --hands two \
+        --cameras side_dex --occlusion train.balance=false classifier=hist_gradient_boosting \
+        '~classifier.params.n_estimators' 'classifier.grid=[{learning_rate:[0.1],max_leaf_nodes:[15]}]'  # its cost
     python -m studies.camera_views --out /tmp/views_small --train 6 --test 4 --grasps 10 debug=small   # a look
 """
 
@@ -47,6 +51,7 @@ def main() -> None:
     parser.add_argument("--test", type=int, default=100, help="test objects")
     parser.add_argument("--grasps", type=int, default=20, help="grasps per training object")
     parser.add_argument("--candidates", type=int, help="fresh candidates per test object (default: --grasps)")
+    parser.add_argument("--occlusion", action="store_true", help="the view models read what the camera could not see")
     parser.add_argument("overrides", nargs="*", help="more overrides for every job")
     args = parser.parse_args()
     print_machine()
@@ -66,7 +71,7 @@ def main() -> None:
             seen = [*common, *CAMERAS[camera]]
             _job([*seen, "stage=collect", f"collect.resume={surface}", f"hydra.run.dir={views}_data"], views)
             _job([*seen, "stage=train", f"train.dataset={views}_data/dataset.parquet", "features.source=view",
-                  f"hydra.run.dir={views}_model"], views)
+                  *(["features.occlusion=true"] if args.occlusion else []), f"hydra.run.dir={views}_model"], views)
             on_view = [*seen, "stage=evaluate", "sampler=view_antipodal", "evaluate.other_scene=true"]
             _job([*on_view, f"evaluate.model={views}_model/model.skops", f"hydra.run.dir={views}_eval"], views)
             table.append((hand, camera, "view", "view antipodal", _figures(Path(f"{views}_eval"))))
