@@ -104,3 +104,9 @@ def test_occlusion_needs_a_view_and_its_viewpoints(tmp_path) -> None:
         score_grasps(path, rows, view.points, view.normals)
     scores = score_grasps(path, rows, view.points, view.normals, viewpoint=EYE)
     assert scores.shape == (8,) and np.isfinite(scores).all()
+    with pytest.raises(ConfigError, match=r"viewpoint=\[0\.0, -0\.6\].*\(k, 3\) array for k views"):
+        score_grasps(path, rows, view.points, view.normals, viewpoint=[0.0, -0.6])
+    both = Surface.checked(view.points, view.normals, viewpoint=[EYE, EYE * [1.0, -1.0, 1.0]])  # and from behind
+    one, two = (step.describe(np.array([_top_down(0.0)]), surface)[0, 11:14] for surface in (view, both))
+    assert one[1:].max() > 0.2 and (two[1:] == 0.0).all()  # the far finger's space is seen from the second camera
+    assert two[0] < one[0]  # and the box's inside only where its seen top hides it from both

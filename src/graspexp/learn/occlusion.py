@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 
 BEHIND = 0.003  # m: a point this much farther along its ray than the surface seen there is hidden (noise, voxels)
 CELL_SPACINGS = 1.5  # a z-buffer cell is this many of the cloud's median point spacings wide (at its median range)
+MIN_SPACING = 1e-4  # m: the spacing taken for a cloud whose points mostly coincide (a sensor's repeated returns)
 
 
 class _View:
@@ -62,7 +63,7 @@ class Occlusion:
 
     def __init__(self, points: np.ndarray, viewpoints: np.ndarray) -> None:
         distances, _ = cKDTree(points).query(points, k=2)
-        spacing = float(np.median(distances[:, 1]))
+        spacing = max(float(np.median(distances[:, 1])), MIN_SPACING)
         self.views = [_View(points, np.asarray(eye, float), spacing) for eye in viewpoints]
 
     def hidden(self, points: np.ndarray) -> np.ndarray:
