@@ -4,7 +4,9 @@ of a collection one view per object takes. Feeds docs/benchmarks.md, "Camera".
 On --objects test objects of pybullet_data's random set: the view of each rendered (TinyRenderer, one process) and
 turned into a cloud (noise, back-projection, crop, fusion, voxel thinning, normals), each timed apart, the least of
 --repeat; the whole observation as the stages make it (its own client: load, render, cloud), and the candidates
-of a sampler on it (`--sampler`, view_antipodal); then --grasps trials of the object (one process, the collection's protocol) against one view of it.
+of a sampler on it (`--sampler`, view_antipodal); then --grasps trials of the object (one process, the collection's
+protocol) against one view of it, and the geometry features of those grasps read from the view, with and without
+what the camera could not see (features.occlusion).
 
     python -m benchmarks.camera                          # as in the docs: camera=side with GIGA's noise
     python -m benchmarks.camera camera=circle            # six views
@@ -29,6 +31,9 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*", default=["camera=side", "camera.noise=dex"])
     args = parser.parse_args()
     from graspexp.config import compose
+    from graspexp.learn.features import TCP_COLUMNS
+    from graspexp.learn.geometry import Surface, surface_step
+    from graspexp.learn.registries import FEATURES
     from graspexp.sim.camera import observe_alone, view_rng
     from graspexp.sim.engine import connect
     from graspexp.sim.objects.object_type import ObjectInstance
@@ -45,6 +50,7 @@ def main() -> None:
     camera = CAMERAS.build(scene.settings.camera)
     views = camera.p.count
     renders, clouds, observed, trials, points, on_view, on_mesh = [], [], [], [], [], [], []
+    described: dict[bool, list[float]] = {False: [], True: []}  # features.occlusion -> s a grasp
     for member in scene.members:
         client = connect()  # the object alone, as observe_alone renders it
         body = ObjectInstance.load(member.object, client, member.rest.pose).body
@@ -63,7 +69,16 @@ def main() -> None:
         on_view.append(_timed(lambda: _draws(view_sampler, args.grasps)) / args.grasps)
         on_mesh.append(_timed(lambda: _draws(member.sampler, args.grasps)) / args.grasps)
         with member.simulator() as simulator:
-            trials.append(_timed(lambda: list(simulator.run(list(range(args.grasps)), COLLECT_STREAM))))
+            rows = []
+            trials.append(_timed(lambda: rows.extend(simulator.run(list(range(args.grasps)), COLLECT_STREAM))))
+        poses = np.array([[row[c] for c in TCP_COLUMNS] for row in rows if "rel_x" in row], dtype=float)
+        cloud = Surface.in_frame(seen.points, seen.normals, member.rest.pose.position, member.rest.pose.orientation,
+                                 seen.eyes)
+        for occlusion in described:
+            step = surface_step(FEATURES.build({"type": "geometry", "source": "view", "occlusion": occlusion},
+                                               hand=member.gripper.geometry))
+            described[occlusion].append(min(_timed(lambda: step.describe(poses, cloud))
+                                            for _ in range(args.repeat)) / max(len(poses), 1))
     render_ms, cloud_ms, observe_ms = (1000 * float(np.median(t)) for t in (renders, clouds, observed))
     trial_s = float(np.median(trials))
     print(f"{' '.join(args.overrides)}: {views} view(s) of {camera.p.width} x {camera.p.height}, {len(renders)} objects, "
@@ -75,6 +90,8 @@ def main() -> None:
           f"{1000 * float(np.median(on_mesh)):.1f} ms on the mesh ({scene.settings.sampler['type']})")
     print(f"trials: {trial_s:.2f} s for {args.grasps} grasps of an object; one observation is "
           f"{100 * observe_ms / 1000 / (trial_s + observe_ms / 1000):.1f} % of that object's collection")
+    print(f"features: {1000 * float(np.median(described[False])):.2f} ms a grasp on the view, "
+          f"{1000 * float(np.median(described[True])):.2f} ms with features.occlusion")
     print(f"others' share of the machine while it ran: {100 * load.others_share():.0f} %")
 
 
