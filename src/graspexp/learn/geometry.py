@@ -267,7 +267,6 @@ class SurfaceFeatures(TransformerMixin, BaseEstimator):
                   for a, b in ((0, 2), (0, 1), (1, 2))]
         return np.hstack([scalars, *images])
 
-
     def _unseen(self, poses: np.ndarray, axes: np.ndarray, occlusion: Occlusion) -> np.ndarray:
         """(n, 5): the hidden share of the closing region and of each open finger's volume (sampled on a grid), the
         closing axis against the views' rays (|cos|, least over the views: 1 when every camera looks along it, so
