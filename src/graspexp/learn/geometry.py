@@ -218,6 +218,14 @@ class SurfaceFeatures(TransformerMixin, BaseEstimator):
             features[finite[start:start + BATCH]] = self._batch(poses[finite[start:start + BATCH]], surface, occlusion)
         return features
 
+    def _reach(self) -> tuple[tuple[float, float], float, tuple[float, float]]:
+        """Where the hand holds, in its frame: along the closing axis the open half-width and the open fingers' outer
+        edge (each finger's volume lies between the two), the fingers' half-width across, and the range along the
+        approach (the TCP at 0: from a finger depth behind it to half of one beyond). `_batch` and `_unseen` both
+        read it, so the volumes the features count points in are the ones tested for being hidden."""
+        half, depth = self.max_opening / 2.0, self.finger_depth
+        return (half, half + depth / 2.0), depth / 2.0, (-depth, depth / 2.0)
+
     def _occlusion(self, surface: Surface) -> Occlusion:
         if not len(surface.viewpoints):
             raise ConfigError("features.occlusion", True, "a cloud seen by a camera from known viewpoints: "
@@ -232,11 +240,12 @@ class SurfaceFeatures(TransformerMixin, BaseEstimator):
         axes = np.einsum("nij,kj->nki", rotation, hand_axes)  # (n, 3 hand axes, 3): in the surface's frame
         local = np.einsum("nmj,nkj->nmk", surface.points[None] - poses[:, None, :3], axes)  # (n, m, 3)
         facing = np.einsum("mj,nj->nm", surface.normals, axes[:, 0])  # normals along the closing axis
-        half, depth = self.max_opening / 2.0, self.finger_depth
+        (half, outer), side, (low, high) = self._reach()
+        depth = self.finger_depth
         u, v, w = local[..., 0], local[..., 1], local[..., 2]
-        column = (np.abs(v) <= depth / 2.0) & (w >= -depth) & (w <= depth / 2.0)  # the fingers' sweep, any u
+        column = (np.abs(v) <= side) & (w >= low) & (w <= high)  # the fingers' sweep, any u
         between = column & (np.abs(u) <= half)
-        plus, minus = column & (u > half) & (u <= half + depth / 2.0), column & (u < -half) & (u >= -half - depth / 2.0)
+        plus, minus = column & (u > half) & (u <= outer), column & (u < -half) & (u >= -outer)
         count = float(len(surface.points))
         held = between.any(axis=1)
         high = np.where(held, np.where(between, u, -np.inf).max(axis=1), 0.0)
@@ -272,10 +281,10 @@ class SurfaceFeatures(TransformerMixin, BaseEstimator):
         closing axis against the views' rays (|cos|, least over the views: 1 when every camera looks along it, so
         one finger closes on a side none saw) and the approach along them (cos, most over the views: 1 when the
         hand comes from a camera's side)."""
-        half, depth = self.max_opening / 2.0, self.finger_depth
-        across, approach = (-depth / 2.0, depth / 2.0), (-depth, depth / 2.0)
-        regions = [((-half, half), SAMPLES["between"]), ((half, half + depth / 2.0), SAMPLES["finger"]),
-                   ((-half - depth / 2.0, -half), SAMPLES["finger"])]
+        (half, outer), side, approach = self._reach()
+        across = (-side, side)
+        regions = [((-half, half), SAMPLES["between"]), ((half, outer), SAMPLES["finger"]),
+                   ((-outer, -half), SAMPLES["finger"])]
         shares = []
         for closing, counts in regions:
             grid = np.stack(np.meshgrid(*(np.linspace(low, high, count) for (low, high), count in
